@@ -1,0 +1,24 @@
+"""The simulated covariance coprocessor: reference and golden models, job
+validation, and (in later modules) the Verilator build and its bridge."""
+
+from fpga_sim.counts import (
+    conventional_multiplications,
+    our_multiplications,
+    paper_multiplications,
+)
+from fpga_sim.golden import block_augment
+from fpga_sim.reference import conventional_augment
+from fpga_sim.validation import Job, Limits, ValidationError, validate_job, validate_request
+
+__all__ = [
+    "Job",
+    "Limits",
+    "ValidationError",
+    "block_augment",
+    "conventional_augment",
+    "conventional_multiplications",
+    "our_multiplications",
+    "paper_multiplications",
+    "validate_job",
+    "validate_request",
+]

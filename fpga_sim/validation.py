@@ -1,0 +1,162 @@
+"""The one validation used by every entry point (node, bridge, replay).
+
+Sizes and limits are checked from the declared dimensions and the field lengths
+*before* any array is converted or allocated, so a request that claims N = 10^6
+costs nothing. Each failure raises ``ValidationError`` with one sentence that
+says what is wrong and what was expected.
+
+A state dimension N need not be of the form 13 + 6m: the block form only needs
+the 13 camera rows first, and a map may also hold 3-value (XYZ) features, so any
+N >= 13 up to the limit is accepted.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from fpga_sim.shapes import CAMERA_STATE, FEATURE_DIM, MEASUREMENT_DIM
+
+DV_WORDS = FEATURE_DIM * CAMERA_STATE  # 78 values per dydxv block
+DD_WORDS = FEATURE_DIM * MEASUREMENT_DIM  # 18 values per dydhd block
+PADD_WORDS = MEASUREMENT_DIM * MEASUREMENT_DIM  # 9 values per Padd
+
+
+class ValidationError(ValueError):
+    """A request that cannot be computed; the message is meant for the caller."""
+
+
+@dataclass(frozen=True)
+class Limits:
+    max_features: int = 64  # n
+    max_state_dim: int = 613  # N: the camera and a 100-feature map
+    symmetry_rtol: float = 1e-9  # |P - P'| allowed, relative to max |P|
+
+
+@dataclass(frozen=True)
+class Job:
+    """A validated job: float64 arrays in the shapes of DESIGN §1."""
+
+    P: np.ndarray  # (N, N)
+    dydxv: np.ndarray  # (n, 6, 13)
+    dydhd: np.ndarray  # (n, 6, 3)
+    padd: np.ndarray  # (3, 3) shared or (n, 3, 3) per feature
+
+    @property
+    def state_dim(self) -> int:
+        return self.P.shape[0]
+
+    @property
+    def num_features(self) -> int:
+        return self.dydxv.shape[0]
+
+    @property
+    def padd_shared(self) -> bool:
+        return self.padd.ndim == 2
+
+    @property
+    def output_dim(self) -> int:
+        return self.state_dim + FEATURE_DIM * self.num_features
+
+
+def _check_dimensions(state_dim, num_features, limits: Limits) -> tuple[int, int]:
+    for name, value in (("state_dim", state_dim), ("num_features", num_features)):
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+            raise ValidationError(f"{name} must be an integer, got {type(value).__name__}.")
+    N, n = int(state_dim), int(num_features)
+    if n < 1 or n > limits.max_features:
+        raise ValidationError(
+            f"num_features is {n}; it must be between 1 and {limits.max_features}.")
+    if N < CAMERA_STATE or N > limits.max_state_dim:
+        raise ValidationError(
+            f"state_dim is {N}; it must be between {CAMERA_STATE} (the camera state) "
+            f"and {limits.max_state_dim}.")
+    return N, n
+
+
+def _check_length(name: str, actual: int, expected: tuple[int, ...], meaning: str) -> None:
+    if actual not in expected:
+        wanted = " or ".join(str(e) for e in expected)
+        raise ValidationError(f"{name} has {actual} values; expected {wanted} ({meaning}).")
+
+
+def _as_float_array(name: str, values) -> np.ndarray:
+    try:
+        array = np.asarray(values, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ValidationError(f"{name} must hold numbers: {exc}.") from None
+    return array
+
+
+def _check_finite(name: str, array: np.ndarray) -> None:
+    if not np.isfinite(array).all():
+        bad = int(np.flatnonzero(~np.isfinite(array.reshape(-1)))[0])
+        raise ValidationError(
+            f"{name} holds a non-finite value ({array.reshape(-1)[bad]!r} at flat index {bad}); "
+            f"all values must be finite.")
+
+
+def _check_covariance(name: str, matrix: np.ndarray, rtol: float) -> None:
+    scale = float(np.max(np.abs(matrix))) if matrix.size else 0.0
+    asymmetry = float(np.max(np.abs(matrix - matrix.T))) if matrix.size else 0.0
+    if asymmetry > rtol * scale:
+        raise ValidationError(
+            f"{name} is not symmetric: max |{name} - {name}'| is {asymmetry:.3g}, "
+            f"more than {rtol:g} times max |{name}| ({scale:.3g}).")
+    diagonal = np.diagonal(matrix)
+    if (diagonal < 0).any():
+        i = int(np.flatnonzero(diagonal < 0)[0])
+        raise ValidationError(
+            f"{name} has a negative variance on its diagonal ({diagonal[i]:.3g} at index {i}).")
+
+
+def _check_values(job: Job, limits: Limits) -> Job:
+    for name, array in (("p", job.P), ("dydxv", job.dydxv), ("dydhd", job.dydhd),
+                        ("padd", job.padd)):
+        _check_finite(name, array)
+    _check_covariance("P", job.P, limits.symmetry_rtol)
+    for k, padd in enumerate(job.padd.reshape(-1, MEASUREMENT_DIM, MEASUREMENT_DIM)):
+        _check_covariance("Padd" if job.padd_shared else f"Padd[{k}]", padd, limits.symmetry_rtol)
+    return job
+
+
+def validate_request(state_dim, p, num_features, dydxv, dydhd, padd,
+                     limits: Limits = Limits()) -> Job:
+    """Validate the flat fields of a ComputeCovariance request (any sequences of
+    numbers: array.array, numpy arrays, lists) and return the shaped job."""
+    N, n = _check_dimensions(state_dim, num_features, limits)
+    _check_length("p", len(p), (N * N,), f"state_dim^2 for state_dim {N}")
+    _check_length("dydxv", len(dydxv), (n * DV_WORDS,), f"num_features x 6 x 13 for {n} features")
+    _check_length("dydhd", len(dydhd), (n * DD_WORDS,), f"num_features x 6 x 3 for {n} features")
+    _check_length("padd", len(padd), tuple(sorted({PADD_WORDS, n * PADD_WORDS})),
+                  "one shared 3x3 or one 3x3 per feature")
+    padd_array = _as_float_array("padd", padd)
+    padd_shape = (3, 3) if len(padd) == PADD_WORDS else (n, 3, 3)
+    job = Job(P=_as_float_array("p", p).reshape(N, N),
+              dydxv=_as_float_array("dydxv", dydxv).reshape(n, FEATURE_DIM, CAMERA_STATE),
+              dydhd=_as_float_array("dydhd", dydhd).reshape(n, FEATURE_DIM, MEASUREMENT_DIM),
+              padd=padd_array.reshape(padd_shape))
+    return _check_values(job, limits)
+
+
+def validate_job(P, dydxv, dydhd, padd, limits: Limits = Limits()) -> Job:
+    """Validate arrays in the shapes of ``block_augment`` (P (N, N), dydxv (n, 6, 13),
+    dydhd (n, 6, 3), padd (3, 3) / (n, 3, 3) or 9 / 9n flat values)."""
+    p_shape, dv_shape, dd_shape = np.shape(P), np.shape(dydxv), np.shape(dydhd)
+    if len(p_shape) != 2 or p_shape[0] != p_shape[1]:
+        raise ValidationError(f"P must be a square matrix, got shape {p_shape}.")
+    if len(dv_shape) != 3 or dv_shape[1:] != (FEATURE_DIM, CAMERA_STATE):
+        raise ValidationError(f"dydxv must have shape (n, 6, 13), got {dv_shape}.")
+    N, n = _check_dimensions(p_shape[0], dv_shape[0], limits)
+    if dd_shape != (n, FEATURE_DIM, MEASUREMENT_DIM):
+        raise ValidationError(f"dydhd must have shape ({n}, 6, 3), got {dd_shape}.")
+    padd_size = int(np.size(padd))
+    _check_length("padd", padd_size, tuple(sorted({PADD_WORDS, n * PADD_WORDS})),
+                  "one shared 3x3 or one 3x3 per feature")
+    padd_shape = (3, 3) if padd_size == PADD_WORDS else (n, 3, 3)
+    job = Job(P=_as_float_array("P", P),
+              dydxv=_as_float_array("dydxv", dydxv),
+              dydhd=_as_float_array("dydhd", dydhd),
+              padd=_as_float_array("padd", padd).reshape(padd_shape))
+    return _check_values(job, limits)
