@@ -1,0 +1,1 @@
+"""The cov_accel ROS 2 node and its tools."""

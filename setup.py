@@ -1,0 +1,32 @@
+"""ament_python package cov_accel: the ROS 2 node (cov_accel_node) and the
+simulated coprocessor (fpga_sim), with the RTL shipped as package data."""
+
+from glob import glob
+
+from setuptools import find_packages, setup
+
+PACKAGE = "cov_accel"
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    packages=find_packages(include=["cov_accel_node", "cov_accel_node.*",
+                                    "fpga_sim", "fpga_sim.*"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
+        (f"share/{PACKAGE}", ["package.xml"]),
+        (f"share/{PACKAGE}/rtl", glob("rtl/*.v") + glob("rtl/*.vh")),
+    ],
+    install_requires=["setuptools", "numpy"],
+    zip_safe=False,
+    maintainer="cov_accel developers",
+    maintainer_email="dev@cov-accel.example.com",
+    description="ROS 2 covariance-augmentation service offloaded to a simulated FPGA",
+    license="Apache-2.0",
+    entry_points={
+        "console_scripts": [
+            "cov_accel_node = cov_accel_node.service_node:main",
+            "cov_accel_demo_client = cov_accel_node.demo_client:main",
+        ],
+    },
+)
