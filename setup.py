@@ -27,6 +27,9 @@ setup(
         "console_scripts": [
             "cov_accel_node = cov_accel_node.service_node:main",
             "cov_accel_demo_client = cov_accel_node.demo_client:main",
+            "cov_accel_slam_demo = cov_accel_node.slam_demo:main",
+            "cov_accel_replay = cov_accel_node.replay:main",
+            "cov_accel_make_bags = cov_accel_node.make_bags:main",
         ],
     },
 )
