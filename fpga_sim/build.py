@@ -1,0 +1,423 @@
+"""Build the Verilator model of the covariance engine, once per configuration.
+
+The model is built through ``cocotb_tools.runner`` (Verilator 5, VPI) into a cache
+folder outside git (``$COV_ACCEL_SIM_CACHE``, default ``~/.cache/cov_accel/sim``),
+one sub-folder per *key*: a hash of the HDL sources' contents, the parameters,
+the build flags and the tool versions. A configuration whose key already has a
+finished build is never rebuilt; looking it up reads and hashes the sources and
+nothing else (no Verilator, no compiler), well under a second.
+
+Lean on purpose (DESIGN §6): no ``--public-flat-rw`` (the runner adds it; we
+remove it and make only the top module's ports visible to VPI through a control
+file), no tracing, ``--x-assign fast``, a modest C++ optimisation level.
+
+Command::
+
+    python -m fpga_sim.build                       # the Coprocessor's default config
+    python -m fpga_sim.build --lanes 6 --max-n 16 --max-state 133
+    python -m fpga_sim.build --force               # rebuild even if cached
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import fcntl
+import hashlib
+import importlib.metadata
+import json
+import os
+import shutil
+import sys
+import threading
+import time
+from collections.abc import Callable, Iterable, Mapping
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+REPO_ROOT = Path(__file__).resolve().parent.parent
+RTL_DIR = REPO_ROOT / "rtl"
+HARNESS_DIR = Path(__file__).resolve().parent / "hdl"
+ENGINE_TOP = "cov_engine"
+
+# Bump when the recipe below changes in a way the key would not otherwise see.
+RECIPE_VERSION = 2
+DEFAULT_VERILATOR_ARGS = ("--x-assign", "fast", "--x-initial", "fast", "-Wno-fatal", "-Wno-lint",
+                          "-Wno-style")
+DEFAULT_OPT = "-O1"  # C++ optimisation of the generated model (OPT_FAST / OPT_SLOW)
+STAMP = "BUILD_OK.json"
+
+Log = Callable[[str], None]
+
+
+def _default_log(message: str) -> None:
+    print(message, file=sys.stderr, flush=True)
+
+
+def cache_root() -> Path:
+    env = os.environ.get("COV_ACCEL_SIM_CACHE")
+    if env:
+        return Path(env).expanduser().resolve()
+    return Path.home() / ".cache" / "cov_accel" / "sim"
+
+
+@dataclass(frozen=True)
+class EngineConfig:
+    """The engine parameters one model is built for (rtl/README.md, Parameters)."""
+
+    lanes: int = 36
+    max_n: int = 64
+    max_state: int = 613
+    out_words: int = 4  # 64-bit words per output beat
+    in_words: int = 1  # 64-bit words per input beat (the engine has a 64-bit input)
+    ofifo_words: int | None = None  # None: the RTL default
+
+    def parameters(self) -> dict[str, int]:
+        if self.in_words != 1:
+            raise ValueError("the engine's input stream is 64-bit (one word per beat); "
+                             "in_words must be 1")
+        params = {"LANES": self.lanes, "MAX_N": self.max_n, "MAX_STATE": self.max_state,
+                  "OUT_WORDS": self.out_words}
+        if self.ofifo_words is not None:
+            params["OFIFO_WORDS"] = self.ofifo_words
+        return params
+
+    def describe(self) -> str:
+        return (f"LANES={self.lanes} MAX_N={self.max_n} MAX_STATE={self.max_state} "
+                f"OUT_WORDS={self.out_words}")
+
+
+@dataclass(frozen=True)
+class BuildSpec:
+    """Everything that decides what a build produces."""
+
+    toplevel: str
+    sources: tuple[Path, ...]
+    includes: tuple[Path, ...] = ()
+    parameters: Mapping[str, int] = field(default_factory=dict)
+    public_ports: tuple[str, ...] = ("*",)  # glob(s) of the top's signals made visible to VPI
+    verilator_args: tuple[str, ...] = DEFAULT_VERILATOR_ARGS
+    opt: str = DEFAULT_OPT
+
+    def key(self) -> str:
+        h = hashlib.sha256()
+
+        def feed(label: str, data: bytes) -> None:
+            h.update(label.encode() + b"\0" + len(data).to_bytes(8, "little") + data)
+
+        feed("recipe", str(RECIPE_VERSION).encode())
+        feed("toplevel", self.toplevel.encode())
+        for path in self.sources:
+            feed("source:" + path.name, path.read_bytes())
+        for folder in self.includes:
+            for path in sorted(folder.glob("*.vh")) + sorted(folder.glob("*.svh")):
+                feed("include:" + path.name, path.read_bytes())
+        feed("parameters", json.dumps(dict(sorted(self.parameters.items()))).encode())
+        feed("public", json.dumps(list(self.public_ports)).encode())
+        feed("args", json.dumps(list(self.verilator_args) + [self.opt]).encode())
+        feed("tools", json.dumps(_tool_versions()).encode())
+        return h.hexdigest()[:20]
+
+
+@dataclass(frozen=True)
+class BuiltModel:
+    """A finished build: run ``executable`` with the cocotb environment."""
+
+    toplevel: str
+    directory: Path
+    executable: Path
+    key: str
+    cached: bool  # True when it was found in the cache (nothing was built)
+    seconds: float  # time spent in build_model()
+    parameters: Mapping[str, int]
+
+
+def _tool_versions() -> dict[str, str]:
+    versions = {}
+    for dist in ("verilator", "cocotb"):
+        try:
+            versions[dist] = importlib.metadata.version(dist)
+        except importlib.metadata.PackageNotFoundError:
+            versions[dist] = "?"
+    root = os.environ.get("VERILATOR_ROOT", "")
+    versions["verilator_root"] = root
+    versions["cxx"] = shutil.which("g++") or shutil.which("c++") or "?"
+    return versions
+
+
+def rtl_sources(rtl_dir: Path = RTL_DIR) -> tuple[Path, ...]:
+    """All Verilog files of rtl/ (the top is picked by name; unused modules cost nothing)."""
+    return tuple(sorted(rtl_dir.glob("*.v")))
+
+
+def engine_spec(config: EngineConfig = EngineConfig(), *, harness: bool = False) -> BuildSpec:
+    """The build of the engine (or of the sim harness around it) for ``config``."""
+    sources = rtl_sources()
+    if not any(p.name == f"{ENGINE_TOP}.v" for p in sources):
+        raise FileNotFoundError(f"{RTL_DIR / (ENGINE_TOP + '.v')} does not exist (yet)")
+    params = config.parameters()
+    if harness:
+        return BuildSpec(toplevel="cov_sim_harness",
+                         sources=sources + (HARNESS_DIR / "cov_sim_harness.v",),
+                         includes=(RTL_DIR,), parameters=params)
+    return BuildSpec(toplevel=ENGINE_TOP, sources=sources, includes=(RTL_DIR,),
+                     parameters=params)
+
+
+def _control_file(spec: BuildSpec) -> str:
+    lines = ["`verilator_config"]
+    for pattern in spec.public_ports:
+        lines.append(f'public_flat_rw -module "{spec.toplevel}" -var "{pattern}"')
+    return "\n".join(lines) + "\n"
+
+
+def _lean_runner(opt: str):
+    """A cocotb Verilator runner without ``--public-flat-rw`` and with a chosen -O."""
+    from cocotb_tools.runner import Verilator
+
+    class LeanVerilator(Verilator):
+        def _build_command(self):
+            cmds = super()._build_command()
+            verilate = [a for a in cmds[0] if a != "--public-flat-rw"]
+            make = list(cmds[1])
+            if "-j" in make:
+                make[make.index("-j") + 1] = str(min(2, os.cpu_count() or 1))
+            make += [f"OPT_FAST={opt}", f"OPT_SLOW={opt}", "OPT_GLOBAL=-O1"]
+            return [verilate, make]
+
+    return LeanVerilator()
+
+
+def lookup(spec: BuildSpec, cache: Path | None = None) -> BuiltModel | None:
+    """The cached build of ``spec``, or None. Never builds."""
+    start = time.perf_counter()
+    key = spec.key()
+    directory = (cache or cache_root()) / f"{spec.toplevel}-{key}"
+    return _finished(directory, spec, key, start)
+
+
+def _finished(directory: Path, spec: BuildSpec, key: str, start: float) -> BuiltModel | None:
+    stamp = directory / STAMP
+    executable = directory / spec.toplevel
+    if stamp.is_file() and executable.is_file() and os.access(executable, os.X_OK):
+        return BuiltModel(spec.toplevel, directory, executable, key, True,
+                          time.perf_counter() - start, dict(spec.parameters))
+    return None
+
+
+def build(spec: BuildSpec, *, cache: Path | None = None, force: bool = False,
+          log: Log | None = None) -> BuiltModel:
+    """Build ``spec`` unless the cache already holds it; return the model.
+
+    Safe against concurrent builders (an flock per key): the second waits and then
+    finds the finished build.
+    """
+    log = log or _default_log
+    start = time.perf_counter()
+    key = spec.key()
+    root = cache or cache_root()
+    directory = root / f"{spec.toplevel}-{key}"
+    if not force:
+        found = _finished(directory, spec, key, start)
+        if found is not None:
+            return found
+    root.mkdir(parents=True, exist_ok=True)
+    lock_path = root / f"{spec.toplevel}-{key}.lock"
+    with open(lock_path, "w") as lock:
+        try:
+            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            log(f"[build] another process is building {directory.name}; waiting")
+            fcntl.flock(lock, fcntl.LOCK_EX)
+        if not force:
+            found = _finished(directory, spec, key, start)
+            if found is not None:
+                return found
+        _run_build(spec, directory, log)
+        (directory / STAMP).write_text(json.dumps({
+            "toplevel": spec.toplevel, "key": key, "parameters": dict(spec.parameters),
+            "sources": [str(p) for p in spec.sources], "tools": _tool_versions(),
+            "seconds": round(time.perf_counter() - start, 2)}, indent=1))
+    seconds = time.perf_counter() - start
+    log(f"[build] {spec.toplevel} {_params_text(spec.parameters)} built in {seconds:.1f} s "
+        f"-> {directory}")
+    return BuiltModel(spec.toplevel, directory, directory / spec.toplevel, key, False, seconds,
+                      dict(spec.parameters))
+
+
+def _params_text(params: Mapping[str, int]) -> str:
+    return " ".join(f"{k}={v}" for k, v in params.items())
+
+
+def _run_build(spec: BuildSpec, directory: Path, log: Log) -> None:
+    if directory.exists():
+        shutil.rmtree(directory)
+    directory.mkdir(parents=True)
+    vlt = directory / "public_ports.vlt"
+    vlt.write_text(_control_file(spec))
+    log_file = directory / "build.log"
+    log_file.touch()
+    log(f"[build] building {spec.toplevel} {_params_text(spec.parameters)} into {directory} "
+        f"(log: {log_file})")
+    from cocotb_tools.runner import VerilatorControlFile
+
+    runner = _lean_runner(spec.opt)
+    runner.log.setLevel("WARNING")
+    error: list[BaseException] = []
+
+    def work() -> None:
+        try:
+            runner.build(sources=[VerilatorControlFile(vlt), *spec.sources],
+                         includes=list(spec.includes), parameters=dict(spec.parameters),
+                         build_args=list(spec.verilator_args), hdl_toplevel=spec.toplevel,
+                         build_dir=directory, always=True, log_file=log_file)
+        except BaseException as exc:  # noqa: BLE001 - reported below
+            error.append(exc)
+
+    thread = threading.Thread(target=work, name="verilator-build", daemon=True)
+    thread.start()
+    _follow(log_file, thread, log)
+    thread.join()
+    if error:
+        tail = "\n".join(log_file.read_text(errors="replace").splitlines()[-30:])
+        raise RuntimeError(f"building {spec.toplevel} failed ({error[0]}); "
+                           f"last lines of {log_file}:\n{tail}")
+
+
+def _follow(log_file: Path, thread: threading.Thread, log: Log) -> None:
+    """Print condensed progress from the build log while the build runs."""
+    start = time.monotonic()
+    last_beat = start
+    phase = "verilator"
+    with open(log_file, errors="replace") as f:
+        while True:
+            line = f.readline()
+            if not line:
+                if not thread.is_alive():
+                    rest = f.read()
+                    if not rest:
+                        break
+                    line = rest
+                else:
+                    time.sleep(0.2)
+                    now = time.monotonic()
+                    if now - last_beat >= 10:
+                        log(f"[build] ... {phase} still running ({now - start:.0f} s)")
+                        last_beat = now
+                    continue
+            for text in line.splitlines():
+                summary = _summarise(text)
+                if summary is None:
+                    continue
+                if summary.startswith("c++"):
+                    phase = "c++ compiler"
+                log(f"[build] {summary} ({time.monotonic() - start:.0f} s)")
+                last_beat = time.monotonic()
+
+
+def _summarise(line: str) -> str | None:
+    text = line.strip()
+    if text.startswith(("%Error", "%Warning")):
+        return text[:200]
+    if text.startswith("- V e r i l a t i o n"):
+        return "verilator done, compiling C++"
+    if text.startswith("- Verilator: Built"):
+        return "verilator: " + text[2:120]
+    if text.startswith(("g++", "c++", "ccache")):
+        if " -o " in text and ".o " not in text.split(" -o ", 1)[1][:200] and "-c" not in text:
+            return "c++ linking"
+        parts = [p for p in text.split() if p.endswith((".cpp", ".cc"))]
+        if parts:
+            names = [Path(p).name for p in parts]
+            return "c++ " + ", ".join(names[:3]) + (" ..." if len(names) > 3 else "")
+        return None
+    if "error" in text.lower() and ("make" in text or "ld" in text):
+        return text[:200]
+    return None
+
+
+def build_engine(config: EngineConfig = EngineConfig(), *, harness: bool = False,
+                 cache: Path | None = None, force: bool = False,
+                 log: Log | None = None) -> BuiltModel:
+    """Build (or find in the cache) the engine model for ``config``."""
+    return build(engine_spec(config, harness=harness), cache=cache, force=force, log=log)
+
+
+def simulator_env(model: BuiltModel, test_module: str, extra: Mapping[str, str] | None = None,
+                  base: Mapping[str, str] | None = None) -> dict[str, str]:
+    """The environment cocotb needs to run ``model`` with ``test_module``
+    (what ``Runner.test`` sets, without running the simulator through it)."""
+    import cocotb_tools.config
+    import find_libpython
+
+    env = dict(os.environ if base is None else base)
+    # The ROS wheels' .pth re-executes every Python it finds without this guard;
+    # the simulator's embedded Python must not (DESIGN §6).
+    env.setdefault("_ROS_WHEELS_BOOTSTRAP_COMPLETE", "1")
+    libpython = env.get("LIBPYTHON_LOC") or find_libpython.find_libpython()
+    if libpython is None:
+        raise RuntimeError("cannot find libpython for the simulator's embedded Python")
+    libs = str(cocotb_tools.config.libs_dir)
+    env["PATH"] = env.get("PATH", "") + os.pathsep + libs
+    env["PYTHONPATH"] = os.pathsep.join([str(REPO_ROOT)] + [p for p in sys.path if p])
+    env["PYGPI_PYTHON_BIN"] = sys.executable
+    env["GPI_USERS"] = ";".join([libpython, cocotb_tools.config.pygpi_entry_point()])
+    env["COCOTB_TOPLEVEL"] = model.toplevel
+    env["COCOTB_TEST_MODULES"] = test_module
+    env["TOPLEVEL_LANG"] = "verilog"
+    env["COCOTB_TRUST_INERTIAL_WRITES"] = "1"
+    env.setdefault("COCOTB_RESULTS_FILE", os.devnull)
+    env.pop("PYTEST_CURRENT_TEST", None)
+    if extra:
+        env.update(extra)
+    return env
+
+
+def clear_cache(cache: Path | None = None, pattern: str = "*") -> int:
+    """Remove cached builds whose folder matches ``pattern``; return how many."""
+    root = cache or cache_root()
+    removed = 0
+    for path in root.glob(pattern):
+        if path.is_dir():
+            shutil.rmtree(path, ignore_errors=True)
+            removed += 1
+        else:
+            with contextlib.suppress(OSError):
+                path.unlink()
+    return removed
+
+
+def _describe(model: BuiltModel) -> str:
+    how = "cached" if model.cached else "built"
+    return f"{how} in {model.seconds:.3f} s: {model.executable}"
+
+
+def main(argv: Iterable[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m fpga_sim.build", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    defaults = EngineConfig()
+    parser.add_argument("--lanes", type=int, default=defaults.lanes)
+    parser.add_argument("--max-n", type=int, default=defaults.max_n)
+    parser.add_argument("--max-state", type=int, default=defaults.max_state)
+    parser.add_argument("--out-words", type=int, default=defaults.out_words)
+    parser.add_argument("--harness", action="store_true",
+                        help="build the sim harness (wide DMA-like stream gearbox) around it")
+    parser.add_argument("--force", action="store_true", help="rebuild even if cached")
+    parser.add_argument("--cache", type=Path, default=None,
+                        help=f"cache folder (default {cache_root()})")
+    parser.add_argument("--json", action="store_true", help="print the result as JSON")
+    args = parser.parse_args(list(argv) if argv is not None else None)
+    config = EngineConfig(lanes=args.lanes, max_n=args.max_n, max_state=args.max_state,
+                          out_words=args.out_words)
+    model = build_engine(config, harness=args.harness, cache=args.cache, force=args.force)
+    if args.json:
+        out = asdict(model)
+        out.update(directory=str(model.directory), executable=str(model.executable))
+        print(json.dumps(out))
+    else:
+        print(f"{config.describe()}: {_describe(model)}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
