@@ -1,0 +1,301 @@
+// cov_engine_sched: tile and group scheduler of cov_engine.
+//
+// A tile is ROWS x COLS chains that share broadcast operands; a group is G =
+// FP_ADD_LATENCY consecutive tiles of one phase. A group of S-step chains
+// issues for S*G cycles: step s of tile g at cycle s*G + g (an empty slot of a
+// partial group is a bubble), so each lane's adder output returns exactly when
+// the next product of the same chain arrives. Groups follow each other without
+// a bubble unless
+//   * the next group needs results of the previous phase (first group of D
+//     and of F): it waits until every issued op has written its result;
+//   * the result FIFO has less room than the group's output words.
+//
+// Phases and tile order (also the output order, see rtl/README.md):
+//   L: k < n,  ct < ceil(N/COLS), rt < 6/ROWS          13 steps
+//   T: k < n,  ct < ceil(3/COLS), rt < 6/ROWS           3 steps
+//   D: k < n,  ct < 6/COLS,       rt < 6/ROWS           3 steps (tiles wholly
+//      above the diagonal skipped)
+//   F: k < n, j <= k, ct < 6/COLS, rt < 6/ROWS         13 steps, 14 when the
+//      group holds a tile of a diagonal block (step 13 adds D_k, or +0.0)
+// The tile generator fills the next group while the current one executes.
+module cov_engine_sched #(
+  parameter integer ROWS      = 6,
+  parameter integer COLS      = 6,
+  parameter integer KW        = 7,      // feature index width
+  parameter integer CTW       = 10,     // column tile index width
+  parameter integer FW        = 12      // free-word count width
+) (
+  input  wire                  clk,
+  input  wire                  rst,
+
+  input  wire                  start_i,    // job start: restart the generator
+  input  wire [KW-1:0]         n_i,        // features (>= 1), stable during the job
+  input  wire [15:0]           state_i,    // N (>= 13), stable during the job
+  input  wire                  go_i,       // inputs are in: execution may start
+  input  wire [FW-1:0]         ofree_i,    // free result FIFO words (not reserved)
+
+  output wire                  grp_start_o,
+  output wire [FW-1:0]         grp_words_o,
+
+  // stage-0 op
+  output wire                  op_valid_o,
+  output wire [1:0]            op_phase_o, // 0 L, 1 T, 2 D, 3 F
+  output wire [3:0]            op_step_o,
+  output wire                  op_first_o,
+  output wire                  op_last_o,
+  output wire                  op_byp_o,
+  output wire                  op_diag_o,
+  output wire [KW-1:0]         op_k_o,
+  output wire [KW-1:0]         op_j_o,
+  output wire [CTW-1:0]        op_ct_o,
+  output wire [2:0]            op_rt_o,
+  output wire [ROWS*COLS-1:0]  op_mask_o,
+  output wire [5:0]            op_nmul_o,
+
+  output wire [1:0]            phase_o,    // phase of the executing group
+  output wire                  done_o      // all issued and all results written
+);
+
+  `include "fp_latency.vh"
+
+  localparam integer LANES = ROWS * COLS;
+  localparam integer G     = FP_ADD_LATENCY;
+  localparam integer GW    = (G > 1) ? $clog2(G) : 1;
+  localparam integer PD    = 1 + FP_MUL_LATENCY + FP_ADD_LATENCY;  // op to result
+  localparam integer RT_N  = 6 / ROWS;
+  localparam integer CT_T  = (3 + COLS - 1) / COLS;
+  localparam integer CT_6  = 6 / COLS;
+
+  localparam [1:0] PH_L = 2'd0, PH_T = 2'd1, PH_D = 2'd2, PH_F = 2'd3;
+
+  // ---------------------------------------------------------------------------
+  // tile generator
+  // ---------------------------------------------------------------------------
+  reg  [1:0]     gph_q;
+  reg            gdone_q;
+  reg  [KW-1:0]  gk_q, gj_q;
+  reg  [CTW-1:0] gct_q;
+  reg  [2:0]     grt_q;
+  reg  [CTW-1:0] nct_l_q;        // ceil(N / COLS)
+  reg            need_drain_q;
+
+  wire [CTW-1:0] ct_n = (gph_q == PH_L) ? nct_l_q :
+                        (gph_q == PH_T) ? CT_T[CTW-1:0] : CT_6[CTW-1:0];
+  wire last_rt = (grt_q == RT_N[2:0] - 3'd1);
+  wire last_ct = (gct_q == ct_n - {{(CTW - 1){1'b0}}, 1'b1});
+  wire last_j  = (gph_q != PH_F) || (gj_q == gk_q);
+  wire last_k  = (gk_q == n_i - {{(KW - 1){1'b0}}, 1'b1});
+  wire ph_end  = last_rt && last_ct && last_j && last_k;
+  wire g_diag  = (gph_q == PH_D) || ((gph_q == PH_F) && (gj_q == gk_q));
+
+  // lane mask of the generator's tile
+  reg [LANES-1:0] gmask;
+  reg [5:0]       gnmul;
+  integer r, c;
+  reg [16:0] col;
+  reg [16:0] row;
+  always @* begin
+    gmask = {LANES{1'b0}};
+    gnmul = 6'd0;
+    for (c = 0; c < COLS; c = c + 1) begin
+      for (r = 0; r < ROWS; r = r + 1) begin
+        col = {{(17 - CTW){1'b0}}, gct_q} * COLS[16:0] + c[16:0];
+        row = {14'd0, grt_q} * ROWS[16:0] + r[16:0];
+        case (gph_q)
+          PH_L:    gmask[c*ROWS + r] = (col < {1'b0, state_i});
+          PH_T:    gmask[c*ROWS + r] = (col < 17'd3);
+          default: gmask[c*ROWS + r] = !g_diag || (row >= col);
+        endcase
+        gnmul = gnmul + {5'd0, gmask[c*ROWS + r]};
+      end
+    end
+  end
+  wire g_skip = (gnmul == 6'd0);
+
+  /* verilator lint_off UNUSEDSIGNAL */
+  wire [31:0] nct_l = ({16'd0, state_i} + COLS - 1) / COLS;
+  wire [31:0] rt_first = (({{(32 - CTW){1'b0}}, gct_q} + 32'd1) * COLS) / ROWS;
+  /* verilator lint_on UNUSEDSIGNAL */
+
+  // next group buffer
+  reg [KW-1:0]    nk   [0:G-1];
+  reg [KW-1:0]    nj   [0:G-1];
+  reg [CTW-1:0]   nct  [0:G-1];
+  reg [2:0]       nrt  [0:G-1];
+  reg [LANES-1:0] nmsk [0:G-1];
+  reg [5:0]       nnm  [0:G-1];
+  reg             ndg  [0:G-1];
+  reg [GW:0]      ncnt_q;
+  reg [1:0]       nph_q;
+  reg             nany_diag_q;
+  reg [FW-1:0]    nwords_q;
+  reg             nready_q;
+  reg             ndrain_q;
+
+  // current group
+  reg [KW-1:0]    ck   [0:G-1];
+  reg [KW-1:0]    cj   [0:G-1];
+  reg [CTW-1:0]   cct  [0:G-1];
+  reg [2:0]       crt  [0:G-1];
+  reg [LANES-1:0] cmsk [0:G-1];
+  reg [5:0]       cnm  [0:G-1];
+  reg             cdg  [0:G-1];
+  reg [GW:0]      ccnt_q;
+  reg [1:0]       cph_q;
+  reg [3:0]       csteps_q;
+  reg             run_q;
+  reg [3:0]       es_q;
+  reg [GW-1:0]    eg_q;
+
+  localparam integer AGW = $clog2(PD + 1);
+  localparam [AGW-1:0] AGE_MAX = PD[AGW-1:0];
+  localparam [AGW-1:0] AGE_DRAINED = AGE_MAX - 1'b1;
+  localparam [GW-1:0]  G_LAST = G[GW-1:0] - 1'b1;
+  localparam [GW:0]    G_FULL = G[GW:0];
+  reg [AGW-1:0] age_q;     // cycles since the last valid op (saturating)
+
+  wire op_valid  = run_q && ({1'b0, eg_q} < ccnt_q);
+  wire drained   = (age_q >= AGE_DRAINED) && !op_valid;
+  wire end_group = run_q && (es_q == csteps_q - 4'd1) && (eg_q == G_LAST);
+  wire can_load  = nready_q && go_i && (!ndrain_q || drained) && (ofree_i >= nwords_q);
+  wire load      = can_load && (!run_q || end_group);
+
+  wire gen_step  = !gdone_q && !nready_q;
+  wire gen_write = gen_step && !g_skip;
+  wire [GW:0] ncnt_after = ncnt_q + {{GW{1'b0}}, gen_write};
+
+  integer q;
+  always @(posedge clk) begin
+    if (rst || start_i) begin
+      gph_q        <= PH_L;
+      gdone_q      <= rst;
+      gk_q         <= {KW{1'b0}};
+      gj_q         <= {KW{1'b0}};
+      gct_q        <= {CTW{1'b0}};
+      grt_q        <= 3'd0;
+      need_drain_q <= 1'b0;
+      ncnt_q       <= {(GW + 1){1'b0}};
+      nany_diag_q  <= 1'b0;
+      nwords_q     <= {FW{1'b0}};
+      nready_q     <= 1'b0;
+      ndrain_q     <= 1'b0;
+      nph_q        <= PH_L;
+      run_q        <= 1'b0;
+      es_q         <= 4'd0;
+      eg_q         <= {GW{1'b0}};
+      ccnt_q       <= {(GW + 1){1'b0}};
+      cph_q        <= PH_L;
+      csteps_q     <= 4'd13;
+      age_q        <= AGE_MAX;
+    end else begin
+      // ---- generator
+      if (gen_step) begin
+        if (gen_write) begin
+          nk[ncnt_q[GW-1:0]]   <= gk_q;
+          nj[ncnt_q[GW-1:0]]   <= gj_q;
+          nct[ncnt_q[GW-1:0]]  <= gct_q;
+          nrt[ncnt_q[GW-1:0]]  <= grt_q;
+          nmsk[ncnt_q[GW-1:0]] <= gmask;
+          nnm[ncnt_q[GW-1:0]]  <= gnmul;
+          ndg[ncnt_q[GW-1:0]]  <= g_diag;
+          ncnt_q <= ncnt_after;
+          nph_q  <= gph_q;
+          if (ncnt_q == 0) begin
+            ndrain_q     <= need_drain_q;
+            need_drain_q <= 1'b0;
+            nany_diag_q  <= (gph_q == PH_F) && g_diag;
+            nwords_q     <= ((gph_q == PH_L) || (gph_q == PH_F)) ?
+                            {{(FW - 6){1'b0}}, gnmul} : {FW{1'b0}};
+          end else begin
+            nany_diag_q  <= nany_diag_q || ((gph_q == PH_F) && g_diag);
+            nwords_q     <= nwords_q + (((gph_q == PH_L) || (gph_q == PH_F)) ?
+                            {{(FW - 6){1'b0}}, gnmul} : {FW{1'b0}});
+          end
+        end
+        if ((ncnt_after == G_FULL) || (ph_end && (ncnt_after != 0))) nready_q <= 1'b1;
+        // advance the tile counters
+        if (!last_rt) begin
+          grt_q <= grt_q + 3'd1;
+        end else begin
+          grt_q <= 3'd0;
+          if (!last_ct) begin
+            gct_q <= gct_q + {{(CTW - 1){1'b0}}, 1'b1};
+            // diagonal block: start at the first row tile holding an i >= l lane
+            grt_q <= g_diag ? rt_first[2:0] : 3'd0;
+          end else begin
+            gct_q <= {CTW{1'b0}};
+            if (!last_j) begin
+              gj_q <= gj_q + {{(KW - 1){1'b0}}, 1'b1};
+            end else begin
+              gj_q <= {KW{1'b0}};
+              if (!last_k) begin
+                gk_q <= gk_q + {{(KW - 1){1'b0}}, 1'b1};
+              end else begin
+                gk_q <= {KW{1'b0}};
+                if (gph_q == PH_F) gdone_q <= 1'b1;
+                gph_q <= gph_q + 2'd1;
+                need_drain_q <= (gph_q == PH_T) || (gph_q == PH_D);
+              end
+            end
+          end
+        end
+      end
+
+      // ---- executor
+      if (load) begin
+        for (q = 0; q < G; q = q + 1) begin
+          ck[q]   <= nk[q];
+          cj[q]   <= nj[q];
+          cct[q]  <= nct[q];
+          crt[q]  <= nrt[q];
+          cmsk[q] <= nmsk[q];
+          cnm[q]  <= nnm[q];
+          cdg[q]  <= ndg[q];
+        end
+        ccnt_q   <= ncnt_q;
+        cph_q    <= nph_q;
+        csteps_q <= (nph_q == PH_T || nph_q == PH_D) ? 4'd3 :
+                    (nany_diag_q ? 4'd14 : 4'd13);
+        run_q    <= 1'b1;
+        es_q     <= 4'd0;
+        eg_q     <= {GW{1'b0}};
+        nready_q <= 1'b0;
+        ncnt_q   <= {(GW + 1){1'b0}};
+      end else if (end_group) begin
+        run_q <= 1'b0;
+      end else if (run_q) begin
+        if (eg_q == G_LAST) begin
+          eg_q <= {GW{1'b0}};
+          es_q <= es_q + 4'd1;
+        end else begin
+          eg_q <= eg_q + {{(GW - 1){1'b0}}, 1'b1};
+        end
+      end
+
+      if (op_valid) age_q <= {AGW{1'b0}};
+      else if (age_q != AGE_MAX) age_q <= age_q + 1'b1;
+    end
+    if (rst) nct_l_q <= {CTW{1'b0}};
+    else if (start_i) nct_l_q <= nct_l[CTW-1:0];
+  end
+
+  // stage-0 op
+  assign op_valid_o  = op_valid;
+  assign op_phase_o  = cph_q;
+  assign op_step_o   = es_q;
+  assign op_first_o  = (es_q == 4'd0);
+  assign op_last_o   = (es_q == csteps_q - 4'd1);
+  assign op_byp_o    = (es_q == 4'd13);
+  assign op_diag_o   = cdg[eg_q];
+  assign op_k_o      = ck[eg_q];
+  assign op_j_o      = cj[eg_q];
+  assign op_ct_o     = cct[eg_q];
+  assign op_rt_o     = crt[eg_q];
+  assign op_mask_o   = cmsk[eg_q];
+  assign op_nmul_o   = op_byp_o ? 6'd0 : cnm[eg_q];
+  assign grp_start_o = load;
+  assign grp_words_o = nwords_q;
+  assign phase_o     = cph_q;
+  assign done_o      = gdone_q && !nready_q && !run_q && (age_q >= AGE_DRAINED);
+
+endmodule

@@ -1,0 +1,463 @@
+"""cocotb tests of rtl/cov_engine.v (run by tests/rtl/test_cov_engine.py).
+
+Drives the engine through cocotbext-axi (AxiLiteMaster, AxiStreamSource,
+AxiStreamSink) and checks every result word bit for bit against
+``fpga_sim.golden.block_augment``, the counters against the formulas of
+rtl/README.md, and the error paths.
+
+Environment:
+  COV_JOBS   jobs for ``jobs_bit_exact``: "m:n:mode,..." (mode s = shared Padd,
+             f = per feature), default a CI set
+  COV_SEED   random seed (default 1)
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import os
+import random
+
+import cocotb
+import numpy as np
+from cocotb.clock import Clock
+from cocotb.triggers import ClockCycles, RisingEdge, with_timeout
+from cocotbext.axi import (
+    AxiLiteBus,
+    AxiLiteMaster,
+    AxiStreamBus,
+    AxiStreamFrame,
+    AxiStreamSink,
+    AxiStreamSource,
+)
+
+from fpga_sim.golden import block_augment
+
+# register map (rtl/README.md)
+CTRL, STATUS, ERR_CODE = 0x000, 0x004, 0x008
+N_FEAT, N_STATE, PADD_MODE = 0x010, 0x014, 0x018
+CYCLES_LO, COMPUTE_LO, MULS_LO = 0x020, 0x028, 0x030
+IN_COUNT, OUT_COUNT, EXPECT_IN, EXPECT_OUT = 0x038, 0x03C, 0x040, 0x044
+MAGIC, VERSION, LANES, MAX_N, MAX_STATE = 0x080, 0x084, 0x088, 0x08C, 0x090
+FLOAT_FORMAT, OUT_WORDS, FP_LATENCY, GEOMETRY = 0x094, 0x098, 0x09C, 0x0A0
+
+START, SOFT_RESET, CLEAR = 1, 2, 4
+E_OK, E_N_ZERO, E_N_RANGE, E_STATE, E_SHORT, E_LONG, E_BUSY = range(7)
+
+DEFAULT_JOBS = "0:1:s,1:2:f,5:3:s,0:7:f,1:16:s,5:16:f,5:7:s,0:2:s"
+
+
+# ---------------------------------------------------------------------------
+# job data, stream formats and models (shared with test_cov_engine / bench)
+# ---------------------------------------------------------------------------
+def spd_prior(rng: np.random.Generator, state_dim: int) -> np.ndarray:
+    a = rng.standard_normal((state_dim, state_dim))
+    p = a @ a.T / state_dim + 0.1 * np.eye(state_dim)
+    return (p + p.T) / 2
+
+
+def make_job(rng: np.random.Generator, m: int, n: int, per_feature: bool):
+    """A random SPD prior with m features and n new features (Civera zero columns)."""
+    N = 13 + 6 * m
+    P = spd_prior(rng, N)
+    dv = rng.standard_normal((n, 6, 13))
+    dv[:, :, 7:] = 0.0
+    dd = rng.standard_normal((n, 6, 3))
+    if per_feature:
+        padd = np.stack([np.diag(rng.uniform(0.5, 2.0, 3)) for _ in range(n)])
+        padd[:, 0, 1] = padd[:, 1, 0] = rng.uniform(-0.1, 0.1, n)
+    else:
+        padd = np.diag([1.5, 1.5, 0.7])
+    return P, dv, dd, padd
+
+
+def input_words(P, dv, dd, padd) -> np.ndarray:
+    """The input packet (rtl/README.md, input stream) as float64 words."""
+    n = dv.shape[0]
+    feats = [np.concatenate([dv[k].ravel(), dd[k].ravel()]) for k in range(n)]
+    return np.concatenate([P[:13].ravel(), *feats, np.asarray(padd).ravel()])
+
+
+def expected_words(out: np.ndarray, N: int, n: int) -> np.ndarray:
+    """The output packet order of rtl/README.md taken from the full matrix."""
+    parts = []
+    for k in range(n):
+        parts.append(out[N + 6 * k:N + 6 * k + 6, :N].T.ravel())  # column by column
+    for k in range(n):
+        for j in range(k + 1):
+            blk = out[N + 6 * k:N + 6 * k + 6, N + 6 * j:N + 6 * j + 6]
+            if j < k:
+                parts.append(blk.T.ravel())
+            else:
+                parts.extend(blk[l:, l] for l in range(6))  # noqa: E741
+    return np.concatenate(parts)
+
+
+def assemble(w: np.ndarray, P: np.ndarray, n: int) -> np.ndarray:
+    """The reassembly recipe of rtl/README.md, verbatim."""
+    N = P.shape[0]
+    out = np.zeros((N + 6 * n, N + 6 * n))
+    L = w[:6 * n * N].reshape(n, N, 6).transpose(0, 2, 1).reshape(6 * n, N)
+    out[:N, :N] = P
+    out[N:, :N] = L
+    out[:N, N:] = L.T
+    pos = 6 * n * N
+    for k in range(n):
+        for j in range(k + 1):
+            blk = np.zeros((6, 6))
+            if j < k:
+                blk[:, :] = w[pos:pos + 36].reshape(6, 6).T
+                pos += 36
+            else:
+                for l in range(6):  # noqa: E741
+                    blk[l:, l] = blk[l, l:] = w[pos:pos + 6 - l]
+                    pos += 6 - l
+            r, s = N + 6 * k, N + 6 * j
+            out[r:r + 6, s:s + 6] = blk
+            out[s:s + 6, r:r + 6] = blk.T
+    return out
+
+
+def expect_in(N: int, n: int, per_feature: bool) -> int:
+    return 13 * N + 96 * n + (9 * n if per_feature else 9)
+
+
+def expect_out(N: int, n: int) -> int:
+    return 6 * n * N + 18 * n * (n - 1) + 21 * n
+
+
+def muls_issued(N: int, n: int) -> int:
+    """What the engine issues: DESIGN §2 'ours' minus 240 n (diagonal lower triangles)."""
+    return 78 * N * n + 468 * n * (n - 1) // 2 + 390 * n
+
+
+def muls_design(N: int, n: int) -> int:
+    return 78 * N * n + 468 * n * (n + 1) // 2 + 162 * n
+
+
+def geometry(lanes: int) -> tuple[int, int]:
+    return (lanes, 1) if lanes <= 6 else (6, lanes // 6)
+
+
+def tile_groups(n: int, N: int, lanes: int, G: int):
+    """The scheduler's groups: list of (phase, steps, [lanes used per tile])."""
+    R, C = geometry(lanes)
+    phases = []
+    # L
+    t = []
+    for _k in range(n):
+        for ct in range(math.ceil(N / C)):
+            for _rt in range(6 // R):
+                t.append(R * sum(1 for c in range(C) if ct * C + c < N))
+    phases.append(("L", t))
+    t = []
+    for _k in range(n):
+        for ct in range(math.ceil(3 / C)):
+            for _rt in range(6 // R):
+                t.append(R * sum(1 for c in range(C) if ct * C + c < 3))
+    phases.append(("T", t))
+
+    def diag_lanes(ct, rt):
+        return sum(1 for c in range(C) for r in range(R) if rt * R + r >= ct * C + c)
+
+    t = []
+    for _k in range(n):
+        for ct in range(6 // C):
+            for rt in range(6 // R):
+                if diag_lanes(ct, rt):
+                    t.append(diag_lanes(ct, rt))
+    phases.append(("D", t))
+    t = []
+    for k in range(n):
+        for j in range(k + 1):
+            for ct in range(6 // C):
+                for rt in range(6 // R):
+                    if j < k:
+                        t.append((R * C, False))
+                    elif diag_lanes(ct, rt):
+                        t.append((diag_lanes(ct, rt), True))
+    groups = []
+    for name, tl in phases:
+        for i in range(0, len(tl), G):
+            g = tl[i:i + G]
+            groups.append((name, 13 if name == "L" else 3, g))
+    for i in range(0, len(t), G):
+        g = t[i:i + G]
+        steps = 14 if any(d for _, d in g) else 13
+        groups.append(("F", steps, [u for u, _ in g]))
+    return groups
+
+
+def compute_model(n: int, N: int, lanes: int, lm: int, la: int) -> dict:
+    """Cycle model of rtl/README.md (no output back-pressure)."""
+    G = la
+    PD = 1 + lm + la
+    t = 0
+    last_op = -10 ** 9
+    prev = None
+    muls = 0
+    issue = 0
+    for name, steps, g in tile_groups(n, N, lanes, G):
+        start = t
+        if name in ("D", "F") and prev != name:
+            start = max(t, last_op + PD + 1)
+        last_op = start + (steps - 1) * G + len(g) - 1
+        t = start + steps * G
+        issue += steps * G
+        mul_steps = 3 if name in ("T", "D") else 13
+        muls += mul_steps * sum(g)
+        prev = name
+    return {"compute": last_op + PD + 2, "muls": muls, "issue": issue}
+
+
+# ---------------------------------------------------------------------------
+# testbench
+# ---------------------------------------------------------------------------
+class Tb:
+    def __init__(self, dut):
+        self.dut = dut
+        Clock(dut.clk, 10, unit="ns").start()
+        self.axil = AxiLiteMaster(AxiLiteBus.from_prefix(dut, "s_axil"), dut.clk, dut.rst)
+        self.src = AxiStreamSource(AxiStreamBus.from_prefix(dut, "s_axis"), dut.clk, dut.rst)
+        self.sink = AxiStreamSink(AxiStreamBus.from_prefix(dut, "m_axis"), dut.clk, dut.rst)
+        self.caps = {}
+        for log in (self.axil.write_if.log, self.axil.read_if.log, self.src.log, self.sink.log):
+            log.setLevel(logging.WARNING)
+
+    async def reset(self):
+        self.dut.rst.value = 1
+        await ClockCycles(self.dut.clk, 5)
+        self.dut.rst.value = 0
+        await ClockCycles(self.dut.clk, 2)
+        for name, addr in (("lanes", LANES), ("max_n", MAX_N), ("max_state", MAX_STATE),
+                           ("out_words", OUT_WORDS), ("lat", FP_LATENCY)):
+            self.caps[name] = await self.rd(addr)
+        self.lm = self.caps["lat"] & 0xFF
+        self.la = (self.caps["lat"] >> 8) & 0xFF
+
+    async def rd(self, addr: int) -> int:
+        return await self.axil.read_dword(addr)
+
+    async def wr(self, addr: int, value: int) -> None:
+        await self.axil.write_dword(addr, value)
+
+    async def rd64(self, addr: int) -> int:
+        lo = await self.rd(addr)
+        hi = await self.rd(addr + 4)
+        return (hi << 32) | lo
+
+    async def status(self) -> tuple[int, int, int]:
+        s = await self.rd(STATUS)
+        return s & 1, (s >> 1) & 1, (s >> 8) & 0xFF
+
+    async def program(self, n: int, N: int, per_feature: bool) -> None:
+        await self.wr(N_FEAT, n)
+        await self.wr(N_STATE, N)
+        await self.wr(PADD_MODE, int(per_feature))
+
+    async def wait_done(self, timeout_us: float = 100_000) -> None:
+        if not int(self.dut.irq.value):
+            await with_timeout(RisingEdge(self.dut.irq), timeout_us, "us")
+
+    async def run_job(self, P, dv, dd, padd, *, words=None, check=True, busy_start=False):
+        """Program, start, stream, collect; returns (result words, counters)."""
+        n, N = dv.shape[0], P.shape[0]
+        per_feature = np.asarray(padd).ndim == 3
+        await self.program(n, N, per_feature)
+        assert await self.rd(EXPECT_IN) == expect_in(N, n, per_feature)
+        assert await self.rd(EXPECT_OUT) == expect_out(N, n)
+        await self.wr(CTRL, START)
+        busy, done, err = await self.status()
+        assert (busy, done, err) == (1, 0, E_OK), (busy, done, err)
+        if words is None:
+            words = input_words(P, dv, dd, padd)
+        await self.src.send(AxiStreamFrame(words.astype("<f8").tobytes()))
+        if busy_start:
+            await self.wr(CTRL, START)
+            _, _, err = await self.status()
+            assert err == E_BUSY, err
+        frame = await with_timeout(self.sink.recv(), 100_000, "us")
+        got = np.frombuffer(bytes(frame.tdata), dtype="<u8")
+        await self.wait_done()
+        busy, done, err = await self.status()
+        assert (busy, done) == (0, 1)
+        assert err == (E_BUSY if busy_start else E_OK), err
+        cnt = {"cycles": await self.rd64(CYCLES_LO), "compute": await self.rd64(COMPUTE_LO),
+               "muls": await self.rd64(MULS_LO), "in": await self.rd(IN_COUNT),
+               "out": await self.rd(OUT_COUNT)}
+        if check:
+            ref = block_augment(P, dv, dd, padd)
+            exp = expected_words(ref, N, n).view("<u8")
+            assert got.size == exp.size, (got.size, exp.size)
+            bad = np.flatnonzero(got != exp)
+            assert bad.size == 0, f"{bad.size} words differ, first at {bad[:8]}"
+            # the README's reassembly gives the golden matrix bit for bit
+            full = assemble(got.view("<f8"), P, n)
+            assert np.array_equal(full.view("<u8"), ref.view("<u8"))
+            assert cnt["in"] == words.size and cnt["out"] == exp.size
+            assert cnt["muls"] == muls_issued(N, n), (cnt["muls"], muls_issued(N, n))
+        return got, cnt
+
+
+def parse_jobs(spec: str):
+    jobs = []
+    for item in spec.split(","):
+        m, n, mode = item.split(":")
+        jobs.append((int(m), int(n), mode == "f"))
+    return jobs
+
+
+@cocotb.test()
+async def registers(dut):
+    """Reset values and capability registers."""
+    tb = Tb(dut)
+    await tb.reset()
+    assert await tb.rd(MAGIC) == 0x434F5645
+    assert await tb.rd(VERSION) == 0x00010000
+    assert await tb.rd(FLOAT_FORMAT) == 0x0001340B
+    assert await tb.rd(STATUS) == 0
+    assert await tb.rd(N_FEAT) == 0
+    assert await tb.rd(N_STATE) == 13
+    assert await tb.rd(PADD_MODE) == 0
+    lanes = tb.caps["lanes"]
+    R, C = geometry(lanes)
+    geo = await tb.rd(GEOMETRY)
+    assert geo == (R | C << 8 | tb.la << 16), hex(geo)
+    dut._log.info("caps %s", tb.caps)
+    await tb.wr(N_FEAT, 5)
+    await tb.wr(N_STATE, 19)
+    await tb.wr(PADD_MODE, 1)
+    assert (await tb.rd(N_FEAT), await tb.rd(N_STATE), await tb.rd(PADD_MODE)) == (5, 19, 1)
+
+
+@cocotb.test()
+async def jobs_bit_exact(dut):
+    """Random SPD priors: every word bit-identical, counters as documented."""
+    tb = Tb(dut)
+    await tb.reset()
+    rng = np.random.default_rng(int(os.environ.get("COV_SEED", "1")))
+    for m, n, pf in parse_jobs(os.environ.get("COV_JOBS", DEFAULT_JOBS)):
+        N = 13 + 6 * m
+        if n > tb.caps["max_n"] or N > tb.caps["max_state"]:
+            dut._log.info("skip m=%d n=%d (above this build's maximum)", m, n)
+            continue
+        P, dv, dd, padd = make_job(rng, m, n, pf)
+        _, cnt = await tb.run_job(P, dv, dd, padd)
+        model = compute_model(n, N, tb.caps["lanes"], tb.lm, tb.la)
+        dut._log.info("m=%d n=%d %s: %s model=%s", m, n, "pf" if pf else "shared", cnt, model)
+        assert cnt["compute"] == model["compute"], (cnt["compute"], model["compute"])
+
+
+@cocotb.test()
+async def backpressure_and_gaps(dut):
+    """Random tready back-pressure on the output and gaps on the input."""
+    tb = Tb(dut)
+    await tb.reset()
+    rng = np.random.default_rng(7)
+    prng = random.Random(3)
+
+    def pauses(p):
+        while True:
+            yield prng.random() < p
+
+    for m, n, pf, pin, pout in ((1, 3, False, 0.3, 0.5), (0, 7, True, 0.5, 0.8),
+                                (5, 2, False, 0.1, 0.2)):
+        if n > tb.caps["max_n"] or 13 + 6 * m > tb.caps["max_state"]:
+            continue
+        tb.src.set_pause_generator(pauses(pin))
+        tb.sink.set_pause_generator(pauses(pout))
+        P, dv, dd, padd = make_job(rng, m, n, pf)
+        _, cnt = await tb.run_job(P, dv, dd, padd)
+        dut._log.info("backpressure m=%d n=%d: %s", m, n, cnt)
+    tb.src.clear_pause_generator()
+    tb.sink.clear_pause_generator()
+
+
+async def expect_reject(tb, n, N, code):
+    await tb.program(n, N, False)
+    await tb.wr(CTRL, START)
+    busy, done, err = await tb.status()
+    assert (busy, done, err) == (0, 1, code), (n, N, busy, done, err)
+    assert tb.dut.irq.value == 1
+
+
+async def small_job(tb, rng):
+    P, dv, dd, padd = make_job(rng, 1, 2, False)
+    await tb.run_job(P, dv, dd, padd)
+
+
+@cocotb.test()
+async def error_paths(dut):
+    """Every documented error code, each followed by a valid job."""
+    tb = Tb(dut)
+    await tb.reset()
+    rng = np.random.default_rng(11)
+    max_n, max_state = tb.caps["max_n"], tb.caps["max_state"]
+
+    await expect_reject(tb, 0, 13, E_N_ZERO)
+    await small_job(tb, rng)
+    await expect_reject(tb, max_n + 1, 13, E_N_RANGE)
+    await small_job(tb, rng)
+    await expect_reject(tb, 1, max_state + 1, E_STATE)
+    await small_job(tb, rng)
+    await expect_reject(tb, 1, 12, E_STATE)
+    await small_job(tb, rng)
+
+    # too few words: tlast early
+    P, dv, dd, padd = make_job(rng, 0, 2, False)
+    words = input_words(P, dv, dd, padd)
+    await tb.program(2, 13, False)
+    await tb.wr(CTRL, START)
+    await tb.src.send(AxiStreamFrame(words[:-5].astype("<f8").tobytes()))
+    await tb.wait_done(1000)
+    busy, done, err = await tb.status()
+    assert (busy, done, err) == (0, 1, E_SHORT)
+    assert await tb.rd(IN_COUNT) == words.size - 5
+    await small_job(tb, rng)
+
+    # too many words: discarded through tlast
+    await tb.program(2, 13, False)
+    await tb.wr(CTRL, START)
+    extra = np.concatenate([words, np.arange(7.0)])
+    await tb.src.send(AxiStreamFrame(extra.astype("<f8").tobytes()))
+    await tb.wait_done(1000)
+    busy, done, err = await tb.status()
+    assert (busy, done, err) == (0, 1, E_LONG)
+    assert await tb.rd(IN_COUNT) == extra.size
+    await ClockCycles(dut.clk, 20)
+    assert tb.sink.empty(), "an input error must produce no output"
+    await small_job(tb, rng)
+
+    # start while busy: non-fatal, the running job completes bit-exact
+    P, dv, dd, padd = make_job(rng, 1, 3, True)
+    await tb.run_job(P, dv, dd, padd, busy_start=True)
+    await small_job(tb, rng)
+
+    # CLEAR clears done and the code
+    await expect_reject(tb, 0, 13, E_N_ZERO)
+    await tb.wr(CTRL, CLEAR)
+    assert await tb.rd(STATUS) == 0
+
+    # soft reset right after START (nothing streamed), then a valid job
+    await tb.program(2, 13, False)
+    await tb.wr(CTRL, START)
+    assert (await tb.status())[0] == 1
+    await tb.wr(CTRL, SOFT_RESET)
+    assert await tb.rd(STATUS) == 0
+    await small_job(tb, rng)
+
+    # soft reset while results wait in a full FIFO (tready held low), then a valid job
+    P, dv, dd, padd = make_job(rng, 5, 7, False)
+    tb.sink.set_pause_generator(iter(lambda: True, None))
+    await tb.program(7, P.shape[0], False)
+    await tb.wr(CTRL, START)
+    await tb.src.send(AxiStreamFrame(input_words(P, dv, dd, padd).astype("<f8").tobytes()))
+    await tb.src.wait()
+    await ClockCycles(dut.clk, 3000)
+    assert (await tb.status())[0] == 1 and int(dut.m_axis_tvalid.value) == 1
+    await tb.wr(CTRL, SOFT_RESET)
+    assert await tb.rd(STATUS) == 0
+    assert await tb.rd(CYCLES_LO) == 0
+    tb.sink.clear_pause_generator()
+    assert tb.sink.empty()
+    await small_job(tb, rng)

@@ -1,0 +1,121 @@
+"""pytest entry for the covariance engine rtl/cov_engine.v.
+
+CI part (``pytest -m "not slow" tests/rtl/test_cov_engine.py``):
+* ``verilator --lint-only -Wall`` of cov_engine with its submodules, LANES 1, 6, 36;
+* per LANES in {1, 6, 36}: one Verilator build (small config MAX_N=16, MAX_STATE=49)
+  into build/sim/engine_<config>/ and one simulator run of the cocotb module
+  cocotb_cov_engine.py: registers, bit-exact jobs (m in {0, 1, 5}, n in {1, 2, 3, 7, 16},
+  shared and per-feature Padd), back-pressure and gaps, every error path.
+
+Slow part (``-m slow``): the big config (MAX_N=64, MAX_STATE=613) per LANES with an
+n = 64, N = 13 job and an n = 16, N = 133 job, bit-exact and counters checked.
+"""
+
+from __future__ import annotations
+
+import functools
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+TESTS = Path(__file__).resolve().parent
+ROOT = TESTS.parent.parent
+RTL = ROOT / "rtl"
+BUILD = ROOT / "build" / "sim"
+sys.path.insert(0, str(TESTS))
+
+ENGINE_SOURCES = ("cov_engine.v", "cov_engine_regs.v", "cov_engine_sched.v",
+                  "cov_engine_lanes.v", "cov_engine_ofifo.v", "cov_engine_ram.v")
+CI_LANES = (1, 6, 36)
+OUT_WORDS = {1: 1, 6: 2, 36: 4}
+OPT_FAST = os.environ.get("COV_OPT_FAST", "-O2")
+
+
+def fp_sources() -> list[Path]:
+    """fp_mul / fp_add with their helpers (COV_FP_DIR overrides, for a private stand-in)."""
+    fp_dir = Path(os.environ.get("COV_FP_DIR", RTL))
+    return sorted(p for p in fp_dir.glob("fp_*.v"))
+
+
+def sources() -> list[Path]:
+    return [RTL / s for s in ENGINE_SOURCES] + fp_sources()
+
+
+def config_name(lanes: int, max_n: int, max_state: int, out_words: int) -> str:
+    return f"engine_L{lanes}_N{max_n}_S{max_state}_O{out_words}"
+
+
+def _runner():
+    from cocotb_tools.runner import Verilator
+
+    class LeanVerilator(Verilator):
+        """No --public-flat-rw (DESIGN §6); only the top's ports are made visible."""
+
+        def _build_command(self):
+            cmds = super()._build_command()
+            cmds[0] = [a for a in cmds[0] if a != "--public-flat-rw"]
+            # the PyPI wheel's verilated.mk leaves the PCH include option empty
+            cmds[1] = [*cmds[1], "CFG_CXXFLAGS_PCH_I=-include", f"OPT_FAST={OPT_FAST}",
+                       "OPT_SLOW=-O1", "OPT_GLOBAL=-O1"]
+            return cmds
+
+    return LeanVerilator()
+
+
+@functools.cache
+def build(lanes: int, max_n: int, max_state: int, out_words: int):
+    """Build one configuration once per session; returns (runner, build_dir)."""
+    name = config_name(lanes, max_n, max_state, out_words)
+    build_dir = BUILD / name
+    build_dir.mkdir(parents=True, exist_ok=True)
+    vlt = build_dir / "public_ports.vlt"
+    vlt.write_text('`verilator_config\npublic_flat_rw -module "cov_engine" -var "*"\n')
+    runner = _runner()
+    runner.build(
+        sources=[*sources(), vlt], includes=[RTL], hdl_toplevel="cov_engine",
+        parameters={"LANES": lanes, "MAX_N": max_n, "MAX_STATE": max_state,
+                    "OUT_WORDS": out_words},
+        build_args=["--x-assign", "fast", "--x-initial", "fast", "-O3",
+                    "-Wno-fatal", "-Wno-lint", "-Wno-style"],
+        build_dir=build_dir, always=False, log_file=build_dir / "build.log")
+    return runner, build_dir
+
+
+def run(lanes: int, max_n: int, max_state: int, testcases: list[str], env: dict | None = None,
+        out_words: int | None = None, tag: str = "ci"):
+    out_words = out_words or OUT_WORDS[lanes]
+    runner, build_dir = build(lanes, max_n, max_state, out_words)
+    extra = {"PYTHONPATH": os.pathsep.join([str(ROOT), str(TESTS),
+                                            os.environ.get("PYTHONPATH", "")])}
+    extra.update(env or {})
+    runner.test(test_module="cocotb_cov_engine", hdl_toplevel="cov_engine",
+                hdl_toplevel_lang="verilog",
+                testcase=testcases, build_dir=build_dir, test_dir=build_dir,
+                extra_env=extra, results_xml=f"results_{tag}.xml",
+                log_file=build_dir / f"sim_{tag}.log")
+
+
+@pytest.mark.parametrize("lanes", CI_LANES)
+def test_lint(lanes):
+    cmd = ["verilator", "--lint-only", "-Wall", f"-I{RTL}", "--top-module", "cov_engine",
+           f"-GLANES={lanes}", *map(str, sources())]
+    res = subprocess.run(cmd, capture_output=True, text=True)
+    assert res.returncode == 0, res.stdout + res.stderr
+    assert "%Warning" not in res.stderr and "%Error" not in res.stderr, res.stderr
+
+
+@pytest.mark.parametrize("lanes", CI_LANES)
+def test_engine(lanes):
+    run(lanes, 16, 49, ["registers", "jobs_bit_exact", "backpressure_and_gaps",
+                        "error_paths"])
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("lanes", CI_LANES)
+def test_engine_big(lanes):
+    """n = 64 (N = 13) and n = 16 (N = 133) on the big configuration."""
+    run(lanes, 64, 613, ["jobs_bit_exact"], env={"COV_JOBS": "0:64:s,20:16:f,1:64:f"},
+        out_words=4, tag="big")
