@@ -1,0 +1,531 @@
+"""Reading and writing rosbag2 bags (MCAP storage) of the ComputeCovariance service.
+
+Writing: ``ServiceBagWriter`` makes the layout ``ros2 bag record`` writes on Jazzy (a
+folder with ``metadata.yaml``, rosbag2 format version 9, and one ``.mcap`` file with
+profile ``ros2``, ``ros2msg`` schemas and ``cdr`` messages), through
+``rosbags.rosbag2.Writer`` with zstd chunk compression. Messages are written as the
+CDR bytes received from DDS (a raw subscription), unchanged.
+
+The schema of ``cov_accel_msgs/srv/ComputeCovariance_Event`` is the complete ros2msg
+definition of the event message, built from the installed interface files: the
+top-level fields (``service_msgs/msg/ServiceEventInfo info``,
+``..._Request[<=1] request``, ``..._Response[<=1] response``) followed by every
+dependency after a line of 80 ``=`` and ``MSG: <type>``. (rosbag2 Jazzy itself stores
+the ``.srv`` text under an ``SRV:`` delimiter there, which generic readers cannot
+parse, ros2/rosbag2#2365; the reader below accepts that form too.)
+
+Reading: ``read_service_records`` validates before it trusts anything: the file must
+start with the MCAP magic, every channel must use ``cdr`` and a schema this module
+knows (by name, encoding and field layout), message sizes are bounded, and messages are
+decoded by rclpy's C deserializer into the generated classes (never pickle or eval).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import sys
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+SERVICE_TYPE = "cov_accel_msgs/srv/ComputeCovariance"
+EVENT_TYPE = SERVICE_TYPE + "_Event"
+REQUEST_TYPE = SERVICE_TYPE + "_Request"
+RESPONSE_TYPE = SERVICE_TYPE + "_Response"
+TIMING_TYPE = "cov_accel_msgs/msg/AccelTiming"
+EVENT_TOPIC = "/cov_accel/compute_covariance/_service_event"
+SEPARATOR = "=" * 80
+MCAP_MAGIC = b"\x89MCAP0\r\n"
+# the largest message a valid request or response can be: P of (613 + 6 * 64)^2 doubles
+MAX_MESSAGE_BYTES = 8 * (613 + 6 * 64) ** 2 + 1_000_000
+PRIMITIVES = frozenset({
+    "bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16",
+    "int32", "uint32", "int64", "uint64", "string", "wstring"})
+
+# ServiceEventInfo.event_type
+REQUEST_SENT, REQUEST_RECEIVED, RESPONSE_SENT, RESPONSE_RECEIVED = 0, 1, 2, 3
+
+
+class BagError(ValueError):
+    """A file that is not a bag this tool can read; the message says why."""
+
+
+# -- interface definitions ----------------------------------------------------------------
+
+def _share_dirs() -> list[Path]:
+    prefixes = [p for p in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p]
+    prefixes.append(sys.prefix)
+    return [Path(p) / "share" for p in prefixes]
+
+
+def _interface_file(package: str, kind: str, name: str, ext: str) -> Path:
+    for share in _share_dirs():
+        path = share / package / kind / f"{name}.{ext}"
+        if path.is_file():
+            return path
+    raise FileNotFoundError(f"{package}/{kind}/{name}.{ext} is not installed under "
+                            f"AMENT_PREFIX_PATH (source scripts/env.sh)")
+
+
+def _split_type(type_name: str) -> tuple[str, str, str]:
+    """'pkg/msg/T', 'pkg/T', 'pkg/srv/T_Request', 'pkg/srv/msg/T' -> (pkg, kind, T)."""
+    parts = type_name.split("/")
+    if len(parts) == 2:
+        return parts[0], "msg", parts[1]
+    if len(parts) == 3:
+        return parts[0], parts[1], parts[2]
+    if len(parts) == 4 and parts[1] == "srv" and parts[2] == "msg":  # rosbags' naming
+        return parts[0], "srv", parts[3]
+    raise ValueError(f"not an interface type name: {type_name!r}")
+
+
+def normalize_type(type_name: str) -> str:
+    """The canonical 'pkg/kind/T' form of a type name."""
+    pkg, kind, name = _split_type(type_name)
+    return f"{pkg}/{kind}/{name}"
+
+
+def _message_text(type_name: str) -> str:
+    """The .msg text of a message type; for pkg/srv/X_Request|_Response the part of X.srv."""
+    pkg, kind, name = _split_type(type_name)
+    if kind == "msg":
+        return _interface_file(pkg, "msg", name, "msg").read_text()
+    if kind == "srv":
+        for suffix, part in (("_Request", 0), ("_Response", 1)):
+            if name.endswith(suffix):
+                srv = _interface_file(pkg, "srv", name[: -len(suffix)], "srv").read_text()
+                return re.split(r"^---\s*$", srv, flags=re.MULTILINE)[part].strip("\n") + "\n"
+        if name.endswith("_Event"):
+            base = name[: -len("_Event")]
+            return (f"service_msgs/ServiceEventInfo info\n"
+                    f"{pkg}/{base}_Request[<=1] request\n"
+                    f"{pkg}/{base}_Response[<=1] response\n")
+    raise ValueError(f"no definition for {type_name!r}")
+
+
+def _field_lines(text: str) -> list[tuple[str, str]]:
+    """(type, name) of each field of a .msg text; constants and comments dropped."""
+    fields = []
+    for line in text.splitlines():
+        line = line.split("#", 1)[0].strip()
+        if not line:
+            continue
+        words = line.split()
+        if len(words) < 2 or "=" in words[1] or (len(words) > 2 and words[2].startswith("=")):
+            continue  # a constant (type NAME=value or type NAME = value)
+        fields.append((words[0], words[1]))
+    return fields
+
+
+def _resolve(package: str, name: str) -> str:
+    """'pkg/kind/T' of a type named pkg/T in a field: a message, or the request or response
+    part of a service when the package has no such message but has the .srv."""
+    for suffix in ("_Request", "_Response", "_Event"):
+        if name.endswith(suffix):
+            try:
+                _interface_file(package, "msg", name, "msg")
+            except FileNotFoundError:
+                return f"{package}/srv/{name}"
+    return f"{package}/msg/{name}"
+
+
+def _base_type(field_type: str, package: str) -> str | None:
+    """The complex type a field refers to, as 'pkg/kind/T', or None for a primitive."""
+    base = re.sub(r"\[.*\]$", "", field_type)
+    base = re.sub(r"<=\d+$", "", base)
+    if base in PRIMITIVES:
+        return None
+    if base == "Header":
+        return "std_msgs/msg/Header"
+    if "/" in base:
+        pkg, kind, name = _split_type(base)
+        return _resolve(pkg, name) if base.count("/") == 1 else f"{pkg}/{kind}/{name}"
+    # a bare name in a .srv file means a message of the same package
+    return f"{package}/msg/{base}"
+
+
+def _short(type_name: str) -> str:
+    """'pkg/T' of a type name (the form field types take in .msg files)."""
+    pkg, _, name = _split_type(type_name)
+    return f"{pkg}/{name}"
+
+
+def _qualified(text: str, package: str) -> str:
+    """``text`` with every complex field type written as ``pkg/T``: bare names (a type
+    used inside a .srv, or ``Header``) get their package; ``pkg/msg/T`` loses ``msg``."""
+    out = []
+    for line in text.splitlines():
+        stripped = line.split("#", 1)[0].strip()
+        words = stripped.split()
+        if len(words) >= 2 and "=" not in stripped:
+            base = re.sub(r"(\[.*\])$", "", words[0])
+            suffix = words[0][len(base):]
+            if base not in PRIMITIVES and not base.startswith(("string<=", "wstring<=")):
+                if base == "Header":
+                    full = "std_msgs/Header"
+                elif "/" in base:
+                    full = _short(base)
+                else:
+                    full = f"{package}/{base}"
+                line = line.replace(words[0], full + suffix, 1)
+        out.append(line)
+    return "\n".join(out).rstrip("\n") + "\n"
+
+
+def ros2msg_definition(type_name: str) -> str:
+    """The complete ``ros2msg`` definition of a type: its fields, then each dependency once
+    (depth first) after ``====...`` and ``MSG: pkg/kind/T`` lines."""
+    root = normalize_type(type_name)
+    seen = {root}
+    parts = []
+
+    def visit(name: str, header: bool) -> None:
+        pkg, kind, _ = _split_type(name)
+        text = _message_text(name)
+        if header:
+            # pkg/msg/T for messages; the request and response of a service as pkg/T: the
+            # one spelling both mcap_ros2 (which resolves field types by pkg/T) and rosbags
+            # (which files pkg/srv/T under pkg/srv/msg/T, but field types pkg/T under
+            # pkg/msg/T) resolve
+            shown = name if kind == "msg" else _short(name)
+            parts.append(f"{SEPARATOR}\nMSG: {shown}\n")
+        parts.append(_qualified(text, pkg))
+        for field_type, _ in _field_lines(text):
+            dep = _base_type(field_type, pkg)
+            if dep is not None and dep not in seen:
+                seen.add(dep)
+                visit(dep, True)
+
+    visit(root, False)
+    return "".join(parts)
+
+
+def type_hash(type_name: str) -> str:
+    """The RIHS01 type hash of a type from the interface package's .json, or ''."""
+    pkg, kind, name = _split_type(type_name)
+    base = re.sub(r"_(Request|Response|Event)$", "", name) if kind == "srv" else name
+    try:
+        path = _interface_file(pkg, kind, base, "json")
+    except FileNotFoundError:
+        return ""
+    full = f"{pkg}/{kind}/{name}"
+    for entry in json.loads(path.read_text()).get("type_hashes", []):
+        if entry.get("type_name") == full:
+            return str(entry.get("hash_string", ""))
+    return ""
+
+
+# -- schema checking -----------------------------------------------------------------------
+
+def _definition_blocks(text: str, root: str) -> dict[str, list[tuple[str, str]]]:
+    """Field lists per type (keyed pkg/T) of a ros2msg definition; rosbag2 Jazzy's
+    ``SRV:`` block counts as its request and response."""
+    blocks: dict[str, list[tuple[str, str]]] = {}
+    pieces = re.split(rf"^{SEPARATOR}\s*\n(MSG|SRV|IDL): *(\S+) *\n", text, flags=re.MULTILINE)
+    head, rest = pieces[0], pieces[1:]
+    if head.strip():
+        blocks[_short(root)] = _field_lines(head)
+    for i in range(0, len(rest), 3):
+        kind, name, body = rest[i], rest[i + 1], rest[i + 2]
+        if kind == "IDL":
+            raise BagError(f"schema of {root} is in IDL form; only ros2msg is supported")
+        try:
+            short = _short(name)
+        except ValueError:
+            raise BagError(f"schema of {root} names an invalid type {name!r}") from None
+        if kind == "SRV":
+            halves = re.split(r"^---\s*$", body, maxsplit=1, flags=re.MULTILINE)
+            blocks[short + "_Request"] = _field_lines(halves[0])
+            blocks[short + "_Response"] = _field_lines(halves[1] if len(halves) > 1 else "")
+        else:
+            blocks[short] = _field_lines(body)
+    return blocks
+
+
+def _signature(fields: list[tuple[str, str]], package: str) -> list[tuple[str, str]]:
+    """Fields with every type spelled the same way (complex types as pkg/T)."""
+    out = []
+    for field_type, name in fields:
+        dep = _base_type(field_type, package)
+        array = re.search(r"(\[.*\])$", field_type)
+        shown = _short(dep) if dep is not None else re.sub(r"(\[.*\])$", "", field_type)
+        out.append((shown + (array.group(1) if array else ""), name))
+    return out
+
+
+def check_schema(schema_name: str, encoding: str, data: bytes) -> None:
+    """Raise ``BagError`` unless the schema is one of ours, with the installed layout."""
+    known = {EVENT_TYPE, REQUEST_TYPE, RESPONSE_TYPE, TIMING_TYPE}
+    try:
+        name = normalize_type(schema_name)
+    except ValueError:
+        name = schema_name
+    if name not in known:
+        raise BagError(f"unknown schema {schema_name!r}; this tool reads "
+                       f"{', '.join(sorted(known))} only")
+    if encoding != "ros2msg":
+        raise BagError(f"schema {schema_name!r} has encoding {encoding!r}; expected ros2msg")
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError:
+        raise BagError(f"schema {schema_name!r} is not UTF-8 text") from None
+    found = _definition_blocks(text, name)
+    expected = _definition_blocks(ros2msg_definition(name), name)
+    if _short(name) not in found and name == EVENT_TYPE:  # rosbag2 Jazzy: only the SRV: block
+        found[_short(name)] = expected[_short(name)]
+    required = {_short(name)}
+    if name in (EVENT_TYPE, REQUEST_TYPE):
+        required.add(_short(REQUEST_TYPE))
+    if name in (EVENT_TYPE, RESPONSE_TYPE):
+        required.add(_short(RESPONSE_TYPE))
+    for type_name, fields in expected.items():
+        if type_name not in found:
+            if type_name in required:
+                raise BagError(f"schema {schema_name!r} does not define {type_name}")
+            continue  # a dependency left out (Time, Header, ...): decoded by rclpy anyway
+        pkg = type_name.split("/")[0]
+        if _signature(found[type_name], pkg) != _signature(fields, pkg):
+            raise BagError(f"schema {schema_name!r}: the fields of {type_name} differ from the "
+                           f"installed cov_accel_msgs; the bag was made with another version")
+
+
+# -- writing -------------------------------------------------------------------------------
+
+def qos_from_rclpy(profile):
+    """A rosbags ``Qos`` (for metadata.yaml) from an rclpy QoSProfile."""
+    from rosbags.interfaces import (
+        Qos,
+        QosDurability,
+        QosHistory,
+        QosLiveliness,
+        QosReliability,
+        QosTime,
+    )
+
+    def duration(d):
+        ns = int(d.nanoseconds)
+        return QosTime(ns // 1_000_000_000, ns % 1_000_000_000)
+
+    def enum(cls, value):
+        try:
+            return cls(int(value))
+        except ValueError:
+            return cls.UNKNOWN
+
+    return Qos(history=enum(QosHistory, profile.history), depth=int(profile.depth),
+               reliability=enum(QosReliability, profile.reliability),
+               durability=enum(QosDurability, profile.durability),
+               deadline=duration(profile.deadline), lifespan=duration(profile.lifespan),
+               liveliness=enum(QosLiveliness, profile.liveliness),
+               liveliness_lease_duration=duration(profile.liveliness_lease_duration),
+               avoid_ros_namespace_conventions=bool(profile.avoid_ros_namespace_conventions))
+
+
+class ServiceBagWriter:
+    """A rosbag2 (version 9, MCAP, zstd chunks) bag of service events and timing records."""
+
+    def __init__(self, path: str | os.PathLike, compress: bool = True):
+        from rosbags.rosbag2 import StoragePlugin, Writer
+        from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
+
+        self.path = Path(path)
+        self._writer = Writer(self.path, version=9, storage_plugin=StoragePlugin.MCAP)
+        if compress:
+            self._writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
+        self._writer.open()
+        self._connections = {}
+        self.counts: dict[str, int] = {}
+
+    def add_topic(self, topic: str, type_name: str, qos_profiles=()) -> None:
+        type_name = normalize_type(type_name)
+        digest = type_hash(type_name) or "RIHS01_" + "0" * 64
+        self._connections[topic] = self._writer.add_connection(
+            topic, type_name, msgdef=ros2msg_definition(type_name), rihs01=digest,
+            serialization_format="cdr", offered_qos_profiles=list(qos_profiles))
+        self.counts[topic] = 0
+
+    def write(self, topic: str, timestamp_ns: int, data: bytes) -> None:
+        self._writer.write(self._connections[topic], int(timestamp_ns), bytes(data))
+        self.counts[topic] += 1
+
+    def set_custom_data(self, key: str, value: str) -> None:
+        self._writer.set_custom_data(key, value)
+
+    def close(self) -> None:
+        self._writer.close()
+
+    def mcap_files(self) -> list[Path]:
+        return sorted(self.path.glob("*.mcap"))
+
+
+# -- reading -------------------------------------------------------------------------------
+
+@dataclass
+class ServiceRecord:
+    """One recorded call: the request and, when recorded, the response."""
+
+    index: int
+    key: tuple  # (client gid, sequence number), or ("request", n) for plain requests
+    log_time_ns: int
+    request: object  # ComputeCovariance.Request
+    response: object | None  # ComputeCovariance.Response or None
+
+
+def bag_files(path: str | os.PathLike) -> list[Path]:
+    """The MCAP files of a bag folder (from its metadata.yaml) or of a single .mcap path."""
+    path = Path(path)
+    if path.is_dir():
+        meta = path / "metadata.yaml"
+        if meta.is_file():
+            import yaml
+
+            try:
+                info = yaml.safe_load(meta.read_text())["rosbag2_bagfile_information"]
+                names = [str(p) for p in info.get("relative_file_paths", [])]
+                storage = str(info.get("storage_identifier", ""))
+            except Exception as exc:  # any malformed metadata
+                raise BagError(f"{meta} is not a rosbag2 metadata file: {exc}") from None
+            if storage != "mcap":
+                raise BagError(f"{path} uses storage {storage!r}; only mcap is supported")
+            files = []
+            for name in names:
+                candidate = (path / name).resolve()
+                if path.resolve() not in candidate.parents:
+                    raise BagError(f"{meta} names a file outside the bag: {name!r}")
+                if not candidate.is_file():
+                    raise BagError(f"{meta} names {name!r}, which does not exist")
+                files.append(candidate)
+            if not files:
+                raise BagError(f"{meta} lists no files")
+            return files
+        files = sorted(path.glob("*.mcap"))
+        if not files:
+            raise BagError(f"{path} holds neither metadata.yaml nor .mcap files")
+        return files
+    if not path.is_file():
+        raise BagError(f"{path} does not exist")
+    return [path]
+
+
+def _check_magic(path: Path) -> None:
+    with open(path, "rb") as stream:
+        head = stream.read(len(MCAP_MAGIC))
+    if head != MCAP_MAGIC:
+        kind = "a SQLite3 bag (db3)" if head.startswith(b"SQLite f") else "an MCAP file"
+        raise BagError(f"{path} is not an MCAP file (it does not start with the MCAP magic)"
+                       + (f"; it looks like {kind}" if head.startswith(b"SQLite f") else ""))
+
+
+def iter_messages(path: str | os.PathLike) -> Iterator[tuple[str, str, int, bytes]]:
+    """(topic, schema name, log time, CDR bytes) of every message, schemas checked first."""
+    from mcap.exceptions import McapError
+    from mcap.reader import make_reader
+
+    for file in bag_files(path):
+        _check_magic(file)
+        with open(file, "rb") as stream:
+            try:
+                reader = make_reader(stream)
+                summary = reader.get_summary()
+                channels = summary.channels if summary is not None else None
+                schemas = summary.schemas if summary is not None else None
+                if channels is not None:  # check the schemas before reading any message
+                    for channel in channels.values():
+                        _check_channel(channel, schemas.get(channel.schema_id))
+                checked = set(channels or ())
+                for schema, channel, message in reader.iter_messages(log_time_order=True):
+                    if channel.id not in checked:
+                        _check_channel(channel, schema)
+                        checked.add(channel.id)
+                    if len(message.data) > MAX_MESSAGE_BYTES:
+                        raise BagError(f"{file}: a message on {channel.topic} has "
+                                       f"{len(message.data)} bytes, more than any valid "
+                                       f"request or response")
+                    yield channel.topic, normalize_type(schema.name), message.log_time, \
+                        message.data
+            except (McapError, EOFError, ValueError, KeyError, AssertionError) as exc:
+                if isinstance(exc, BagError):
+                    raise
+                raise BagError(f"{file} is not a readable MCAP file: {exc}") from None
+
+
+def _check_channel(channel, schema) -> None:
+    if schema is None:
+        raise BagError(f"channel {channel.topic} has no schema")
+    if channel.message_encoding != "cdr":
+        raise BagError(f"channel {channel.topic} uses message encoding "
+                       f"{channel.message_encoding!r}; expected cdr")
+    check_schema(schema.name, schema.encoding, schema.data)
+
+
+def _deserialize(data: bytes, cls, what: str):
+    from rclpy.serialization import deserialize_message
+
+    try:
+        return deserialize_message(data, cls)
+    except Exception as exc:
+        raise BagError(f"{what} could not be decoded as {cls.__name__}: {exc}") from None
+
+
+def read_service_records(path: str | os.PathLike) -> tuple[list[ServiceRecord], dict]:
+    """The calls recorded in a bag, in the order of their requests, and some counts.
+
+    Service events are paired by (client gid, sequence number); server-side events
+    (REQUEST_RECEIVED, RESPONSE_SENT) are preferred when client-side ones were recorded too.
+    Plain request messages become records without a response. Timing records are ignored.
+    """
+    from cov_accel_msgs.srv import ComputeCovariance
+
+    calls: dict[tuple, dict] = {}
+    order: list[tuple] = []
+    counts = {"messages": 0, "events": 0, "plain_requests": 0, "ignored": 0}
+    for topic, type_name, log_time, data in iter_messages(path):
+        counts["messages"] += 1
+        where = f"message {counts['messages']} on {topic}"
+        if type_name == EVENT_TYPE:
+            event = _deserialize(data, ComputeCovariance.Event, where)
+            counts["events"] += 1
+            key = (bytes(bytearray(event.info.client_gid)), int(event.info.sequence_number))
+            call = calls.get(key)
+            if call is None:
+                call = calls[key] = {"time": log_time, "request": None, "response": None,
+                                     "request_rank": 9, "response_rank": 9}
+                order.append(key)
+            kind = int(event.info.event_type)
+            if kind in (REQUEST_SENT, REQUEST_RECEIVED) and len(event.request):
+                rank = 0 if kind == REQUEST_RECEIVED else 1
+                if rank < call["request_rank"]:
+                    call["request"], call["request_rank"] = event.request[0], rank
+                    call["time"] = min(call["time"], log_time)
+            elif kind in (RESPONSE_SENT, RESPONSE_RECEIVED) and len(event.response):
+                rank = 0 if kind == RESPONSE_SENT else 1
+                if rank < call["response_rank"]:
+                    call["response"], call["response_rank"] = event.response[0], rank
+            elif kind not in (0, 1, 2, 3):
+                raise BagError(f"{where} has an unknown event_type {kind}")
+        elif type_name == REQUEST_TYPE:
+            request = _deserialize(data, ComputeCovariance.Request, where)
+            counts["plain_requests"] += 1
+            key = ("request", counts["plain_requests"])
+            calls[key] = {"time": log_time, "request": request, "response": None}
+            order.append(key)
+        else:
+            counts["ignored"] += 1
+    records = []
+    missing_requests = 0
+    for key in order:
+        call = calls[key]
+        if call["request"] is None:
+            missing_requests += 1  # e.g. introspection 'metadata', or a cut recording
+            continue
+        records.append(ServiceRecord(len(records), key, call["time"], call["request"],
+                                     call["response"]))
+    records.sort(key=lambda r: r.log_time_ns)
+    for i, record in enumerate(records):
+        record.index = i
+    counts["calls_without_request"] = missing_requests
+    counts["calls"] = len(records)
+    counts["calls_with_response"] = sum(r.response is not None for r in records)
+    return records, counts
