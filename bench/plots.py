@@ -1,0 +1,144 @@
+"""PNG plots of a benchmark result (matplotlib, Agg backend)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402 - after the backend choice
+
+from bench.paper import PAPER_64_CYCLES  # noqa: E402
+
+_LANE_COLORS = {1: "tab:blue", 6: "tab:orange", 36: "tab:green"}
+
+
+def _color(lanes: int) -> str:
+    return _LANE_COLORS.get(lanes, "tab:purple")
+
+
+def cycles_plot(res: dict, path: Path) -> None:
+    rows = res["cycles"]
+    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(13, 5.2))
+    for N, style, mk in ((13, "-", "o"), (133, "--", "s")):
+        for lanes in sorted({r["lanes"] for r in rows}):
+            rs = sorted((r for r in rows if r["lanes"] == lanes and r["N"] == N),
+                        key=lambda r: r["n"])
+            if not rs:
+                continue
+            ns = [r["n"] for r in rs]
+            ax.plot(ns, [r["compute_cycles"] for r in rs], style, marker=mk,
+                    color=_color(lanes), label=f"engine LANES={lanes}, N={N}")
+            ax.plot(ns, [r["lower_bound_compute_cycles"] for r in rs], ":",
+                    color=_color(lanes), alpha=0.7)
+            ax2.plot(ns, [r["compute_over_bound"] for r in rs], style, marker=mk,
+                     color=_color(lanes), label=f"LANES={lanes}, N={N}")
+        rs = sorted({r["n"]: r for r in rows if r["N"] == N}.values(), key=lambda r: r["n"])
+        if rs:
+            ax.plot([r["n"] for r in rs], [r["paper_cycles_fig9"] for r in rs], style,
+                    color="black", label=f"paper, Fig. 9 at 1 mul/cycle, N={N}")
+    ax.plot([64], [PAPER_64_CYCLES], "k*", markersize=14,
+            label="paper, 64 features: 0.015615 s at 125 MHz")
+    ax.set_xscale("log", base=2)
+    ax.set_yscale("log")
+    ax.set_xlabel("new features n")
+    ax.set_ylabel("compute cycles")
+    ax.set_title("Engine COMPUTE counter (dotted: ceil(MULS / LANES))")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7)
+    ax2.set_xscale("log", base=2)
+    ax2.axhline(1.0, color="grey", lw=0.8)
+    ax2.set_xlabel("new features n")
+    ax2.set_ylabel("compute cycles / ceil(MULS / LANES)")
+    ax2.set_title("Distance from the multiplier bound")
+    ax2.grid(True, which="both", alpha=0.3)
+    ax2.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def multiplications_plot(res: dict, path: Path) -> None:
+    rows = sorted((r for r in res["multiplications"] if r["N"] == 13), key=lambda r: r["n"])
+    ns = [r["n"] for r in rows]
+    fig, ax = plt.subplots(figsize=(7, 5))
+    for key, label, style in (("conventional", "conventional J P J'", "s-"),
+                              ("paper", "the paper (Fig. 9)", "^-"),
+                              ("ours", "ours (DESIGN §2)", "o-"),
+                              ("engine_counter", "our engine's MULS counter", "x--")):
+        pts = [(n, r[key]) for n, r in zip(ns, rows, strict=True) if r.get(key) is not None]
+        if pts:
+            ax.plot(*zip(*pts, strict=True), style, label=label)
+    ax.set_xscale("log", base=2)
+    ax.set_yscale("log")
+    ax.set_xlabel("new features n (N = 13)")
+    ax.set_ylabel("multiplications")
+    ax.set_title("Multiplications per job")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def walltime_plot(res: dict, path: Path) -> None:
+    wt = res["walltime"]
+    Ns = sorted({r["N"] for r in wt["rows"]})
+    fig, axes = plt.subplots(1, len(Ns), figsize=(6.5 * len(Ns), 5), squeeze=False)
+    labels = {"conventional_augment": "conventional J P J' (numpy)",
+              "block_augment": "block, bit-exact (numpy)",
+              "blas_block_augment": "block, BLAS (numpy @)",
+              "cosim_round_trip": "co-simulated FPGA round trip"}
+    for ax, N in zip(axes[0], Ns, strict=True):
+        rows = sorted((r for r in wt["rows"] if r["N"] == N), key=lambda r: r["n"])
+        ns = [r["n"] for r in rows]
+        for key, label in labels.items():
+            med = [r["methods"][key]["median_s"] for r in rows]
+            lo = [m - r["methods"][key]["min_s"] for m, r in zip(med, rows, strict=True)]
+            hi = [r["methods"][key]["max_s"] - m for m, r in zip(med, rows, strict=True)]
+            ax.errorbar(ns, med, yerr=[lo, hi], marker="o", capsize=3, label=label)
+        ax.plot(ns, [r["modeled_fpga"]["total_s"] for r in rows], "k--", marker="D",
+                label=f"modeled FPGA, LANES={wt['lanes']}, 125 MHz (total cycles)")
+        ax.set_xscale("log", base=2)
+        ax.set_yscale("log")
+        ax.set_xlabel(f"new features n (N = {N})")
+        ax.set_ylabel("seconds (median; bars: min..max)")
+        ax.set_title(f"Wall time on this machine, N = {N}")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def table3_plot(res: dict, path: Path) -> None:
+    rows = res["table3"]
+    fig, ax = plt.subplots(figsize=(9, 0.42 * len(rows) + 1.2))
+    names = [r["design"] for r in rows]
+    secs = [r["seconds"] for r in rows]
+    colors = ["tab:gray" if r["source"] == "paper" else
+              "tab:green" if r["source"] == "ours (modeled)" else "tab:blue" for r in rows]
+    ax.barh(range(len(rows)), secs, color=colors)
+    ax.set_yticks(range(len(rows)), names, fontsize=8)
+    ax.invert_yaxis()
+    ax.set_xscale("log")
+    ax.set_xlabel("seconds, 64 features, N = 13 (log)")
+    ax.set_title("vs the paper's Table 3. Grey: paper; green: our engine, modeled "
+                 "at 125 MHz;\nblue: measured on this machine", fontsize=9)
+    for i, s in enumerate(secs):
+        ax.text(s, i, f" {s * 1e3:.3g} ms", va="center", fontsize=7)
+    ax.grid(True, axis="x", which="both", alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def all_plots(res: dict, out: Path) -> list[str]:
+    made = []
+    for name, fn in (("cycles.png", cycles_plot), ("multiplications.png", multiplications_plot),
+                     ("walltime.png", walltime_plot), ("table3.png", table3_plot)):
+        fn(res, out / name)
+        made.append(name)
+    return made
+

@@ -1,0 +1,185 @@
+"""``cov_accel_bench``: the project's benchmark, in one run.
+
+Measures the engine's cycle and multiplication counters (through the co-simulated
+coprocessor) for a sweep of n, N and LANES, the wall time of the CPU methods and
+of the co-simulated round trip on the same inputs, builds the comparison with the
+paper's Table 3, adds the hardware-cost estimates (``bench/synth.py``), checks the
+targets of project issue 8 (printing pass/miss for each), and writes
+``results.json``, ``results.md`` and PNG plots.
+
+    cov_accel_bench                  # full run, writes bench/ (about 30-60 min here)
+    cov_accel_bench --quick          # subset in a few minutes, writes build/bench-quick/
+    cov_accel_bench --synth          # full run that also re-runs the synthesis
+    python -m fpga_sim.bench ...     # the same without the console script
+
+``--quick`` never synthesises: it copies the committed ``bench/synth.json`` into its
+result and says so. The full run re-synthesises only with ``--synth``, for the same
+reason (the engine takes minutes per configuration); the result says which.
+The benchmark modules live in the repository's ``bench/`` folder; this entry point
+runs from a checkout (the editable install of scripts/setup.sh).
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime as _dt
+import json
+import os
+import platform
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+REPO_ROOT = Path(__file__).resolve().parent.parent
+BENCH_DIR = REPO_ROOT / "bench"
+QUICK_OUT = REPO_ROOT / "build" / "bench-quick"
+SYNTH_JSON = BENCH_DIR / "synth.json"
+
+FULL = {
+    "lanes": [1, 6, 36],
+    "points": ([(13, n) for n in (1, 2, 4, 8, 16, 32, 64, 128)]
+               + [(133, n) for n in (1, 2, 4, 8, 16, 32, 64)]),
+    "max_n": 128,
+    "wall_points": [(13, 1), (13, 4), (13, 16), (13, 64), (133, 16), (133, 64)],
+    "cpu_repeats": 21, "cosim_repeats": 7,
+}
+QUICK = {
+    "lanes": [36],
+    "points": [(13, 1), (13, 4), (13, 16), (13, 64), (133, 4)],
+    "max_n": 64,
+    "wall_points": [(13, 4), (13, 64)],
+    "cpu_repeats": 5, "cosim_repeats": 3,
+}
+RESULT_SECTIONS = ("meta", "engine_builds", "cycles", "multiplications", "walltime", "table3",
+                   "hardware", "targets")
+
+
+def _bench_modules():
+    """The bench/ modules (a namespace package at the repository root)."""
+    if str(REPO_ROOT) not in sys.path:
+        sys.path.insert(0, str(REPO_ROOT))
+    from bench import engine_sweep, plots, report, walltime
+    from bench.cpu_baselines import blas_info
+
+    return engine_sweep, walltime, report, plots, blas_info
+
+
+def _log(msg: str) -> None:
+    print(f"[bench] {msg}", flush=True)
+
+
+def _git_commit() -> str:
+    try:
+        out = subprocess.run(["git", "-C", str(REPO_ROOT), "rev-parse", "--short", "HEAD"],
+                             capture_output=True, text=True, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "-C", str(REPO_ROOT), "status", "--porcelain",
+                                "--untracked-files=no", "rtl", "fpga_sim", "bench"],
+                               capture_output=True, text=True, check=True).stdout.strip()
+        return out + ("+dirty" if dirty else "")
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+
+
+def _cpu_model() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown"
+
+
+def multiplications(cycles: list[dict], points: list[tuple[int, int]]) -> list[dict]:
+    from fpga_sim import (
+        conventional_multiplications,
+        our_multiplications,
+        paper_multiplications,
+    )
+
+    rows = []
+    for N, n in sorted(set(points)):
+        eng = next((r["engine_multiplications"] for r in cycles
+                    if r["N"] == N and r["n"] == n), None)
+        rows.append({"N": N, "n": n, "conventional": conventional_multiplications(n, N),
+                     "paper": paper_multiplications(n, N), "ours": our_multiplications(n, N),
+                     "engine_counter": eng})
+    return rows
+
+
+def hardware(run_synth: bool, quick: bool) -> dict:
+    if run_synth:
+        _log("synthesis: python bench/synth.py (every target)")
+        subprocess.run([sys.executable, str(BENCH_DIR / "synth.py")], check=False)
+    synth = json.loads(SYNTH_JSON.read_text()) if SYNTH_JSON.exists() else {}
+    _, _, report, _, _ = _bench_modules()
+    how = ("re-run in this benchmark run" if run_synth else
+           "read from the committed bench/synth.json (not re-run: "
+           + ("--quick never synthesises)" if quick else "pass --synth to re-run)"))
+    return {"source": how, "synth": synth, "rows": report.hardware_rows(synth)}
+
+
+def run(cfg: dict, out: Path, mode: str, run_synth: bool) -> dict:
+    engine_sweep, walltime, report, plots, blas_info = _bench_modules()
+    t0 = time.perf_counter()
+    res: dict = {"meta": {
+        "date": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
+        "mode": mode, "git_commit": _git_commit(), "command": sys.argv,
+        "config": {k: v for k, v in cfg.items()},
+        "host": {"cpu": _cpu_model(), "nproc": os.cpu_count(), "python": sys.version.split()[0],
+                 "platform": platform.platform()},
+        "blas": blas_info(),
+        "load_average_at_start": os.getloadavg(),
+        "clock_hz_modeled": 125e6,
+        "inputs": "cov_accel_node.scenarios.random_scenario(seed 1000 N + n, dense=True): "
+                  "SPD prior with (N-13)/6 map features, dense Jacobians, shared Padd = I",
+    }}
+    _log(f"cycle sweep: LANES {cfg['lanes']}, {len(cfg['points'])} (N, n) points")
+    res["cycles"], res["engine_builds"] = engine_sweep.sweep(cfg["lanes"], cfg["points"],
+                                                             cfg["max_n"], _log)
+    res["multiplications"] = multiplications(res["cycles"], cfg["points"])
+    _log(f"wall time: {cfg['wall_points']}, co-simulation on LANES=36")
+    res["walltime"] = walltime.measure(cfg["wall_points"], 36, cfg["cpu_repeats"],
+                                       cfg["cosim_repeats"], _log)
+    res["table3"] = report.table3(res)
+    res["hardware"] = hardware(run_synth, mode == "quick")
+    res["targets"] = report.targets(res)
+    res["meta"]["run_seconds"] = time.perf_counter() - t0
+    res["meta"]["load_average_at_end"] = os.getloadavg()
+    out.mkdir(parents=True, exist_ok=True)
+    res["plots"] = plots.all_plots(res, out)
+    (out / "results.json").write_text(json.dumps(res, indent=1, default=float) + "\n")
+    (out / "results.md").write_text(report.markdown(res))
+    return res
+
+
+def print_targets(res: dict) -> None:
+    for t in res["targets"]:
+        print(f"[target] {t['status'].upper():12s} {t['target']}: value {t['value']!r} "
+              f"limit {t['limit']!r} {t['note']}", flush=True)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="cov_accel_bench",
+                                 description=__doc__.split("\n\n")[0])
+    ap.add_argument("--quick", action="store_true",
+                    help="a subset (LANES=36, n <= 64, few repeats), no synthesis")
+    ap.add_argument("--synth", action="store_true",
+                    help="re-run the synthesis (bench/synth.py) in this run")
+    ap.add_argument("--out", type=Path, default=None,
+                    help="output folder (default bench/, or build/bench-quick/ with --quick)")
+    args = ap.parse_args(argv)
+    if args.quick and args.synth:
+        ap.error("--quick never synthesises; run bench/synth.py separately")
+    cfg = QUICK if args.quick else FULL
+    out = args.out or (QUICK_OUT if args.quick else BENCH_DIR)
+    res = run(cfg, out, "quick" if args.quick else "full", args.synth)
+    print_targets(res)
+    _log(f"wrote {out / 'results.json'}, {out / 'results.md'} and {', '.join(res['plots'])} "
+         f"in {res['meta']['run_seconds']:.0f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

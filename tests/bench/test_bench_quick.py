@@ -1,0 +1,73 @@
+"""Smoke test of the benchmark: ``cov_accel_bench --quick`` runs end to end and
+writes a complete result file, a Markdown report and the plots.
+
+--quick runs the co-simulation on the default engine build (LANES = 36, shared
+with the coprocessor tests through the Verilator build cache), a few small jobs
+and n = 64 once, and reads the committed synthesis figures instead of synthesising.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+@pytest.fixture(scope="module")
+def quick_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("bench-quick")
+    proc = subprocess.run([sys.executable, "-m", "fpga_sim.bench", "--quick", "--out", str(out)],
+                          cwd=ROOT, capture_output=True, text=True, timeout=900, check=False)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    return out, proc.stdout
+
+
+def test_result_file_has_every_section(quick_run):
+    from fpga_sim.bench import RESULT_SECTIONS
+
+    out, _ = quick_run
+    res = json.loads((out / "results.json").read_text())
+    for section in RESULT_SECTIONS:
+        assert res.get(section), f"section {section!r} missing or empty"
+    assert res["meta"]["mode"] == "quick"
+    assert "committed bench/synth.json" in res["hardware"]["source"]
+
+
+def test_cycles_and_counters_are_consistent(quick_run):
+    out, _ = quick_run
+    res = json.loads((out / "results.json").read_text())
+    for r in res["cycles"]:
+        assert r["compute_cycles"] >= r["lower_bound_compute_cycles"] > 0
+        assert r["total_cycles"] > r["compute_cycles"]
+    muls = {(r["N"], r["n"]): r for r in res["multiplications"]}
+    assert muls[(13, 64)]["paper"] == 2_057_088
+    assert muls[(13, 64)]["ours"] == 1_048_704
+    assert muls[(13, 64)]["engine_counter"] is not None
+
+
+def test_walltime_has_every_method_with_spread(quick_run):
+    out, _ = quick_run
+    res = json.loads((out / "results.json").read_text())
+    for row in res["walltime"]["rows"]:
+        assert set(row["methods"]) == {"conventional_augment", "block_augment",
+                                       "blas_block_augment", "cosim_round_trip"}
+        for m in row["methods"].values():
+            assert m["min_s"] <= m["median_s"] <= m["max_s"]
+            assert m["runs"] >= 3
+        assert row["modeled_fpga"]["total_s"] > 0
+
+
+def test_targets_printed_and_outputs_written(quick_run):
+    out, stdout = quick_run
+    res = json.loads((out / "results.json").read_text())
+    assert len(res["targets"]) >= 6
+    assert all(t["status"] in ("pass", "miss", "info", "not measured") for t in res["targets"])
+    assert stdout.count("[target]") == len(res["targets"])
+    for name in res["plots"]:
+        assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "Table 3" in (out / "results.md").read_text()
