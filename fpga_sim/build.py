@@ -41,10 +41,11 @@ HARNESS_DIR = Path(__file__).resolve().parent / "hdl"
 ENGINE_TOP = "cov_engine"
 
 # Bump when the recipe below changes in a way the key would not otherwise see.
-RECIPE_VERSION = 2
+RECIPE_VERSION = 3
 DEFAULT_VERILATOR_ARGS = ("--x-assign", "fast", "--x-initial", "fast", "-Wno-fatal", "-Wno-lint",
                           "-Wno-style")
-DEFAULT_OPT = "-O1"  # C++ optimisation of the generated model (OPT_FAST / OPT_SLOW)
+# C++ optimisation of the generated model (OPT_FAST / OPT_SLOW); $COV_ACCEL_SIM_OPT overrides
+DEFAULT_OPT = os.environ.get("COV_ACCEL_SIM_OPT", "-O1")
 STAMP = "BUILD_OK.json"
 
 Log = Callable[[str], None]
@@ -182,7 +183,11 @@ def _lean_runner(opt: str):
             make = list(cmds[1])
             if "-j" in make:
                 make[make.index("-j") + 1] = str(min(2, os.cpu_count() or 1))
-            make += [f"OPT_FAST={opt}", f"OPT_SLOW={opt}", "OPT_GLOBAL=-O1"]
+            make += [f"OPT_FAST={opt}", f"OPT_SLOW={opt}", "OPT_GLOBAL=-O1",
+                     # The PyPI wheel's verilated.mk leaves this empty, so a model big
+                     # enough to be split into several files (precompiled header) fails
+                     # with "Vtop__pch.h.fast: linker input file not found".
+                     "CFG_CXXFLAGS_PCH_I=-include"]
             return [verilate, make]
 
     return LeanVerilator()

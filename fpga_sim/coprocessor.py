@@ -313,15 +313,43 @@ class _Worker:
         return self.proc.pid if self.proc else 0
 
     # ---- one request
+    def alive(self) -> bool:
+        return self.conn is not None and self.proc is not None and self.proc.poll() is None
+
     def request(self, data: bytes, seq: int, timeout: float) -> wire.Frame:
-        conn = self.conn
-        if conn is None or self.proc is None:
+        """Send one request and return its reply frame (RESULT or ERROR for ``seq``).
+
+        Unsolicited ERROR frames (replies to garbage someone else wrote into the
+        socket) are skipped; if the server lost the framing and reconnected, the
+        request is sent again on the new connection (it was never executed)."""
+        if not self.alive():
             raise _Failure("the simulator is not running.", restart=True)
         pid = self.pid
         deadline = time.monotonic() + timeout
+        resent = False
         try:
-            wire.send_frame(conn, data, deadline)
-            frame = wire.recv_frame(conn, deadline)
+            wire.send_frame(self.conn, data, deadline)
+            while True:
+                frame = wire.recv_frame(self.conn, deadline)
+                if frame.kind == wire.Kind.ERROR:
+                    err = wire.decode_error(frame)
+                    if err.fatal:
+                        if resent:
+                            raise _Failure(f"the simulator lost the framing twice "
+                                           f"({err.message})", restart=True)
+                        self._reconnect(deadline)
+                        wire.send_frame(self.conn, data, deadline)
+                        resent = True
+                        continue
+                    if frame.seq != seq:
+                        self.log(f"simulator {self.index}: ignored an error reply to a frame "
+                                 f"this client did not send: {err.message}")
+                        continue
+                    return frame
+                if frame.seq != seq:
+                    raise _Failure(f"the simulator answered job {frame.seq} instead of job {seq}",
+                                   restart=True)
+                return frame
         except TimeoutError:
             if self.closed:
                 raise _Failure("the Coprocessor was closed while the job was running.",
@@ -344,10 +372,12 @@ class _Worker:
         except wire.ProtocolError as exc:
             raise _Failure(f"the simulator sent a malformed frame ({exc})",
                            restart=True) from None
-        if frame.seq != seq and frame.kind != wire.Kind.ERROR:
-            raise _Failure(f"the simulator answered job {frame.seq} instead of job {seq}",
-                           restart=True)
-        return frame
+
+    def _reconnect(self, deadline: float) -> None:
+        if self.conn is not None:
+            self.conn.close()
+        self.conn = self._accept(deadline, "reconnecting")
+        self.hello = wire.decode_hello(wire.recv_frame(self.conn, deadline))
 
 
 # ------------------------------------------------------------ coprocessor
@@ -495,6 +525,17 @@ class Coprocessor:
                 seq = self._seq
             data = wire.encode_job(seq, request)
             timeout = self.job_timeout(job.state_dim, job.num_features, padd_mode)
+            if not worker.alive() and not worker.closed:
+                # died while idle: restart it first, the job has not been sent yet
+                self._log(f"simulator {worker.index} (pid {worker.pid}) is not running "
+                          f"({_exit_text(worker.proc.poll() if worker.proc else None)}); "
+                          f"restarting it before the job")
+                try:
+                    worker.kill()
+                    worker.start()
+                except _Failure as exc:
+                    raise CoprocessorError(f"the simulator is not running and could not be "
+                                           f"restarted: {exc}") from None
             try:
                 frame = worker.request(data, seq, timeout)
             except _Failure as exc:

@@ -82,6 +82,7 @@ class EngineDriver:
             self.out_chunk_last = _raw(dut.out_chunk_last)
             self.out_toggle = dut.out_toggle
             self._toggle = 0
+            self._written = 0
         else:
             self.s_tdata = _raw(dut.s_axis_tdata)
             self.s_tvalid = _raw(dut.s_axis_tvalid)
@@ -112,6 +113,7 @@ class EngineDriver:
             dut.in_hold_last.value = 0
             dut.in_hold_toggle.value = 0
             self._toggle = 0
+            self._written = 0
         else:
             dut.s_axis_tvalid.value = 0
             dut.s_axis_tlast.value = 0
@@ -195,6 +197,11 @@ class EngineDriver:
         await self.write(N_FEAT, n)
         await self.write(N_STATE, N)
         await self.write(PADD_MODE, padd_mode)
+        if self.harness:
+            # The first chunk waits in the harness, tvalid high, before START: the
+            # input then flows from the first cycle of the input phase, as from a DMA.
+            chunks = self._chunks(words)
+            self._write_chunk(*chunks[0])
         await self.write(CTRL, CTRL_START)
         status = await self.read(STATUS)
         if status & STATUS_DONE:
@@ -205,7 +212,7 @@ class EngineDriver:
         lanes = max(self.caps["lanes"], 1)
         budget = 64 * (len(words) + out_beats + 600 * n * (N + 6 * n) // lanes) + 100_000
         if self.harness:
-            await self._send_harness(words)
+            await self._send_harness(chunks, budget)
             out = await self._collect_harness(out_beats, budget)
         else:
             await self._send_direct(words, budget)
@@ -295,22 +302,38 @@ class EngineDriver:
         return np.frombuffer(raw, dtype="<f8").astype(np.float64)
 
     # ---------------------------------------------------- harness streams
-    async def _send_harness(self, words: np.ndarray) -> None:
+    def _chunks(self, words: np.ndarray) -> list[tuple[int, int, bool]]:
+        """(value, words, last) per input chunk; word 0 of a chunk in bits [63:0]."""
         raw = np.ascontiguousarray(words, dtype="<f8").tobytes()
-        chunk_bytes = 8 * self.in_chunk
-        bits = self.in_hold_bits
+        step = 8 * self.in_chunk
+        count = len(raw)
+        return [(int.from_bytes(raw[i:i + step], "little"), len(raw[i:i + step]) // 8,
+                 i + step >= count) for i in range(0, count, step)]
+
+    def _write_chunk(self, value: int, words: int, last: bool) -> None:
+        self.in_hold.set_signal_val_binstr(0, format(value, f"0{self.in_hold_bits}b"))
+        self.in_hold_words.value = words
+        self.in_hold_last.value = int(last)
+        self._toggle ^= 1
+        self.in_hold_toggle.value = self._toggle
+        self._written += 1
+
+    async def _send_harness(self, chunks: list[tuple[int, int, bool]], budget: int) -> None:
+        """Write chunks 1.. (chunk 0 is already held). Chunk k may be written once
+        the harness has taken k chunks of this job; in_taken_toggle flips per take."""
         taken = self.in_taken.value_change
-        count = len(words)
-        for start in range(0, count, self.in_chunk):
-            piece = raw[start * 8:start * 8 + chunk_bytes]
-            if start:
-                await taken  # the previous chunk has moved into the shift register
-            self.in_hold.set_signal_val_binstr(
-                0, format(int.from_bytes(piece, "little"), f"0{bits}b"))
-            self.in_hold_words.value = len(piece) // 8
-            self.in_hold_last.value = int(start + self.in_chunk >= count)
-            self._toggle ^= 1
-            self.in_hold_toggle.value = self._toggle
+        for chunk in chunks[1:]:
+            # the hold register is free once every chunk written so far was taken
+            while int(self.in_taken.value) != self._written_parity():
+                timeout = Timer(budget * self.period_ps, unit="ps")
+                fired = await First(taken, self.irq.rising_edge, timeout)
+                if fired is not taken:
+                    raise EngineError("the engine stopped taking input")
+            self._write_chunk(*chunk)
+
+    def _written_parity(self) -> int:
+        # in_taken_toggle after the harness has taken every chunk written so far
+        return self._written & 1
 
     async def _collect_harness(self, out_beats: int, budget: int) -> np.ndarray:
         pieces: list[bytes] = []

@@ -1,0 +1,104 @@
+"""Random jobs through the Coprocessor, bit for bit against block_augment."""
+
+from __future__ import annotations
+
+import threading
+
+import numpy as np
+import pytest
+from bridge_jobs import SMALL_LIMITS, assert_bit_identical, random_job
+
+from fpga_sim import ValidationError
+from fpga_sim.coprocessor import Coprocessor
+
+
+@pytest.mark.parametrize("m", [0, 1, 5, 20])
+def test_random_jobs_small_config(small_cop, m):
+    rng = np.random.default_rng(100 + m)
+    for n in range(1, 17):
+        job = random_job(rng, m, n, per_feature_padd=(n % 5 == 0))
+        result = small_cop.compute(*job)
+        assert_bit_identical(result.covariance, job)
+        N = 13 + 6 * m
+        assert result.multiplications == 78 * N * n + 234 * n * (n - 1) + 390 * n
+        assert result.lanes == 6
+        assert result.in_words == 13 * N + (105 * n if n % 5 == 0 else 96 * n + 9)
+        assert result.out_words == 6 * n * N + 18 * n * (n - 1) + 21 * n
+
+
+def test_result_fields(small_cop):
+    job = random_job(np.random.default_rng(1), 1, 3)
+    r = small_cop.compute(*job)
+    assert r.fpga_time_s == pytest.approx(r.total_cycles / 125e6)
+    assert 0 < r.compute_cycles < r.total_cycles <= r.sim_cycles
+    assert 0 < r.sim_wall_s <= r.wall_s
+    assert r.covariance.dtype == np.float64 and r.covariance.shape == (37, 37)
+
+
+def test_validation_before_sending(small_cop):
+    P, dv, dd, padd = random_job(np.random.default_rng(2), 0, 2)
+    bad = P.copy()
+    bad[0, 1] += 1.0  # not symmetric
+    with pytest.raises(ValidationError, match="symmetric"):
+        small_cop.compute(bad, dv, dd, padd)
+    big = random_job(np.random.default_rng(2), 0, 17)  # n above MAX_N = 16
+    with pytest.raises(ValidationError, match="num_features"):
+        small_cop.compute(*big)
+    job = (P, dv, dd, padd)
+    assert_bit_identical(small_cop.compute(*job).covariance, job)
+
+
+def test_pool_of_two_threads():
+    rng = np.random.default_rng(7)
+    jobs = [random_job(rng, m, n) for m in (0, 1, 5, 20) for n in (1, 4, 9, 16)]
+    results: dict[int, object] = {}
+    errors = []
+    with Coprocessor(lanes=6, limits=SMALL_LIMITS, pool_size=2, log=lambda m: None) as cop:
+        assert len(set(cop.pids)) == 2
+
+        def work(indices):
+            try:
+                for i in indices:
+                    results[i] = cop.compute(*jobs[i])
+            except Exception as exc:  # noqa: BLE001
+                errors.append(exc)
+
+        threads = [threading.Thread(target=work, args=(range(t, len(jobs), 4),))
+                   for t in range(4)]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
+    assert not errors
+    for i, job in enumerate(jobs):
+        assert_bit_identical(results[i].covariance, job)
+    assert len({r.simulator_pid for r in results.values()}) == 2
+
+
+def test_direct_stream_drivers():
+    """Without the sim harness: one Python int per beat on the engine's own ports."""
+    rng = np.random.default_rng(11)
+    with Coprocessor(lanes=6, limits=SMALL_LIMITS, harness=False, log=lambda m: None) as cop:
+        for m, n in [(0, 1), (1, 7), (20, 16)]:
+            job = random_job(rng, m, n, per_feature_padd=(n == 7))
+            assert_bit_identical(cop.compute(*job).covariance, job)
+
+
+def test_default_config_lanes36_up_to_n64():
+    """The Coprocessor's default engine (LANES=36, MAX_N=64, MAX_STATE=613)."""
+    rng = np.random.default_rng(36)
+    with Coprocessor(log=lambda m: None) as cop:
+        for m, n in [(0, 1), (1, 6), (5, 13), (20, 16), (0, 64)]:
+            job = random_job(rng, m, n)
+            r = cop.compute(*job)
+            assert_bit_identical(r.covariance, job)
+            assert r.lanes == 36
+
+
+@pytest.mark.slow
+def test_default_config_large_jobs():
+    rng = np.random.default_rng(613)
+    with Coprocessor(log=lambda m: None) as cop:
+        for m, n in [(100, 64), (50, 64), (20, 40)]:
+            job = random_job(rng, m, n, per_feature_padd=(m == 50))
+            assert_bit_identical(cop.compute(*job).covariance, job)

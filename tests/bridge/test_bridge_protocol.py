@@ -1,0 +1,151 @@
+"""The wire protocol and the output index map, without a simulator."""
+
+from __future__ import annotations
+
+import socket
+import struct
+
+import numpy as np
+import pytest
+from bridge_jobs import random_job
+
+from fpga_sim import block_augment
+from fpga_sim import protocol as wire
+from fpga_sim.coprocessor import assemble
+
+
+def _roundtrip(data: bytes) -> wire.Frame:
+    a, b = socket.socketpair()
+    try:
+        a.sendall(data)
+        return wire.recv_frame(b, deadline=None)
+    finally:
+        a.close()
+        b.close()
+
+
+def test_job_and_result_roundtrip():
+    words = np.array([1.5, -0.0, 5e-324, np.pi])
+    frame = _roundtrip(wire.encode_job(7, wire.JobRequest(13, 1, 0, words)))
+    assert frame.kind == wire.Kind.JOB and frame.seq == 7
+    job = wire.decode_job(frame)
+    assert (job.state_dim, job.num_features, job.padd_mode) == (13, 1, 0)
+    assert job.words.view(np.uint64).tolist() == words.view(np.uint64).tolist()
+    reply = wire.JobReply(10, 5, 99, 4, 3, 12, 0.25, words[:3])
+    got = wire.decode_result(_roundtrip(wire.encode_result(9, reply)))
+    fields = (got.cycles, got.compute_cycles, got.multiplications, got.sim_wall_s)
+    assert fields == (10, 5, 99, 0.25)
+    assert got.words.view(np.uint64).tolist() == words[:3].view(np.uint64).tolist()
+
+
+def test_frames_are_little_endian_raw_float64():
+    data = wire.encode_job(1, wire.JobRequest(13, 1, 0, np.array([1.0])))
+    length, magic, version, kind, seq, _ = struct.unpack_from("<I4sHHII", data)
+    assert (length, magic, version, kind, seq) == (len(data) - 4, b"CVAB", 1, 2, 1)
+    assert data[-8:] == struct.pack("<d", 1.0)
+
+
+def test_error_roundtrip():
+    err = wire.decode_error(_roundtrip(wire.encode_error(3, 2, "n is too large", fatal=True)))
+    assert (err.code, err.fatal, err.message) == (2, True, "n is too large")
+
+
+@pytest.mark.parametrize("body, text", [
+    (b"XXXX" + b"\0" * 12, "bad magic"),
+    (struct.pack("<4sHHII", b"CVAB", 9, 2, 0, 0), "protocol version"),
+    (struct.pack("<4sHHII", b"CVAB", 1, 99, 0, 0), "unknown frame kind"),
+])
+def test_bad_header(body, text):
+    with pytest.raises(wire.ProtocolError, match=text):
+        wire.parse_body(body)
+
+
+def test_bad_lengths():
+    with pytest.raises(wire.ProtocolError) as info:
+        wire.parse_length(struct.pack("<I", wire.MAX_FRAME + 1))
+    assert info.value.code == wire.ErrorCode.FRAMING
+    with pytest.raises(wire.ProtocolError):
+        wire.parse_length(struct.pack("<I", 3))
+    # a JOB whose announced word count disagrees with its payload
+    data = bytearray(wire.encode_job(1, wire.JobRequest(13, 1, 0, np.zeros(4))))
+    struct.pack_into("<Q", data, 4 + 16 + 16, 5)
+    with pytest.raises(wire.ProtocolError, match="announces 5 words"):
+        wire.decode_job(_roundtrip(bytes(data)))
+
+
+def test_recv_timeout_and_eof():
+    a, b = socket.socketpair()
+    a.sendall(b"\x10\x00")
+    import time
+    with pytest.raises(TimeoutError):
+        wire.recv_frame(b, deadline=time.monotonic() + 0.05)
+    a.close()
+    with pytest.raises(wire.PeerClosed):
+        wire.recv_frame(b, deadline=time.monotonic() + 1)
+    b.close()
+
+
+def _readme_assemble(P, n, w):
+    """The reassembly loop of rtl/README.md, verbatim in spirit."""
+    N = P.shape[0]
+    out = np.zeros((N + 6 * n, N + 6 * n))
+    L = w[:6 * n * N].reshape(n, N, 6).transpose(0, 2, 1).reshape(6 * n, N)
+    out[:N, :N] = P
+    out[N:, :N] = L
+    out[:N, N:] = L.T
+    pos = 6 * n * N
+    for k in range(n):
+        for j in range(k + 1):
+            blk = np.zeros((6, 6))
+            if j < k:
+                blk[:, :] = w[pos:pos + 36].reshape(6, 6).T
+                pos += 36
+            else:
+                for ll in range(6):
+                    blk[ll:, ll] = w[pos:pos + 6 - ll]
+                    pos += 6 - ll
+            r, s = N + 6 * k, N + 6 * j
+            out[r:r + 6, s:s + 6] = blk
+            out[s:s + 6, r:r + 6] = blk.T
+    return out
+
+
+def _stream_words(cov, N, n):
+    """The engine's output stream for a known result (inverse of the README order)."""
+    words = [cov[N + 6 * k + i, c] for k in range(n) for c in range(N) for i in range(6)]
+    for k in range(n):
+        for j in range(k + 1):
+            for ll in range(6):
+                for i in range(6):
+                    if j < k or i >= ll:
+                        words.append(cov[N + 6 * k + i, N + 6 * j + ll])
+    return np.array(words)
+
+
+@pytest.mark.parametrize("m, n", [(0, 1), (1, 3), (5, 7)])
+def test_assemble_matches_readme_and_golden(m, n):
+    rng = np.random.default_rng(m * 100 + n)
+    job = random_job(rng, m, n)
+    golden = block_augment(*job)
+    N = job[0].shape[0]
+    w = _stream_words(golden, N, n)
+    assert len(w) == wire.expected_out_words(N, n)
+    ours = assemble(job[0], n, w)
+    assert np.array_equal(ours.view(np.uint64), golden.view(np.uint64))
+    # rtl/README.md's reassembly snippet mirrors a diagonal block with blk.T, which also
+    # zeroes its lower triangle; compare everything except those diagonal blocks.
+    readme = _readme_assemble(job[0], n, w)
+    keep = np.ones_like(golden, dtype=bool)
+    for k in range(n):
+        keep[N + 6 * k:N + 6 * k + 6, N + 6 * k:N + 6 * k + 6] = False
+    assert np.array_equal(ours.view(np.uint64)[keep], readme.view(np.uint64)[keep])
+
+
+def test_input_words_order():
+    rng = np.random.default_rng(5)
+    P, dv, dd, padd = random_job(rng, 1, 2)
+    w = wire.input_words(P, dv, dd, padd)
+    assert len(w) == wire.expected_in_words(19, 2, 0)
+    ref = np.concatenate([P[:13].ravel(), np.concatenate(
+        [np.concatenate([dv[k].ravel(), dd[k].ravel()]) for k in range(2)]), padd.ravel()])
+    assert np.array_equal(w, ref)
