@@ -1,0 +1,199 @@
+"""The compute backends behind the node: one small interface, three implementations.
+
+* ``rtl``: the Verilator simulation of the coprocessor (``fpga_sim.Coprocessor``),
+  started with the node and stopped with it; cycle counts are measured by the RTL.
+* ``golden``: ``fpga_sim.block_augment``, the numpy model that is bit-identical
+  to the RTL.
+* ``conventional``: ``fpga_sim.conventional_augment``, Civera's sequential J P J'.
+
+For the two software backends the cycle fields are the ideal figures of DESIGN §4,
+not a measurement: ``ceil(multiplications / lanes)`` compute cycles plus one
+64-bit bus beat per input and output word.
+
+Every backend serialises its jobs onto the one coprocessor it models (the rtl
+backend may own a pool of simulators); ``compute`` is safe to call from many
+threads at once.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from fpga_sim import (
+    Job,
+    Limits,
+    block_augment,
+    conventional_augment,
+    conventional_multiplications,
+    our_multiplications,
+)
+
+BACKENDS = ("rtl", "golden", "conventional")
+
+
+class BackendError(RuntimeError):
+    """A backend could not compute a valid job (simulator died, hung, ...)."""
+
+
+@dataclass(frozen=True)
+class BackendResult:
+    covariance: np.ndarray  # (N + 6n, N + 6n) float64
+    compute_cycles: int
+    total_cycles: int
+    multiplications: int
+    lanes: int
+    fpga_time_s: float  # total_cycles / clock_hz
+    backend_wall_s: float  # wall time of the computation itself
+
+
+def transfer_words(state_dim: int, num_features: int, padd_shared: bool) -> int:
+    """64-bit words moved over the bus: Pv, dv, dd, Padd in; L and the lower
+    triangle of the new-feature block out."""
+    n, N = num_features, state_dim
+    words_in = 13 * N + 78 * n + 18 * n + (9 if padd_shared else 9 * n)
+    words_out = 6 * n * N + (6 * n) * (6 * n + 1) // 2
+    return words_in + words_out
+
+
+class Backend:
+    """Interface: ``start()``, ``compute(job)``, ``close()``; a context manager."""
+
+    name = "?"
+
+    def __init__(self, lanes: int, clock_hz: float):
+        self.lanes = int(lanes)
+        self.clock_hz = float(clock_hz)
+
+    def start(self) -> None:
+        """Acquire what the backend needs (the simulator process for rtl)."""
+
+    def close(self) -> None:
+        """Release it; safe to call more than once."""
+
+    def compute(self, job: Job) -> BackendResult:
+        raise NotImplementedError
+
+    def __enter__(self):
+        self.start()
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+class _SoftwareBackend(Backend):
+    """A numpy model run under a lock, as if on one coprocessor."""
+
+    def __init__(self, lanes: int, clock_hz: float):
+        super().__init__(lanes, clock_hz)
+        self._lock = threading.Lock()
+
+    def _run(self, job: Job) -> np.ndarray:
+        raise NotImplementedError
+
+    def _multiplications(self, job: Job) -> int:
+        raise NotImplementedError
+
+    def compute(self, job: Job) -> BackendResult:
+        with self._lock:
+            start = time.perf_counter()
+            covariance = self._run(job)
+            wall = time.perf_counter() - start
+        mults = self._multiplications(job)
+        compute_cycles = math.ceil(mults / self.lanes)
+        total = compute_cycles + transfer_words(job.state_dim, job.num_features, job.padd_shared)
+        return BackendResult(covariance=covariance, compute_cycles=compute_cycles,
+                             total_cycles=total, multiplications=mults, lanes=self.lanes,
+                             fpga_time_s=total / self.clock_hz, backend_wall_s=wall)
+
+
+class GoldenBackend(_SoftwareBackend):
+    name = "golden"
+
+    def _run(self, job: Job) -> np.ndarray:
+        return block_augment(job.P, job.dydxv, job.dydhd, job.padd)
+
+    def _multiplications(self, job: Job) -> int:
+        return our_multiplications(job.num_features, job.state_dim)
+
+
+class ConventionalBackend(_SoftwareBackend):
+    name = "conventional"
+
+    def _run(self, job: Job) -> np.ndarray:
+        return conventional_augment(job.P, job.dydxv, job.dydhd, job.padd)
+
+    def _multiplications(self, job: Job) -> int:
+        return conventional_multiplications(job.num_features, job.state_dim)
+
+
+def coprocessor_available() -> bool:
+    """True when ``fpga_sim.Coprocessor`` (the rtl backend) can be imported."""
+    try:
+        from fpga_sim import Coprocessor  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+class RtlBackend(Backend):
+    """``fpga_sim.Coprocessor``: the Verilator model in a child process (or a pool)."""
+
+    name = "rtl"
+
+    def __init__(self, lanes: int, clock_hz: float, limits: Limits, timeout_s: float,
+                 pool_size: int = 1, log=None):
+        super().__init__(lanes, clock_hz)
+        try:
+            from fpga_sim import Coprocessor, CoprocessorError
+        except ImportError as exc:
+            raise BackendError(
+                f"the rtl backend needs fpga_sim.Coprocessor, which does not import here "
+                f"({exc}); use backend:=golden or backend:=conventional.") from None
+        self._error_type = CoprocessorError
+        self._cop = Coprocessor(lanes=self.lanes, clock_hz=self.clock_hz, timeout_s=timeout_s,
+                                limits=limits, pool_size=pool_size, log=log)
+        self._started = False
+
+    def start(self) -> None:
+        self._cop.start()
+        self._started = True
+
+    def close(self) -> None:
+        if self._started:
+            self._started = False
+            self._cop.close()
+
+    def compute(self, job: Job) -> BackendResult:
+        start = time.perf_counter()
+        try:
+            result = self._cop.compute(job.P, job.dydxv, job.dydhd, job.padd)
+        except self._error_type as exc:
+            raise BackendError(str(exc)) from exc
+        wall = getattr(result, "wall_s", None)
+        return BackendResult(
+            covariance=np.asarray(result.covariance, dtype=np.float64),
+            compute_cycles=int(result.compute_cycles),
+            total_cycles=int(result.total_cycles),
+            multiplications=int(result.multiplications),
+            lanes=int(result.lanes),
+            fpga_time_s=float(result.fpga_time_s),
+            backend_wall_s=float(wall) if wall is not None else time.perf_counter() - start)
+
+
+def make_backend(name: str, lanes: int = 36, clock_hz: float = 125e6,
+                 limits: Limits | None = None, timeout_s: float = 30.0, pool_size: int = 1,
+                 log=None) -> Backend:
+    """The backend called ``name`` (one of ``BACKENDS``), not yet started."""
+    if name == "golden":
+        return GoldenBackend(lanes, clock_hz)
+    if name == "conventional":
+        return ConventionalBackend(lanes, clock_hz)
+    if name == "rtl":
+        return RtlBackend(lanes, clock_hz, limits or Limits(), timeout_s, pool_size, log)
+    raise ValueError(f"unknown backend {name!r}; expected one of {', '.join(BACKENDS)}")

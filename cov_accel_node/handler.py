@@ -1,0 +1,97 @@
+"""One ComputeCovariance request, end to end, without any ROS plumbing:
+validate, compute on the backend, check the result, fill the response and the
+``AccelTiming`` record. Nothing raised inside escapes: every failure becomes
+``success = false`` with a sentence for the caller.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+from cov_accel_msgs.msg import AccelTiming
+
+from cov_accel_node.backends import Backend, BackendError
+from cov_accel_node.conversions import as_numpy, to_float64_array
+from fpga_sim import Limits, ValidationError, conventional_augment, validate_request
+
+
+def _first_non_finite(matrix: np.ndarray) -> str:
+    flat = int(np.flatnonzero(~np.isfinite(matrix.reshape(-1)))[0])
+    row, col = divmod(flat, matrix.shape[1])
+    return f"{matrix.reshape(-1)[flat]!r} at row {row}, column {col}"
+
+
+class RequestHandler:
+    """Turns requests into responses on one backend. Thread-safe if the backend is."""
+
+    def __init__(self, backend: Backend, limits: Limits, validate: bool = False):
+        self.backend = backend
+        self.limits = limits
+        self.validate = validate
+
+    def handle(self, request, response, request_id: int) -> AccelTiming:
+        """Fill ``response`` for ``request``; return the timing record (header
+        stamp left for the caller)."""
+        start = time.perf_counter()
+        timing = AccelTiming()
+        timing.header.frame_id = request.header.frame_id
+        timing.request_id = int(request_id)
+        timing.backend = self.backend.name
+        timing.num_features = int(request.num_features)
+        timing.state_dim_in = int(request.state_dim)
+        timing.lanes = self.backend.lanes
+        timing.clock_hz = self.backend.clock_hz
+        timing.max_abs_error = math.nan
+        try:
+            message = self._compute(request, response, timing)
+        except Exception as exc:  # never let a bug take the callback down
+            message = f"internal error in the {self.backend.name} backend: {exc!r}"
+        if message:
+            response.success = False
+            response.message = message
+            response.state_dim = 0
+            response.p = to_float64_array(())
+        else:
+            response.success = True
+            response.message = ""
+        timing.success = response.success
+        timing.service_wall_s = time.perf_counter() - start
+        return timing
+
+    def _compute(self, request, response, timing: AccelTiming) -> str:
+        """Returns the failure sentence, or "" on success."""
+        try:
+            job = validate_request(int(request.state_dim), as_numpy(request.p),
+                                   int(request.num_features), as_numpy(request.dydxv),
+                                   as_numpy(request.dydhd), as_numpy(request.padd),
+                                   limits=self.limits)
+        except ValidationError as exc:
+            return str(exc)
+        try:
+            result = self.backend.compute(job)
+        except ValidationError as exc:
+            return str(exc)
+        except BackendError as exc:
+            return f"the {self.backend.name} backend failed: {exc}"
+        timing.backend_wall_s = result.backend_wall_s
+        timing.compute_cycles = result.compute_cycles
+        timing.total_cycles = result.total_cycles
+        timing.multiplications = result.multiplications
+        timing.lanes = result.lanes
+        timing.fpga_time_s = result.fpga_time_s
+        covariance = result.covariance
+        if covariance.shape != (job.output_dim, job.output_dim):
+            return (f"the {self.backend.name} backend returned a {covariance.shape} matrix; "
+                    f"expected ({job.output_dim}, {job.output_dim}).")
+        if not np.isfinite(covariance).all():
+            return ("the augmented covariance is not finite "
+                    f"({_first_non_finite(covariance)}): the inputs overflow float64; "
+                    "scale P, dydxv, dydhd or padd down.")
+        if self.validate:
+            reference = conventional_augment(job.P, job.dydxv, job.dydhd, job.padd)
+            timing.max_abs_error = float(np.max(np.abs(covariance - reference)))
+        response.state_dim = job.output_dim
+        response.p = to_float64_array(covariance)
+        return ""

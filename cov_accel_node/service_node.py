@@ -1,0 +1,291 @@
+"""The ``cov_accel`` node: the ``~/compute_covariance`` service
+(``cov_accel_msgs/srv/ComputeCovariance``) on the simulated FPGA coprocessor.
+
+Start it with ``cov_accel_node --ros-args -p backend:=golden`` (console script) or
+``ros2 run cov_accel cov_accel_node`` in a colcon install. The parameters are
+declared read-only below, with their descriptions; see docs/node.md.
+
+Threading: the service lives in a reentrant callback group served by a
+multi-threaded executor, so requests from several clients are taken at once
+and queue on the backend (which serialises them onto the coprocessor, or its
+pool); the parameter services stay responsive meanwhile.
+
+Lifetime: the backend (the simulator process for ``rtl``) is started before the
+service is offered and stopped after the executor has drained; SIGINT and SIGTERM
+(handled by rclpy) end the spin, close the MCAP timing log properly and stop
+the simulator.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import sys
+import threading
+
+import rclpy
+from cov_accel_msgs.msg import AccelTiming
+from cov_accel_msgs.srv import ComputeCovariance
+from rcl_interfaces.msg import ParameterDescriptor, ParameterType
+from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_system_default
+from rclpy.service_introspection import ServiceIntrospectionState
+
+from cov_accel_node.backends import BACKENDS, make_backend
+from cov_accel_node.handler import RequestHandler
+from cov_accel_node.timing_log import TimingLog, default_log_path
+from fpga_sim import Limits
+
+NODE_NAME = "cov_accel"
+INTROSPECTION = {
+    "off": ServiceIntrospectionState.OFF,
+    "metadata": ServiceIntrospectionState.METADATA,
+    "contents": ServiceIntrospectionState.CONTENTS,
+}
+_LIMITS = Limits()
+
+
+class ConfigurationError(ValueError):
+    """A parameter value the node cannot run with."""
+
+
+def _descriptor(name: str, kind, description: str) -> ParameterDescriptor:
+    # YAML reads `introspection:=off` as the boolean false: let that parameter
+    # take a bool too, and map it below
+    dynamic = name == "introspection"
+    return ParameterDescriptor(type=ParameterType.PARAMETER_NOT_SET if dynamic else kind,
+                               description=description, read_only=True,
+                               dynamic_typing=dynamic)
+
+
+# name -> (default, type, description)
+PARAMETERS = {
+    "backend": ("rtl", ParameterType.PARAMETER_STRING,
+                "Compute backend: 'rtl' (the Verilator simulation of the coprocessor, started "
+                "with the node), 'golden' (the numpy model, bit-identical to the RTL) or "
+                "'conventional' (Civera's sequential J P J', a float64 reference)."),
+    "lanes": (36, ParameterType.PARAMETER_INTEGER,
+              "Parallel binary64 multiply-accumulate lanes of the coprocessor (1, 6, 36, ...)."),
+    "clock_hz": (125e6, ParameterType.PARAMETER_DOUBLE,
+                 "Coprocessor clock in Hz; fpga_time_s = total_cycles / clock_hz."),
+    "max_features": (_LIMITS.max_features, ParameterType.PARAMETER_INTEGER,
+                     "Largest number n of new features accepted in one request."),
+    "max_state_dim": (_LIMITS.max_state_dim, ParameterType.PARAMETER_INTEGER,
+                      "Largest prior state dimension N (13 + 6 m) accepted."),
+    "request_timeout_s": (30.0, ParameterType.PARAMETER_DOUBLE,
+                          "Longest a coprocessor job may run before the simulator is "
+                          "restarted and the request answered with an error (rtl)."),
+    "pool_size": (1, ParameterType.PARAMETER_INTEGER,
+                  "Number of simulator processes serving requests in parallel (rtl)."),
+    "validate": (False, ParameterType.PARAMETER_BOOL,
+                 "Compare every result with conventional_augment (float64 J P J') and put "
+                 "the max abs error in timing.max_abs_error (NaN when off). Costs O(N^3) "
+                 "per feature."),
+    "timing_log": ("", ParameterType.PARAMETER_STRING,
+                   "Path of the MCAP timing log (rosbag2 layout, one AccelTiming per "
+                   "request). Default: cov_accel_timing_<date-time>_<pid>.mcap in the "
+                   "working directory; 'none' disables the log."),
+    "publish_timing": (True, ParameterType.PARAMETER_BOOL,
+                       "Publish each AccelTiming record on ~/timing (/cov_accel/timing)."),
+    "introspection": ("contents", ParameterType.PARAMETER_STRING,
+                      "Service introspection of ~/compute_covariance: 'off', 'metadata' or "
+                      "'contents' (requests and responses on "
+                      "/cov_accel/compute_covariance/_service_event, what "
+                      "`ros2 bag record --services` captures)."),
+}
+
+
+class CovAccelNode(Node):
+    """The node; ``close()`` releases the backend and the timing log."""
+
+    def __init__(self, **kwargs):
+        super().__init__(NODE_NAME, **kwargs)
+        self.config = self._read_parameters()
+        self._request_ids = itertools.count(1)
+        self._ids_lock = threading.Lock()
+        self.backend = None
+        self.timing_log = None
+        self.service = None
+
+    # -- configuration -------------------------------------------------------------
+    def _read_parameters(self) -> dict:
+        values = {}
+        for name, (default, kind, description) in PARAMETERS.items():
+            if name == "timing_log":  # so that `ros2 param get` shows the real path
+                default = str(default_log_path())
+            self.declare_parameter(name, default, _descriptor(name, kind, description))
+            values[name] = self.get_parameter(name).value
+        if isinstance(values["introspection"], bool):  # `introspection:=off` in YAML
+            values["introspection"] = "contents" if values["introspection"] else "off"
+        if values["backend"] not in BACKENDS:
+            raise ConfigurationError(
+                f"backend is {values['backend']!r}; expected one of {', '.join(BACKENDS)}.")
+        if values["introspection"] not in INTROSPECTION:
+            raise ConfigurationError(
+                f"introspection is {values['introspection']!r}; expected one of "
+                f"{', '.join(INTROSPECTION)}.")
+        for name in ("lanes", "max_features", "max_state_dim", "pool_size"):
+            if values[name] < 1:
+                raise ConfigurationError(f"{name} is {values[name]}; it must be at least 1.")
+        if values["max_state_dim"] < 13:
+            raise ConfigurationError("max_state_dim must be at least 13 (the camera state).")
+        for name in ("clock_hz", "request_timeout_s"):
+            if not (values[name] > 0 and math.isfinite(values[name])):
+                raise ConfigurationError(f"{name} is {values[name]}; it must be positive.")
+        if values["timing_log"] == "":
+            values["timing_log"] = str(default_log_path())
+        return values
+
+    @property
+    def limits(self) -> Limits:
+        return Limits(max_features=self.config["max_features"],
+                      max_state_dim=self.config["max_state_dim"])
+
+    # -- start-up ------------------------------------------------------------------
+    def start_backend(self) -> None:
+        """Create and start the backend (builds and launches the simulator for rtl).
+        Blocking; ``main`` runs it in a thread so a signal can abort it."""
+        cfg = self.config
+        logger = self.get_logger()
+        logger.info(f"starting the {cfg['backend']} backend ({cfg['lanes']} lanes, "
+                    f"{cfg['clock_hz'] / 1e6:g} MHz)")
+        self.backend = make_backend(cfg["backend"], lanes=cfg["lanes"],
+                                    clock_hz=cfg["clock_hz"], limits=self.limits,
+                                    timeout_s=cfg["request_timeout_s"],
+                                    pool_size=cfg["pool_size"],
+                                    log=lambda text: logger.info(str(text)))
+        self.backend.start()
+        logger.info(f"{cfg['backend']} backend ready")
+
+    def offer_service(self) -> None:
+        """Open the timing log, create the publisher and the service."""
+        cfg = self.config
+        if cfg["timing_log"].lower() != "none":
+            self.timing_log = TimingLog(cfg["timing_log"],
+                                        topic=self.resolve_topic_name("~/timing"))
+            self.get_logger().info(f"timing log: {self.timing_log.path.resolve()}")
+        else:
+            self.get_logger().info("timing log disabled (timing_log:=none)")
+        self.timing_pub = None
+        if cfg["publish_timing"]:
+            self.timing_pub = self.create_publisher(
+                AccelTiming, "~/timing",
+                QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
+        self.handler = RequestHandler(self.backend, self.limits, validate=cfg["validate"])
+        self.service = self.create_service(ComputeCovariance, "~/compute_covariance",
+                                           self._on_request,
+                                           callback_group=ReentrantCallbackGroup())
+        self.service.configure_introspection(self.get_clock(), qos_profile_system_default,
+                                             INTROSPECTION[cfg["introspection"]])
+        self.get_logger().info(
+            f"serving {self.service.service_name} (backend {cfg['backend']}, "
+            f"introspection {cfg['introspection']}, validate {cfg['validate']})")
+
+    # -- requests ------------------------------------------------------------------
+    def _on_request(self, request, response):
+        with self._ids_lock:
+            request_id = next(self._request_ids)
+        try:
+            timing = self.handler.handle(request, response, request_id)
+            timing.header.stamp = self.get_clock().now().to_msg()
+            response.timing = timing
+        except Exception as exc:  # the handler catches everything; belt and braces
+            response.success = False
+            response.message = f"internal error: {exc!r}"
+            return response
+        if not response.success:
+            self.get_logger().warning(f"request {request_id} refused: {response.message}")
+        try:
+            if self.timing_pub is not None:
+                self.timing_pub.publish(timing)
+            if self.timing_log is not None:
+                self.timing_log.write(timing)
+        except Exception as exc:  # a full disk must not cost the caller the answer
+            self.get_logger().error(f"could not record timing of request {request_id}: {exc}")
+        return response
+
+    # -- shutdown ------------------------------------------------------------------
+    def _say(self, text: str, error: bool = False) -> None:
+        """Log, also after a signal shut the context down (rosout is gone then)."""
+        if self.context.ok():
+            (self.get_logger().error if error else self.get_logger().info)(text)
+        else:
+            print(f"[{'ERROR' if error else 'INFO'}] [{NODE_NAME}]: {text}", file=sys.stderr,
+                  flush=True)
+
+    def close(self) -> None:
+        """Stop the backend and close the log; safe to call more than once."""
+        backend, self.backend = self.backend, None
+        if backend is not None:
+            try:
+                backend.close()
+            except Exception as exc:
+                self._say(f"stopping the backend failed: {exc}", error=True)
+        log, self.timing_log = self.timing_log, None
+        if log is not None:
+            log.close()
+            self._say(f"timing log closed: {log.path} ({log.records} records)")
+
+
+def _start_interruptibly(node: CovAccelNode, context) -> bool:
+    """Run ``node.start_backend`` in a thread, so SIGINT/SIGTERM (which rclpy turns
+    into a context shutdown) can abandon a long model build. True when started."""
+    errors = []
+
+    def run():
+        try:
+            node.start_backend()
+        except BaseException as exc:  # reported by the main thread
+            errors.append(exc)
+
+    thread = threading.Thread(target=run, name="cov_accel-start", daemon=True)
+    thread.start()
+    while thread.is_alive():
+        thread.join(0.1)
+        if not context.ok():
+            node._say("shutdown requested while the backend was starting")
+            if node.backend is not None:
+                node.backend.close()
+            thread.join(10.0)
+            return False
+    if errors:
+        raise errors[0]
+    return True
+
+
+def main(args=None) -> int:
+    rclpy.init(args=args)
+    context = rclpy.get_default_context()
+    node = None
+    executor = None
+    status = 0
+    try:
+        node = CovAccelNode()
+        if _start_interruptibly(node, context):
+            node.offer_service()
+            threads = max(4, node.config["pool_size"] + 2)
+            executor = MultiThreadedExecutor(num_threads=threads)
+            executor.add_node(node)
+            # spin_once with a timeout, not spin(): should a signal's wake-up race
+            # with the context shutdown, the loop still sees it within 0.5 s
+            while context.ok():
+                executor.spin_once(timeout_sec=0.5)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except Exception as exc:
+        print(f"[cov_accel] fatal: {exc}", file=sys.stderr, flush=True)
+        status = 1
+    finally:
+        if executor is not None:
+            executor.shutdown(timeout_sec=30.0)
+        if node is not None:
+            node.close()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return status
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv))

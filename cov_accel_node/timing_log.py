@@ -1,0 +1,275 @@
+"""The node's timing log: an MCAP file in the rosbag2 layout.
+
+What `ros2 bag info`, `ros2 bag play`, Foxglove and `rosbags` expect, and what
+this writer produces:
+
+* profile ``ros2``; one schema ``cov_accel_msgs/msg/AccelTiming`` with encoding
+  ``ros2msg`` whose text is the .msg file followed by every message it depends
+  on, each after a line of 80 ``=`` and a ``MSG: pkg/Type`` line (the form
+  rosbag2's message-definition cache writes);
+* one channel ``/cov_accel/timing`` with message encoding ``cdr`` and the type hash
+  in its ``topic_type_hash`` metadata (as rosbag2 Jazzy records it);
+* each record is the CDR serialisation rclpy itself produces
+  (``rclpy.serialization.serialize_message``), log time = publish time = the
+  node's stamp of the record.
+
+Crash safety: each record goes into its own uncompressed chunk, which is written,
+followed by its message index, and flushed to the operating system before
+``write`` returns. A crash (even SIGKILL) loses at most the record being
+written; the file then lacks its summary and footer, which ``recover`` (or
+``mcap recover`` / ``ros2 bag reindex``) rebuilds. ``close`` writes the
+summary (schemas, channels, statistics, chunk indexes) and the footer.
+
+Run ``python -m cov_accel_node.timing_log FILE`` for a table of the records,
+``... --recover FILE OUT`` to rebuild a file a crash left unfinished.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import sys
+import threading
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+from mcap.records import Channel, Message, Schema
+from mcap.stream_reader import StreamReader
+from mcap.writer import CompressionType, IndexType, Writer
+
+TIMING_TYPE = "cov_accel_msgs/msg/AccelTiming"
+DEFAULT_TOPIC = "/cov_accel/timing"
+SEPARATOR = "=" * 80
+PRIMITIVE_TYPES = frozenset({
+    "bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16",
+    "int32", "uint32", "int64", "uint64", "string", "wstring"})
+
+
+def _share_dirs() -> list[Path]:
+    prefixes = os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep)
+    prefixes.append(sys.prefix)
+    return [Path(p) / "share" for p in prefixes if p]
+
+
+def _msg_file(package: str, name: str) -> Path:
+    for share in _share_dirs():
+        path = share / package / "msg" / f"{name}.msg"
+        if path.is_file():
+            return path
+    raise FileNotFoundError(
+        f"no {package}/msg/{name}.msg under AMENT_PREFIX_PATH; source scripts/env.sh")
+
+
+def _field_types(text: str, package: str) -> list[str]:
+    """The non-primitive field types of a .msg text, as pkg/Type, in order."""
+    found = []
+    for line in text.splitlines():
+        line = line.split("#", 1)[0].strip()
+        if not line:
+            continue
+        base = re.sub(r"\[.*\]$", "", line.split()[0])  # float64[], T[3], T[<=5]
+        base = re.sub(r"<=\d+$", "", base)  # string<=10
+        if base in PRIMITIVE_TYPES:  # constants are always primitive
+            continue
+        if base == "Header":
+            found.append("std_msgs/Header")
+        elif "/" in base:
+            pkg, _, name = base.partition("/")
+            found.append(f"{pkg}/{name.rpartition('/')[2]}")  # pkg/msg/T or pkg/T
+        else:
+            found.append(f"{package}/{base}")
+    return found
+
+
+def ros2msg_definition(type_name: str) -> str:
+    """The rosbag2 ``ros2msg`` schema text of ``pkg/msg/Type`` (or ``pkg/Type``):
+    its .msg text, then each dependency, depth first, once."""
+    package, _, name = type_name.replace("/msg/", "/").partition("/")
+    text = _msg_file(package, name).read_text()
+    parts = [text.rstrip("\n") + "\n"]
+    seen: set[str] = set()
+
+    def visit(msg_text: str, msg_package: str) -> None:
+        for dep in _field_types(msg_text, msg_package):
+            if dep in seen:
+                continue
+            seen.add(dep)
+            dep_package, _, dep_name = dep.partition("/")
+            dep_text = _msg_file(dep_package, dep_name).read_text()
+            parts.append(f"{SEPARATOR}\nMSG: {dep}\n{dep_text.rstrip(chr(10))}\n")
+            visit(dep_text, dep_package)
+
+    visit(text, package)
+    return "".join(parts)
+
+
+def type_hash(type_name: str) -> str:
+    """The REP-2011 type hash (RIHS01_...) from the interface package, or ''."""
+    import json
+
+    package, _, name = type_name.replace("/msg/", "/").partition("/")
+    for share in _share_dirs():
+        path = share / package / "msg" / f"{name}.json"
+        if path.is_file():
+            for entry in json.loads(path.read_text()).get("type_hashes", []):
+                if entry.get("type_name") == f"{package}/msg/{name}":
+                    return entry.get("hash_string", "")
+    return ""
+
+
+def default_log_path(directory: str | os.PathLike | None = None) -> Path:
+    """``<directory or cwd>/cov_accel_timing_<YYYYmmdd-HHMMSS>_<pid>.mcap``."""
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    return Path(directory or os.getcwd()) / f"cov_accel_timing_{stamp}_{os.getpid()}.mcap"
+
+
+class TimingLog:
+    """Append-only MCAP log of ``AccelTiming`` records; thread-safe."""
+
+    def __init__(self, path: str | os.PathLike, topic: str = DEFAULT_TOPIC):
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        # 'x': never overwrite an earlier log
+        self._stream = open(self.path, "xb")  # noqa: SIM115 - closed in close()
+        self._lock = threading.Lock()
+        self._closed = False
+        self.records = 0
+        self._writer = Writer(self._stream, chunk_size=1 << 20,
+                              compression=CompressionType.NONE, index_types=IndexType.ALL,
+                              enable_crcs=True)
+        from mcap_ros2 import __version__ as ros2_support_version
+
+        self._writer.start(profile="ros2",
+                           library=f"cov_accel timing_log, mcap-ros2-support "
+                                   f"{ros2_support_version}")
+        schema_id = self._writer.register_schema(
+            TIMING_TYPE, "ros2msg", ros2msg_definition(TIMING_TYPE).encode())
+        metadata = {}
+        hash_string = type_hash(TIMING_TYPE)
+        if hash_string:
+            metadata["topic_type_hash"] = hash_string
+        self._channel = self._writer.register_channel(topic, "cdr", schema_id, metadata)
+        self._stream.flush()
+
+    def write(self, timing, stamp_ns: int | None = None) -> None:
+        """Append one ``AccelTiming`` (a message object) and flush it to the OS."""
+        from rclpy.serialization import serialize_message
+
+        data = serialize_message(timing)
+        if stamp_ns is None:
+            stamp_ns = timing.header.stamp.sec * 1_000_000_000 + timing.header.stamp.nanosec
+        with self._lock:
+            if self._closed:
+                return
+            self._writer.add_message(self._channel, log_time=stamp_ns, data=data,
+                                     publish_time=stamp_ns, sequence=self.records)
+            self._writer.flush()  # finishes the chunk, writes its index, flushes
+            self.records += 1
+
+    def close(self) -> None:
+        """Write the summary and footer and close the file; safe to repeat."""
+        with self._lock:
+            if self._closed:
+                return
+            self._closed = True
+            try:
+                self._writer.finish()
+            finally:
+                self._stream.close()
+
+    @property
+    def closed(self) -> bool:
+        return self._closed
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+def iter_records(path: str | os.PathLike) -> Iterator[tuple[Schema, Channel, Message]]:
+    """Stream the messages of a log, finished or cut short by a crash
+    (records after the cut are simply absent)."""
+    schemas: dict[int, Schema] = {}
+    channels: dict[int, Channel] = {}
+    with open(path, "rb") as stream:
+        reader = StreamReader(stream, skip_magic=False, emit_chunks=False)
+        try:
+            for record in reader.records:
+                if isinstance(record, Schema):
+                    schemas[record.id] = record
+                elif isinstance(record, Channel):
+                    channels[record.id] = record
+                elif isinstance(record, Message):
+                    channel = channels[record.channel_id]
+                    yield schemas.get(channel.schema_id), channel, record
+        except Exception:  # truncated tail of a crashed log: stop there
+            return
+
+
+def recover(path: str | os.PathLike, out: str | os.PathLike) -> int:
+    """Rewrite the readable records of ``path`` into a finished log ``out``;
+    returns how many records were saved."""
+    writer = None
+    count = 0
+    with open(out, "xb") as stream:
+        channel_ids: dict[int, int] = {}
+        for schema, channel, message in iter_records(path):
+            if writer is None:
+                writer = Writer(stream, compression=CompressionType.NONE)
+                writer.start(profile="ros2", library="cov_accel timing_log recover")
+            if channel.id not in channel_ids:
+                schema_id = writer.register_schema(schema.name, schema.encoding, schema.data)
+                channel_ids[channel.id] = writer.register_channel(
+                    channel.topic, channel.message_encoding, schema_id, channel.metadata)
+            writer.add_message(channel_ids[channel.id], log_time=message.log_time,
+                               data=message.data, publish_time=message.publish_time,
+                               sequence=message.sequence)
+            count += 1
+        if writer is None:
+            writer = Writer(stream, compression=CompressionType.NONE)
+            writer.start(profile="ros2", library="cov_accel timing_log recover")
+        writer.finish()
+    return count
+
+
+def read_timings(path: str | os.PathLike) -> list:
+    """The ``AccelTiming`` messages of a log, decoded with rclpy."""
+    from cov_accel_msgs.msg import AccelTiming
+    from rclpy.serialization import deserialize_message
+
+    return [deserialize_message(message.data, AccelTiming)
+            for _, _, message in iter_records(path)]
+
+
+def _print_table(path: str) -> None:
+    rows = read_timings(path)
+    print(f"{path}: {len(rows)} AccelTiming records on {DEFAULT_TOPIC}")
+    header = (f"{'id':>5} {'backend':<12} {'ok':<3} {'N':>4} {'n':>3} {'cycles':>10} "
+              f"{'fpga ms':>9} {'backend ms':>10} {'service ms':>10} {'max err':>9}")
+    print(header)
+    for t in rows:
+        print(f"{t.request_id:>5} {t.backend:<12} {'y' if t.success else 'n':<3} "
+              f"{t.state_dim_in:>4} {t.num_features:>3} {t.total_cycles:>10} "
+              f"{t.fpga_time_s * 1e3:>9.3f} {t.backend_wall_s * 1e3:>10.3f} "
+              f"{t.service_wall_s * 1e3:>10.3f} {t.max_abs_error:>9.2e}")
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description="Read or recover a cov_accel timing log.")
+    parser.add_argument("path")
+    parser.add_argument("--recover", metavar="OUT",
+                        help="rebuild a log a crash left unfinished into OUT")
+    args = parser.parse_args(argv)
+    if args.recover:
+        print(f"recovered {recover(args.path, args.recover)} records into {args.recover}")
+        return 0
+    _print_table(args.path)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,195 @@
+"""The service through the golden and conventional backends: answers equal to
+block_augment bit for bit (golden), golden and conventional within 1e-12
+relative, an 8 MB answer, the timing topic, service introspection and the
+declared parameters."""
+
+from __future__ import annotations
+
+import threading
+import time
+
+import numpy as np
+import pytest
+from cov_accel_msgs.msg import AccelTiming
+from node_harness import bits_equal, connect, rel_error
+from rcl_interfaces.srv import DescribeParameters, GetParameters
+from service_msgs.msg import ServiceEventInfo
+
+from cov_accel_node.scenarios import random_scenario
+from cov_accel_node.service_node import PARAMETERS
+from fpga_sim import block_augment, conventional_augment
+
+DOMAIN_ID = 60
+CASES = [(m, n) for m in (0, 5) for n in (1, 4, 16)]
+
+
+@pytest.fixture(scope="module")
+def golden(start_node, ros_context):
+    node = start_node("golden", namespace="golden", validate=True)
+    client = connect(node, ros_context, "golden_client")
+    yield node, client
+    client.close()
+
+
+@pytest.fixture(scope="module")
+def conventional(start_node, ros_context):
+    node = start_node("conventional", namespace="conventional", introspection="off")
+    client = connect(node, ros_context, "conventional_client")
+    yield node, client
+    client.close()
+
+
+@pytest.mark.parametrize("m,n", CASES)
+def test_golden_bit_exact(golden, m, n):
+    _, client = golden
+    rng = np.random.default_rng(100 * m + n)
+    for dense, per_feature in ((False, False), (True, True)):
+        job = random_scenario(rng, m, n, per_feature_padd=per_feature, dense=dense)
+        response, matrix, _ = client.compute(job.P, job.dydxv, job.dydhd, job.padd)
+        assert response.success, response.message
+        assert response.message == ""
+        assert response.state_dim == job.state_dim + 6 * n
+        assert bits_equal(matrix, block_augment(job.P, job.dydxv, job.dydhd, job.padd))
+        t = response.timing
+        assert (t.backend, t.num_features, t.state_dim_in, t.lanes) == \
+            ("golden", n, job.state_dim, 36)
+        assert t.success and t.multiplications > 0 and t.total_cycles >= t.compute_cycles > 0
+        assert t.fpga_time_s == pytest.approx(t.total_cycles / 125e6)
+        assert 0 < t.backend_wall_s <= t.service_wall_s
+        # validate:=true compares with conventional_augment
+        assert 0 <= t.max_abs_error < 1e-12 * np.max(np.abs(matrix))
+
+
+@pytest.mark.parametrize("m,n", CASES)
+def test_golden_and_conventional_agree(golden, conventional, m, n):
+    rng = np.random.default_rng(7 + 10 * m + n)
+    job = random_scenario(rng, m, n, dense=True)
+    answers = {}
+    for name, (_, client) in (("golden", golden), ("conventional", conventional)):
+        response, matrix, _ = client.compute(job.P, job.dydxv, job.dydhd, job.padd)
+        assert response.success, response.message
+        assert response.timing.backend == name
+        answers[name] = matrix
+    assert rel_error(answers["golden"], answers["conventional"]) <= 1e-12
+    assert bits_equal(answers["conventional"],
+                      conventional_augment(job.P, job.dydxv, job.dydhd, job.padd))
+    # validation off on the conventional node: NaN error
+    assert np.isnan(response.timing.max_abs_error)
+
+
+def test_large_request(golden):
+    """n = 64 new features on a 100-feature map (N = 613): an 8 MB answer."""
+    _, client = golden
+    rng = np.random.default_rng(64)
+    job = random_scenario(rng, 100, 64)
+    assert job.state_dim == 613
+    response, matrix, elapsed = client.compute(job.P, job.dydxv, job.dydhd, job.padd,
+                                               timeout_s=120)
+    assert response.success, response.message
+    assert matrix.shape == (997, 997)
+    assert bits_equal(matrix, block_augment(job.P, job.dydxv, job.dydhd, job.padd))
+    assert elapsed < 60
+
+
+def test_timing_topic_and_introspection(golden, ros_context):
+    node, client = golden
+    timings, events = [], []
+    got = threading.Event()
+    sub_node = client.node
+    sub_t = sub_node.create_subscription(AccelTiming, "/golden/cov_accel/timing",
+                                         timings.append, 10)
+    from cov_accel_msgs.srv import ComputeCovariance
+
+    sub_e = sub_node.create_subscription(
+        ComputeCovariance.Event, "/golden/cov_accel/compute_covariance/_service_event",
+        lambda msg: (events.append(msg), got.set()), 10)
+    try:
+        deadline = time.monotonic() + 10
+        while (sub_t.get_publisher_count() == 0 or sub_e.get_publisher_count() == 0) \
+                and time.monotonic() < deadline:
+            client.executor.spin_once(timeout_sec=0.1)
+        rng = np.random.default_rng(3)
+        job = random_scenario(rng, 0, 1)
+        response, _, _ = client.compute(job.P, job.dydxv, job.dydhd, job.padd, frame_id="cam0")
+        assert response.success
+        deadline = time.monotonic() + 10
+        while (not timings or len(events) < 2) and time.monotonic() < deadline:
+            client.executor.spin_once(timeout_sec=0.1)
+        mine = [t for t in timings if t.request_id == response.timing.request_id]
+        assert mine, f"no AccelTiming for request {response.timing.request_id}: {timings}"
+        assert mine[0].header.frame_id == "cam0"
+        assert mine[0].service_wall_s == response.timing.service_wall_s
+        kinds = {e.info.event_type for e in events}
+        assert ServiceEventInfo.REQUEST_RECEIVED in kinds
+        assert ServiceEventInfo.RESPONSE_SENT in kinds
+        received = [e for e in events if e.info.event_type == ServiceEventInfo.REQUEST_RECEIVED]
+        assert len(received[-1].request) == 1  # contents, not only metadata
+        assert received[-1].request[0].num_features == 1
+    finally:
+        sub_node.destroy_subscription(sub_t)
+        sub_node.destroy_subscription(sub_e)
+
+
+def _call(client, srv_type, name, request):
+    cli = client.node.create_client(srv_type, name)
+    try:
+        assert cli.wait_for_service(timeout_sec=10)
+        future = cli.call_async(request)
+        client.executor.spin_until_future_complete(future, timeout_sec=10)
+        assert future.done()
+        return future.result()
+    finally:
+        client.node.destroy_client(cli)
+
+
+def test_parameters_described(golden):
+    node, client = golden
+    names = list(PARAMETERS)
+    described = _call(client, DescribeParameters, "/golden/cov_accel/describe_parameters",
+                      DescribeParameters.Request(names=names)).descriptors
+    assert [d.name for d in described] == names
+    for d in described:
+        assert len(d.description) > 20, d.name
+        assert d.read_only
+    values = _call(client, GetParameters, "/golden/cov_accel/get_parameters",
+                   GetParameters.Request(names=names)).values
+    by_name = dict(zip(names, values, strict=True))
+    assert by_name["backend"].string_value == "golden"
+    assert by_name["lanes"].integer_value == 36
+    assert by_name["clock_hz"].double_value == 125e6
+    assert by_name["introspection"].string_value == "contents"
+    assert by_name["timing_log"].string_value == str(node.timing_log)
+    assert by_name["publish_timing"].bool_value is True
+    assert by_name["max_features"].integer_value == 64
+    assert by_name["max_state_dim"].integer_value == 613
+
+
+def test_default_parameters(start_node, ros_context):
+    """With no parameters but the backend, defaults are those of PARAMETERS and the
+    timing log goes to a timestamped file in the working directory."""
+    node = start_node("golden", namespace="defaults", timing_log=None)
+    client = connect(node, ros_context, "defaults_client")
+    try:
+        values = _call(client, GetParameters, "/defaults/cov_accel/get_parameters",
+                       GetParameters.Request(names=["timing_log", "validate",
+                                                    "request_timeout_s"])).values
+        path = values[0].string_value
+        assert path.startswith(str(node.workdir)) and path.endswith(".mcap")
+        assert "cov_accel_timing_" in path
+        assert values[1].bool_value is False
+        assert values[2].double_value == PARAMETERS["request_timeout_s"][0]
+    finally:
+        client.close()
+    assert node.stop() == 0
+    from cov_accel_node.timing_log import read_timings
+
+    assert read_timings(path) == []
+
+
+def test_bad_parameter_refused(start_node):
+    node = start_node("golden", namespace="badparam", lanes=0)
+    assert node.proc.wait(30) == 1
+    assert "lanes is 0" in node.output()
+    node = start_node("no_such_backend", namespace="badbackend")
+    assert node.proc.wait(30) == 1
+    assert "expected one of rtl, golden, conventional" in node.output()
