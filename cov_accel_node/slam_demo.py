@@ -169,6 +169,7 @@ class SlamConfig:
     frames: int = 50
     features_per_frame: int = 8  # n new features per frame (<= 64)
     first_frame_features: int | None = None  # n on the first frame (default: as the others)
+    schedule: tuple[int, ...] = ()  # n of the first frames, one by one (overrides the above)
     max_state: int = 613  # state dimension after initialisation never exceeds this
     update_features: int = 12  # re-observed features per EKF update (0: no update)
     dt: float = 1.0 / 30.0  # frame period of the motion model (s)
@@ -502,6 +503,8 @@ def run_slam(config: SlamConfig, caller, rate_hz: float = 0.0, check_golden: boo
         wanted = config.features_per_frame
         if frame == 0 and config.first_frame_features:
             wanted = config.first_frame_features
+        if frame < len(config.schedule):
+            wanted = config.schedule[frame]
         before = len(slam.features)
         ids, uv = slam.plan_new_features(seen_ids, seen_uv, wanted)
         stats["features_deleted"] += before - len(slam.features)
@@ -678,7 +681,8 @@ def config_from_args(args) -> SlamConfig:
                       update_features=args.update_features, seed=args.seed)
 
 
-def print_summary(stats: dict, out=sys.stdout) -> None:
+def print_summary(stats: dict, out=None) -> None:
+    out = out or sys.stdout
     print(f"frames {stats['frames']}, requests {stats['requests']}, failed {stats['failed']}, "
           f"backend {','.join(stats['backends']) or '-'}", file=out)
     print(f"features initialised {stats['features_initialised']}, deleted "
