@@ -87,23 +87,25 @@ def walltime_plot(res: dict, path: Path) -> None:
     Ns = sorted({r["N"] for r in wt["rows"]})
     fig, axes = plt.subplots(1, len(Ns), figsize=(6.5 * len(Ns), 5), squeeze=False)
     labels = {"conventional_augment": "conventional J P J' (numpy)",
+              "conventional_augment_1thread": "conventional, 1 BLAS thread",
               "block_augment": "block, bit-exact (numpy)",
               "blas_block_augment": "block, BLAS (numpy @)",
+              "blas_block_augment_1thread": "block, BLAS, 1 thread",
               "cosim_round_trip": "co-simulated FPGA round trip"}
     for ax, N in zip(axes[0], Ns, strict=True):
         rows = sorted((r for r in wt["rows"] if r["N"] == N), key=lambda r: r["n"])
         ns = [r["n"] for r in rows]
         for key, label in labels.items():
             med = [r["methods"][key]["median_s"] for r in rows]
-            lo = [m - r["methods"][key]["min_s"] for m, r in zip(med, rows, strict=True)]
-            hi = [r["methods"][key]["max_s"] - m for m, r in zip(med, rows, strict=True)]
+            lo = [m - r["methods"][key]["q1_s"] for m, r in zip(med, rows, strict=True)]
+            hi = [r["methods"][key]["q3_s"] - m for m, r in zip(med, rows, strict=True)]
             ax.errorbar(ns, med, yerr=[lo, hi], marker="o", capsize=3, label=label)
         ax.plot(ns, [r["modeled_fpga"]["total_s"] for r in rows], "k--", marker="D",
                 label=f"modeled FPGA, LANES={wt['lanes']}, 125 MHz (total cycles)")
         ax.set_xscale("log", base=2)
         ax.set_yscale("log")
         ax.set_xlabel(f"new features n (N = {N})")
-        ax.set_ylabel("seconds (median; bars: min..max)")
+        ax.set_ylabel("seconds (median; bars: quartiles)")
         ax.set_title(f"Wall time on this machine, N = {N}")
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=7)

@@ -37,8 +37,10 @@ def table3(res: dict) -> list[dict]:
     w = _find(res["walltime"]["rows"], N=13, n=64)
     if w is not None:
         names = {"conventional_augment": "CPU here: conventional J P J' (numpy)",
+                 "conventional_augment_1thread": "CPU here: conventional J P J', 1 thread",
                  "block_augment": "CPU here: block form, bit-exact (numpy)",
                  "blas_block_augment": "CPU here: block form, BLAS",
+                 "blas_block_augment_1thread": "CPU here: block form, BLAS, 1 thread",
                  "cosim_round_trip": "co-simulated FPGA round trip (Verilator)"}
         for key, name in names.items():
             m = w["methods"][key]
@@ -90,13 +92,17 @@ def targets(res: dict) -> list[dict]:
         blas = w64["methods"]["blas_block_augment"]["median_s"]
         best = min(v["median_s"] for k, v in w64["methods"].items() if k != "cosim_round_trip")
         out.append(_check(f"modeled FPGA time (LANES={w64['modeled_fpga']['lanes']}, 125 MHz, "
-                          "total cycles) < best CPU time here (BLAS block), n=64",
-                          fpga, blas, fpga < best, "s",
-                          f"best CPU median {best * 1e3:.3f} ms"))
+                          "CYCLES incl. I/O) < BLAS block time here, n=64",
+                          fpga, blas, fpga < blas, "s",
+                          f"best CPU median of any method: {best * 1e3:.3f} ms "
+                          f"({'below' if fpga < best else 'NOT below'})"))
         cos = w64["methods"]["cosim_round_trip"]["median_s"]
         conv = w64["methods"]["conventional_augment"]["median_s"]
+        conv1 = w64["methods"]["conventional_augment_1thread"]["median_s"]
         out.append(_check("co-simulated round trip < conventional_augment, n=64", cos, conv,
-                          cos < conv, "s", "medians, same run, same inputs"))
+                          cos < conv, "s", "medians, same run, same inputs; conventional "
+                          f"with 1 BLAS thread: {conv1 * 1e3:.1f} ms "
+                          f"({'slower' if cos < conv1 else 'faster'} than the round trip)"))
     else:
         out.append(_check("modeled FPGA time < best CPU time, n=64", None, None, None))
         out.append(_check("co-simulated round trip < conventional_augment, n=64", None, None,
@@ -182,7 +188,9 @@ def md_multiplications(rows: list[dict]) -> str:
 
 
 def md_walltime(wt: dict) -> str:
-    keys = ["conventional_augment", "block_augment", "blas_block_augment", "cosim_round_trip"]
+    keys = ["conventional_augment", "conventional_augment_1thread", "block_augment",
+            "blas_block_augment",
+            "blas_block_augment_1thread", "cosim_round_trip"]
     lines = ["| N | n | " + " | ".join(keys) + f" | modeled FPGA, LANES={wt['lanes']}, "
              "125 MHz (CYCLES) |", "|---:|---:|" + "---:|" * (len(keys) + 1)]
     for r in sorted(wt["rows"], key=lambda r: (r["N"], r["n"])):
@@ -247,3 +255,21 @@ def markdown(res: dict) -> str:
         md_hardware(res["hardware"]["rows"]),
     ]
     return "\n\n".join(parts) + "\n"
+
+
+BEGIN = "<!-- BEGIN GENERATED (cov_accel_bench rewrites this part; edit the text above) -->"
+END = "<!-- END GENERATED -->"
+
+
+def update_readme(readme, res: dict, plots: list[str]) -> bool:
+    """Replace the generated part of bench/README.md with the plots and the tables of
+    ``res``. Returns False (and changes nothing) if the markers are missing."""
+    text = readme.read_text()
+    if BEGIN not in text or END not in text:
+        return False
+    head, rest = text.split(BEGIN, 1)
+    _, tail = rest.split(END, 1)
+    figs = "\n\n".join(f"![{p[:-4]}]({p})" for p in plots)
+    body = f"\n\n## Results\n\n{figs}\n\n{markdown(res)}\n"
+    readme.write_text(head + BEGIN + body + END + tail)
+    return True

@@ -21,6 +21,19 @@ CPU_METHODS = {
     "blas_block_augment": blas_block_augment,
 }
 
+# also timed with BLAS limited to one thread (block_augment uses no BLAS)
+ONE_THREAD = ("conventional_augment", "blas_block_augment")
+
+
+def _one_thread(fn, args):
+    """``fn(*args)`` with BLAS limited to one thread (threadpoolctl), to show what the
+    default thread count costs on a loaded machine; the limit is part of the timing
+    (it is microseconds)."""
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(limits=1, user_api="blas"):
+        return fn(*args)
+
 
 def interleaved(fns: dict[str, Callable[[], object]], reps: dict[str, int]) -> dict:
     """Round-robin timing: round i calls every method that still needs a run, so a
@@ -57,9 +70,10 @@ def measure(points: list[tuple[int, int]], lanes: int, cpu_repeats: int, cosim_r
                 last["r"] = cop.compute(*a)
 
             fns = {name: (lambda fn=fn, a=args: fn(*a)) for name, fn in CPU_METHODS.items()}
+            for name in ONE_THREAD:
+                fns[f"{name}_1thread"] = lambda f=CPU_METHODS[name], a=args: _one_thread(f, a)
             fns["cosim_round_trip"] = cosim
-            reps = {name: cpu_repeats for name in CPU_METHODS} | {"cosim_round_trip":
-                                                                  cosim_repeats}
+            reps = {name: cpu_repeats for name in fns} | {"cosim_round_trip": cosim_repeats}
             times = interleaved(fns, reps)
             entry: dict = {"N": state_dim, "n": n,
                            "methods": {k: summarize_times(v) for k, v in times.items()}}

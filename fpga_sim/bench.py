@@ -151,6 +151,8 @@ def run(cfg: dict, out: Path, mode: str, run_synth: bool) -> dict:
     res["plots"] = plots.all_plots(res, out)
     (out / "results.json").write_text(json.dumps(res, indent=1, default=float) + "\n")
     (out / "results.md").write_text(report.markdown(res))
+    if out.resolve() == BENCH_DIR.resolve():
+        report.update_readme(BENCH_DIR / "README.md", res, res["plots"])
     return res
 
 

@@ -54,8 +54,9 @@ def test_walltime_has_every_method_with_spread(quick_run):
     out, _ = quick_run
     res = json.loads((out / "results.json").read_text())
     for row in res["walltime"]["rows"]:
-        assert set(row["methods"]) == {"conventional_augment", "block_augment",
-                                       "blas_block_augment", "cosim_round_trip"}
+        assert set(row["methods"]) == {"conventional_augment", "conventional_augment_1thread",
+                                       "block_augment", "blas_block_augment",
+                                       "blas_block_augment_1thread", "cosim_round_trip"}
         for m in row["methods"].values():
             assert m["min_s"] <= m["median_s"] <= m["max_s"]
             assert m["runs"] >= 3
