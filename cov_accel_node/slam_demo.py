@@ -656,9 +656,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--node", choices=("auto", "connect", "launch"), default="auto",
                    help="connect to a running node, launch one, or auto: connect if the "
                         "service appears within 3 s, else launch (default)")
-    p.add_argument("--backend", choices=("rtl", "golden", "conventional"), default="rtl",
-                   help="backend of a launched node or of --direct (default rtl, the "
-                        "simulated FPGA)")
+    p.add_argument("--backend", choices=("auto", "rtl", "golden", "conventional"),
+                   default="auto",
+                   help="backend of a launched node or of --direct; auto (default): rtl, the "
+                        "simulated FPGA, when fpga_sim.Coprocessor imports, else golden")
     p.add_argument("--timing-log", default=None,
                    help="timing log path of a launched node (default: in a temp folder)")
     p.add_argument("--service", default=SERVICE)
@@ -703,6 +704,14 @@ def print_summary(stats: dict, out=None) -> None:
     print("OK" if stats["ok"] else "NOT OK", file=out)
 
 
+def rtl_importable() -> bool:
+    try:
+        from fpga_sim import Coprocessor  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     config = config_from_args(args)
@@ -710,6 +719,12 @@ def main(argv=None) -> int:
         lambda text: print(text, file=sys.stderr, flush=True))
     node = None
     stats = None
+    if args.backend == "auto":
+        args.backend = "rtl" if rtl_importable() else "golden"
+        if args.backend != "rtl" and (args.direct or args.node != "connect"):
+            print("note: fpga_sim.Coprocessor does not import, so the golden model "
+                  "(bit-identical to the RTL) stands in for the simulated FPGA",
+                  file=sys.stderr)
     if args.direct:
         caller = DirectCaller(args.backend)
         try:
