@@ -12,6 +12,7 @@ import time
 import rclpy
 from cov_accel_msgs.srv import ComputeCovariance
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from cov_accel_node.conversions import fill_request, response_matrix
 
@@ -25,12 +26,18 @@ class ServiceTimeout(TimeoutError):
 class CovAccelClient:
     def __init__(self, name: str = "cov_accel_client", service: str = SERVICE, context=None):
         self.node = rclpy.create_node(name, context=context)
-        self.client = self.node.create_client(ComputeCovariance, service)
+        # depth 100: many requests may be in flight at once (see service_node.SERVICE_QOS)
+        self.client = self.node.create_client(
+            ComputeCovariance, service,
+            qos_profile=QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
         self.executor = SingleThreadedExecutor(context=context)
         self.executor.add_node(self.node)
 
     def wait_for_service(self, timeout_s: float = 30.0) -> bool:
         return self.client.wait_for_service(timeout_sec=timeout_s)
+
+    def call_async(self, request):
+        return self.client.call_async(request)
 
     def call(self, request, timeout_s: float = 60.0):
         """Send ``request``; return ``(response, round_trip_s)``."""

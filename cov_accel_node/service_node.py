@@ -30,7 +30,12 @@ from rcl_interfaces.msg import ParameterDescriptor, ParameterType
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_system_default
+from rclpy.qos import (
+    HistoryPolicy,
+    QoSProfile,
+    ReliabilityPolicy,
+    qos_profile_system_default,
+)
 from rclpy.service_introspection import ServiceIntrospectionState
 
 from cov_accel_node.backends import BACKENDS, make_backend
@@ -45,6 +50,10 @@ INTROSPECTION = {
     "contents": ServiceIntrospectionState.CONTENTS,
 }
 _LIMITS = Limits()
+# The default service QoS keeps only 10 requests: with every executor thread busy
+# on the coprocessor, a burst from several clients would overwrite queued ones.
+SERVICE_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                         history=HistoryPolicy.KEEP_LAST)
 
 
 class ConfigurationError(ValueError):
@@ -175,7 +184,7 @@ class CovAccelNode(Node):
                 QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
         self.handler = RequestHandler(self.backend, self.limits, validate=cfg["validate"])
         self.service = self.create_service(ComputeCovariance, "~/compute_covariance",
-                                           self._on_request,
+                                           self._on_request, qos_profile=SERVICE_QOS,
                                            callback_group=ReentrantCallbackGroup())
         self.service.configure_introspection(self.get_clock(), qos_profile_system_default,
                                              INTROSPECTION[cfg["introspection"]])

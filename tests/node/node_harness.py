@@ -107,7 +107,8 @@ class NodeProcess:
         return self.proc.pid
 
     def output(self) -> str:
-        self._output.flush()
+        if not self._output.closed:
+            self._output.flush()
         return self.output_path.read_text()
 
     def remember_descendants(self) -> set[int]:
