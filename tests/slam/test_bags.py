@@ -213,3 +213,19 @@ def test_replay_timing_log_is_readable(tmp_path, capsys):
     assert topics.count("/cov_accel/timing") == 3
     assert topics.count("/cov_accel_replay/round_trip") == 3
     assert "timing log:" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("bag", BAGS, ids=lambda p: p.name)
+def test_recorded_answers_are_what_the_rtl_computes(bag: Path):
+    """Bags recorded with the golden backend hold exactly what the RTL engine returns
+    (the Verilator model through the coprocessor client, without the node)."""
+    coprocessor = pytest.importorskip("fpga_sim.coprocessor")
+    records, _ = bag_io.read_service_records(bag)
+    with coprocessor.Coprocessor(lanes=36, clock_hz=125e6) as cop:
+        for record in records:
+            req = record.request
+            job = validate_request(req.state_dim, req.p, req.num_features, req.dydxv,
+                                   req.dydhd, req.padd)
+            got = cop.compute(job.P, job.dydxv, job.dydhd, job.padd).covariance
+            want = np.frombuffer(record.response.p, dtype=np.float64).reshape(got.shape)
+            assert np.array_equal(np.asarray(got).view(np.uint64), want.view(np.uint64))
