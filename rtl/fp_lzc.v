@@ -1,11 +1,11 @@
 // fp_lzc: leading-zero counter, combinational, log2-depth tree.
 //
-// cnt is the number of zeros above the most significant set bit of in_i;
-// cnt == WIDTH when in_i is all zeros. The input is padded to a power of two
-// with a single 1 just below its LSB, so the tree needs no special all-zero
-// case and the root is always valid. A tree (not a priority loop) keeps the
-// depth at log2(WIDTH) 2:1 muxes, which matters when the counter sits in the
-// same pipeline stage as the normalising shifter.
+// cnt_o is the number of zeros above the most significant set bit of in_i,
+// WIDTH when in_i is all zeros (WIDTH >= 2). The input is padded to a power of
+// two with a single 1 just below its LSB, so the tree needs no all-zero
+// special case and its root is always valid. A tree rather than a priority
+// loop keeps the depth at log2(WIDTH) 2:1 muxes, which matters because the
+// count feeds a normalising shifter in the same pipeline stage (fp_add S3).
 module fp_lzc #(
   parameter integer WIDTH = 57  // >= 2
 ) (

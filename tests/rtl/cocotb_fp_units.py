@@ -26,7 +26,9 @@ import numpy as np
 from cocotb.clock import Clock
 from cocotb.triggers import ReadOnly, RisingEdge, with_timeout
 
-LATENCY_VH = Path(__file__).resolve().parents[2] / "rtl" / "fp_latency.vh"
+# FP_LATENCY_VH lets a one-off run check a build made with another fp_latency.vh.
+LATENCY_VH = Path(os.environ.get("FP_LATENCY_VH",
+                                 Path(__file__).resolve().parents[2] / "rtl" / "fp_latency.vh"))
 
 
 def latency(op: str) -> int:
@@ -177,7 +179,7 @@ async def reset_clears_pipeline(dut):
     for r in (12, 30, 31):
         idx, x, z, _ = sched[r]
         sched[r] = (idx, x, z, 1)
-    sched += [(-1, 0, 0, 0)] * 3 + [(-1, 0, 0, 1)] + [(-1, 0, 0, 0)] * 3
+    sched += [(-1, 0, 0, 0)] * (lat + 2) + [(-1, 0, 0, 1)] + [(-1, 0, 0, 0)] * 3
     exp, results, errors = await run_schedule(dut, f, sched, lat, len(a))
     assert not errors, f"out_valid errors around reset: {errors[:10]}"
 

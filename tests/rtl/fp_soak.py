@@ -4,9 +4,10 @@ Used three ways:
 
 * imported by ``cocotb_fp_units.py`` (vectors and checking inside the simulator),
 * imported by ``test_fp_units.py`` (pytest: builds, runs),
-* as a script: ``python tests/rtl/fp_soak.py --count 1000000`` streams COUNT mixed
-  vectors per operation and format through ``tests/rtl/tb_fp_stream.v`` and compares
-  every result bit for bit against numpy and Berkeley SoftFloat (softfloatpy).
+* as a script: ``python tests/rtl/fp_soak.py --count 1000000`` streams COUNT vectors
+  (all directed corner cases, the rest mixed random) per operation and format through
+  ``tests/rtl/tb_fp_stream.v`` and compares every result bit for bit against numpy and
+  Berkeley SoftFloat (softfloatpy).
   Exits non-zero on any mismatch.
 
 Reference rules: non-NaN results must equal numpy's and SoftFloat's bits exactly. For
@@ -160,6 +161,9 @@ def directed_vectors(f: Fmt, op: str) -> tuple[np.ndarray, np.ndarray]:
             (1, 1),                             # underflow to zero
             (1, (emax - 1) << fw),              # min_sub * 2^emax
             (1, maxn),
+            # (1 + ulp)^2 = 1 + 2 ulp + ulp^2 scaled to e0 = 0: a tie at the guard bit
+            # whose only sticky bit is the one shifted out by the subnormal right shift
+            ((((bias - 1) // 2) << fw) | 1, ((bias - 1 - (bias - 1) // 2) << fw) | 1),
         ]
     else:
         ulp_half_of_max = (emax - 1 - fw - 1) << fw   # 2^(emax_unbiased - fw - 1)
@@ -244,24 +248,87 @@ def _signs(f: Fmt, rng, n):
     return rng.integers(0, 2, n).astype(f.utype) << f.utype(f.width - 1)
 
 
+def _tail_bits(rng, n):
+    """Bits below the rounding point: 1 (an exact tie for an odd product) 40 % of the
+    time, else 2..12 (quarter points, 10..01 / 01..1 just above / below a tie)."""
+    return np.where(rng.random(n) < 0.4, 1, rng.integers(2, 13, n))
+
+
 def _mul_ties(f: Fmt, rng, n):
-    """Products of odd integers with man+1..man+12 bits: exact ties, quarter points and
-    tails like 10..01 / 01..1 just above / below a tie; mostly normal, some landing in
-    the subnormal range (where the tie moves with the denormalisation shift)."""
+    """Products of odd integers with a short exact tail below the rounding point, in
+    the normal range and in the subnormal range (where the rounding point moves up
+    with the exponent)."""
     man = f.frac_w + 1
-    want = rng.integers(man + 1, man + 13, n)            # product bit length (+0/+1)
-    na = rng.integers(2, man + 1, n)
-    nb = np.clip(want + 1 - na, 2, man)
+    lo = rng.random(n) < 0.3                            # subnormal / underflow results
+    want = man + _tail_bits(rng, n)                     # product bit length (+0/+1)
+    na = np.where(lo, rng.integers(2, man // 2 + 1, n), rng.integers(2, man + 1, n))
+    nb = np.where(lo, rng.integers(2, man // 2 + 1, n), np.clip(want + 1 - na, 2, man))
     ma = _odd_significand(rng, n, na)
     mb = _odd_significand(rng, n, nb)
+    plen = np.array([(x * z).bit_length() for x, z in zip(ma.tolist(), mb.tolist(),
+                                                          strict=True)])
     emin = 1 - f.bias - f.frac_w                         # exponent of the min subnormal
-    lo_edge = rng.random(n) < 0.25
-    pe = np.where(lo_edge, rng.integers(emin - 3, 3 - f.bias, n), rng.integers(-30, 31, n))
-    ua = pe // 2 + rng.integers(-10, 11, n)              # leading-bit exponents, normal
+    # subnormal: precision is pe - emin + 1 bits, so pe = plen - tail + emin - 1
+    pe = np.where(lo, plen - _tail_bits(rng, n) + emin - 1, rng.integers(-30, 31, n))
+    ua = pe // 2 + rng.integers(-10, 11, n)              # operands stay normal: exact
     ub = pe - ua
     a = _to_float_int(f, ma, ua - (na - 1))
-    b = _to_float_int(f, mb, ub - (nb - 1))
+    # product leading bit: (plen - 1) + (ua - na + 1) + eb_lsb = pe
+    b = _to_float_int(f, mb, ub - plen + na)
     return a ^ _signs(f, rng, n), b ^ _signs(f, rng, n)
+
+
+def _sparse_frac(f: Fmt, rng, n, max_bits=3):
+    """Fractions with 0..max_bits set bits at random positions (or all-ones tails)."""
+    m = np.zeros(n, dtype=np.uint64)
+    for _ in range(max_bits):
+        pos = rng.integers(0, f.frac_w, n).astype(np.uint64)
+        m |= np.where(rng.random(n) < 0.6, np.uint64(1) << pos, np.uint64(0))
+    ones = (np.uint64(1) << rng.integers(0, f.frac_w, n).astype(np.uint64)) - np.uint64(1)
+    m = np.where(rng.random(n) < 0.15, ones ^ m, m)
+    return m & np.uint64((1 << f.frac_w) - 1)
+
+
+def _mul_sparse(f: Fmt, rng, n):
+    """Sparse significands (1 + 2^-i + 2^-j ...): products made of bit clusters with
+    long zero runs between them, so ties plus far-away sticky bits occur, including
+    after the right shift into the subnormal range (bits shifted out of the window)."""
+    emin = 1 - f.bias - f.frac_w
+    lo = rng.random(n) < 0.5
+    pe = np.where(lo, rng.integers(emin - 2, emin + f.frac_w + 3, n) + f.bias,
+                  rng.integers(-40, 41, n) + f.bias)          # biased product exponent
+    ea = pe // 2 + rng.integers(-20, 21, n) + (f.bias + 1) // 2
+    eb = pe - ea + f.bias
+    ea, eb = np.clip(ea, 1, f.emax - 1), np.clip(eb, 0, f.emax - 1)
+    a = _pack(f, rng.integers(0, 2, n), ea, _sparse_frac(f, rng, n))
+    b = _pack(f, rng.integers(0, 2, n), eb, _sparse_frac(f, rng, n))
+    swap = rng.random(n) < 0.5
+    return np.where(swap, b, a), np.where(swap, a, b)
+
+
+def _add_sparse(f: Fmt, rng, n):
+    """Sparse significands over all exponent differences: the shifted-out part of the
+    smaller operand is a lone bit / cluster at any distance below the guard bit."""
+    d = rng.integers(0, f.frac_w + 8, n)
+    ea = rng.integers(d + 1, f.emax - 1)
+    low_edge = rng.random(n) < 0.2
+    ea = np.where(low_edge, d + 1, ea)
+    eb = ea - d
+    eb = np.where(low_edge & (rng.random(n) < 0.5), 0, eb)
+    a = _pack(f, rng.integers(0, 2, n), ea, _sparse_frac(f, rng, n))
+    b = _pack(f, rng.integers(0, 2, n), eb, _sparse_frac(f, rng, n))
+    swap = rng.random(n) < 0.5
+    return np.where(swap, b, a), np.where(swap, a, b)
+
+
+def _add_near_overflow(f: Fmt, rng, n):
+    """Large same-sign operands: sums that round to max normal or overflow."""
+    e = rng.integers(f.emax - 3, f.emax, n)
+    s = rng.integers(0, 2, n)
+    fa = (1 << f.frac_w) - 1 - rng.integers(0, 1 << 8, n).astype(np.uint64)
+    a = _pack(f, s, e, np.where(rng.random(n) < 0.5, fa, _frac(f, rng, n)))
+    b = _pack(f, s, rng.integers(f.emax - f.frac_w - 4, f.emax, n), _frac(f, rng, n))
+    return a, b
 
 
 def _add_ties(f: Fmt, rng, n):
@@ -315,26 +382,31 @@ def _near_boundaries(f: Fmt, rng, n):
 
 def random_vectors(f: Fmt, op: str, count: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
     """COUNT operand pairs drawn from a fixed mix of generators, shuffled."""
+    if count <= 0:
+        return np.zeros(0, dtype=f.utype), np.zeros(0, dtype=f.utype)
     rng = np.random.default_rng(seed)
     if op == "mul":
         mix = [
-            (0.20, lambda n: (_bits(f, rng, n), _bits(f, rng, n))),
-            (0.15, lambda n: _similar_normals(f, rng, n)),
-            (0.15, lambda n: _mul_ties(f, rng, n)),
-            (0.15, lambda n: _mul_product_range(f, rng, n, -f.bias - f.frac_w - 3,
+            (0.15, lambda n: (_bits(f, rng, n), _bits(f, rng, n))),
+            (0.12, lambda n: _similar_normals(f, rng, n)),
+            (0.13, lambda n: _mul_ties(f, rng, n)),
+            (0.10, lambda n: _mul_sparse(f, rng, n)),
+            (0.13, lambda n: _mul_product_range(f, rng, n, -f.bias - f.frac_w - 3,
                                                 -f.bias + 2)),      # subnormal / zero
             (0.08, lambda n: _mul_product_range(f, rng, n, f.bias - 2, f.bias + 2)),
-            (0.17, lambda n: _subnormal_mixed(f, rng, n)),
+            (0.14, lambda n: _subnormal_mixed(f, rng, n)),
             (0.10, lambda n: _near_boundaries(f, rng, n)),
         ]
     else:
         mix = [
-            (0.20, lambda n: (_bits(f, rng, n), _bits(f, rng, n))),
+            (0.15, lambda n: (_bits(f, rng, n), _bits(f, rng, n))),
             (0.10, lambda n: _similar_normals(f, rng, n)),
             (0.05, lambda n: _similar_normals(f, rng, n, spread=1)),
             (0.20, lambda n: _cancellation(f, rng, n)),
-            (0.20, lambda n: _add_ties(f, rng, n)),
-            (0.15, lambda n: _subnormal_mixed(f, rng, n)),
+            (0.18, lambda n: _add_ties(f, rng, n)),
+            (0.07, lambda n: _add_sparse(f, rng, n)),
+            (0.03, lambda n: _add_near_overflow(f, rng, n)),
+            (0.14, lambda n: _subnormal_mixed(f, rng, n)),
             (0.10, lambda n: _near_boundaries(f, rng, n)),
         ]
     parts_a, parts_b = [], []
@@ -511,12 +583,21 @@ def soak(count: int, seed: int, ops, fmts, gaps: bool = True) -> list[tuple[Repo
         f = FORMATS[fmt]
         for op in ops:
             t0 = time.monotonic()
-            a, b = random_vectors(f, op, count, seed + 17 * OPS.index(op) + (fmt == "b32"))
+            # all directed corner cases first, the rest mixed random, COUNT in total
+            da, db = directed_vectors(f, op)
+            nd = min(len(da), count)
+            ra, rb = random_vectors(f, op, count - nd,
+                                    seed + 17 * OPS.index(op) + (fmt == "b32"))
+            a, b = np.concatenate([da[:nd], ra]), np.concatenate([db[:nd], rb])
+            t1 = time.monotonic()
             y = run_stream(op, fmt, a, b, gaps=gaps)
+            t2 = time.monotonic()
             rep = compare(f, op, a, b, y)
-            dt = time.monotonic() - t0
+            t3 = time.monotonic()
+            dt = t3 - t0
             out.append((rep, dt))
-            print(f"{rep.line()}, run time {dt:.1f} s", flush=True)
+            print(f"{rep.line()}, run time {dt:.1f} s (generate {t1 - t0:.1f}, "
+                  f"build + simulate {t2 - t1:.1f}, compare {t3 - t2:.1f})", flush=True)
             for e in rep.examples:
                 print("    " + e, flush=True)
     return out
