@@ -20,7 +20,7 @@ from fpga_sim import Limits, ValidationError, conventional_augment, validate_req
 def _first_non_finite(matrix: np.ndarray) -> str:
     flat = int(np.flatnonzero(~np.isfinite(matrix.reshape(-1)))[0])
     row, col = divmod(flat, matrix.shape[1])
-    return f"{matrix.reshape(-1)[flat]!r} at row {row}, column {col}"
+    return f"{float(matrix.reshape(-1)[flat])!r} at row {row}, column {col}"
 
 
 class RequestHandler:

@@ -1,0 +1,258 @@
+"""In-process unit tests (no node process): the request handler against fake
+backends (errors, non-finite results), the rtl backend layer against a fake
+Coprocessor, and the MCAP timing log (schema text, readers, crash recovery)."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+from cov_accel_msgs.msg import AccelTiming
+from cov_accel_msgs.srv import ComputeCovariance
+from node_harness import bits_equal
+
+import fpga_sim
+from cov_accel_node import backends
+from cov_accel_node.backends import BackendError, BackendResult, GoldenBackend, make_backend
+from cov_accel_node.conversions import fill_request, response_matrix
+from cov_accel_node.handler import RequestHandler
+from cov_accel_node.scenarios import random_scenario
+from cov_accel_node.timing_log import (
+    TimingLog,
+    iter_records,
+    read_timings,
+    recover,
+    ros2msg_definition,
+)
+from fpga_sim import Limits, ValidationError, block_augment
+
+
+def _request(n=2, m=1, seed=0):
+    job = random_scenario(np.random.default_rng(seed), m, n)
+    return fill_request(ComputeCovariance.Request(), job.P, job.dydxv, job.dydhd, job.padd), job
+
+
+class FlakyBackend(GoldenBackend):
+    """Fails the first call with ``error``, then computes like golden."""
+
+    def __init__(self, error=None, result=None):
+        super().__init__(36, 125e6)
+        self.error, self.result, self.calls = error, result, 0
+
+    def compute(self, job):
+        self.calls += 1
+        if self.calls == 1 and self.error is not None:
+            raise self.error
+        if self.calls == 1 and self.result is not None:
+            return self.result(job)
+        return super().compute(job)
+
+
+def _handle(handler, request, request_id=1):
+    response = ComputeCovariance.Response()
+    timing = handler.handle(request, response, request_id)
+    return response, timing
+
+
+@pytest.mark.parametrize("error,expected", [
+    (BackendError("the simulator (pid 42) died: killed by SIGKILL."),
+     "the golden backend failed: the simulator (pid 42) died: killed by SIGKILL."),
+    (ValidationError("the job (n = 2, N = 19) exceeds the engine (MAX_N 1, MAX_STATE 613)."),
+     "exceeds the engine"),
+    (ZeroDivisionError("boom"), "internal error in the golden backend: ZeroDivisionError"),
+])
+def test_backend_errors_become_answers(error, expected):
+    handler = RequestHandler(FlakyBackend(error=error), Limits())
+    request, job = _request()
+    response, timing = _handle(handler, request)
+    assert response.success is False and expected in response.message
+    assert timing.success is False and timing.request_id == 1
+    response, timing = _handle(handler, request, 2)  # the next one works
+    assert response.success, response.message
+    assert bits_equal(response_matrix(response),
+                      block_augment(job.P, job.dydxv, job.dydhd, job.padd))
+
+
+def test_non_finite_and_misshapen_results_refused():
+    def inf_result(job):
+        cov = block_augment(job.P, job.dydxv, job.dydhd, job.padd)
+        cov[20, 3] = np.inf
+        return BackendResult(cov, 1, 2, 3, 36, 1e-8, 1e-3)
+
+    handler = RequestHandler(FlakyBackend(result=inf_result), Limits())
+    response, _ = _handle(handler, _request()[0])
+    assert not response.success
+    assert "not finite (inf at row 20, column 3)" in response.message
+
+    def small_result(job):
+        return BackendResult(np.zeros((3, 3)), 1, 2, 3, 36, 1e-8, 1e-3)
+
+    handler = RequestHandler(FlakyBackend(result=small_result), Limits())
+    response, _ = _handle(handler, _request()[0])
+    assert not response.success and "returned a (3, 3) matrix" in response.message
+
+
+def test_limits_and_validate():
+    handler = RequestHandler(GoldenBackend(36, 125e6), Limits(max_features=1), validate=True)
+    response, _ = _handle(handler, _request(n=2)[0])
+    assert not response.success
+    assert "num_features is 2; it must be between 1 and 1." in response.message
+    response, timing = _handle(handler, _request(n=1)[0])
+    assert response.success and 0 <= timing.max_abs_error < 1e-12
+
+
+def test_timing_fields_of_golden():
+    handler = RequestHandler(GoldenBackend(6, 100e6), Limits())
+    request, job = _request(n=3, m=0)
+    request.header.frame_id = "camera"
+    response, t = _handle(handler, request, 9)
+    assert response.success
+    mults = fpga_sim.our_multiplications(3, 13)
+    assert (t.request_id, t.backend, t.num_features, t.state_dim_in, t.lanes) == \
+        (9, "golden", 3, 13, 6)
+    assert t.multiplications == mults and t.compute_cycles == -(-mults // 6)
+    assert t.total_cycles == t.compute_cycles + backends.transfer_words(13, 3, True)
+    assert t.fpga_time_s == pytest.approx(t.total_cycles / 100e6)
+    assert t.header.frame_id == "camera" and np.isnan(t.max_abs_error)
+
+
+class FakeCoprocessorError(RuntimeError):
+    pass
+
+
+class FakeCoprocessor:
+    instances: list = []
+
+    def __init__(self, **kwargs):
+        self.kwargs, self.started, self.closed, self.calls = kwargs, False, False, 0
+        FakeCoprocessor.instances.append(self)
+
+    def start(self):
+        self.started = True
+        self.kwargs["log"]("building the model: 100%")
+
+    def close(self):
+        self.closed = True
+
+    def compute(self, P, dydxv, dydhd, padd):
+        self.calls += 1
+        if self.calls == 1:
+            raise FakeCoprocessorError("the simulator (pid 7) hung for 30 s; restarted it.")
+
+        class R:
+            covariance = block_augment(P, dydxv, dydhd, padd)
+            compute_cycles, total_cycles, multiplications, lanes = 100, 250, 3000, 36
+            fpga_time_s, sim_wall_s, wall_s = 2e-6, 0.01, 0.02
+        return R()
+
+
+def test_rtl_backend_layer(monkeypatch):
+    monkeypatch.setattr(fpga_sim, "Coprocessor", FakeCoprocessor, raising=False)
+    monkeypatch.setattr(fpga_sim, "CoprocessorError", FakeCoprocessorError, raising=False)
+    logged = []
+    backend = make_backend("rtl", lanes=36, clock_hz=125e6, limits=Limits(10, 73),
+                           timeout_s=5.0, pool_size=2, log=logged.append)
+    cop = FakeCoprocessor.instances[-1]
+    assert cop.kwargs["limits"] == Limits(10, 73) and cop.kwargs["pool_size"] == 2
+    assert cop.kwargs["timeout_s"] == 5.0 and cop.kwargs["lanes"] == 36
+    with backend:
+        assert cop.started and logged == ["building the model: 100%"]
+        handler = RequestHandler(backend, Limits(10, 73))
+        response, _ = _handle(handler, _request()[0])
+        assert not response.success
+        assert response.message == ("the rtl backend failed: the simulator (pid 7) hung for "
+                                    "30 s; restarted it.")
+        response, t = _handle(handler, _request()[0])
+        assert response.success
+        assert (t.compute_cycles, t.total_cycles, t.multiplications) == (100, 250, 3000)
+        assert (t.fpga_time_s, t.backend_wall_s) == (2e-6, 0.02)
+    assert cop.closed
+
+
+def test_rtl_backend_without_coprocessor(monkeypatch):
+    monkeypatch.delattr(fpga_sim, "Coprocessor", raising=False)
+    with pytest.raises(BackendError, match="use backend:=golden"):
+        make_backend("rtl")
+
+
+# ---- timing log -------------------------------------------------------------------
+
+def _timing(i: int) -> AccelTiming:
+    t = AccelTiming()
+    t.header.stamp.sec, t.header.stamp.nanosec = 1_700_000_000 + i, 5
+    t.header.frame_id = f"f{i}"
+    t.request_id, t.backend, t.num_features, t.success = i, "golden", i % 7 + 1, True
+    t.max_abs_error = float("nan")
+    return t
+
+
+def test_schema_text_has_dependencies():
+    text = ros2msg_definition("cov_accel_msgs/msg/AccelTiming")
+    first, header, time_def = text.split("=" * 80 + "\n")
+    assert "std_msgs/Header header" in first and "float64 max_abs_error" in first
+    assert header.startswith("MSG: std_msgs/Header\n")
+    assert "builtin_interfaces/Time stamp" in header
+    assert time_def.startswith("MSG: builtin_interfaces/Time\n") and "uint32 nanosec" in time_def
+
+
+def test_log_readers(tmp_path):
+    path = tmp_path / "log.mcap"
+    with TimingLog(path) as log:
+        for i in range(1, 6):
+            log.write(_timing(i))
+    with pytest.raises(FileExistsError):
+        TimingLog(path)
+    assert [t.request_id for t in read_timings(path)] == [1, 2, 3, 4, 5]
+    from mcap_ros2.reader import read_ros2_messages
+
+    decoded = [m.ros_msg for m in read_ros2_messages(str(path))]
+    assert [m.header.frame_id for m in decoded] == ["f1", "f2", "f3", "f4", "f5"]
+    assert decoded[0].header.stamp.sec == 1_700_000_001
+    from rosbags.rosbag2 import Reader
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    with Reader(path) as reader:
+        (conn,) = reader.connections
+        store.register(get_types_from_msg(conn.msgdef.data, conn.msgtype))
+        ids = [store.deserialize_cdr(raw, conn.msgtype).request_id
+               for _, _, raw in reader.messages()]
+    assert ids == [1, 2, 3, 4, 5]
+
+
+def test_crash_loses_nothing_written(tmp_path):
+    """A process killed (os._exit, no close) after 7 records leaves 7 readable records;
+    recover() turns the file into a finished log that rosbags opens."""
+    path = tmp_path / "crash.mcap"
+    script = textwrap.dedent(f"""
+        import os
+        from cov_accel_msgs.msg import AccelTiming
+        from cov_accel_node.timing_log import TimingLog
+        log = TimingLog({str(path)!r})
+        for i in range(1, 8):
+            t = AccelTiming(); t.request_id = i; t.backend = "golden"
+            log.write(t, stamp_ns=1000 + i)
+        os._exit(0)  # as a crash: no close, no footer
+    """)
+    subprocess.run([sys.executable, "-c", script], check=True, timeout=60)
+    assert [t.request_id for t in read_timings(path)] == list(range(1, 8))
+    # a record cut in the middle (a crash while writing it) costs only that record
+    data = path.read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[:-40])  # into the last chunk (its message index is 31 bytes)
+    assert [t.request_id for t in read_timings(cut)] == list(range(1, 7))
+    fixed = tmp_path / "fixed.mcap"
+    assert recover(path, fixed) == 7
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import Stores, get_typestore
+
+    with AnyReader([Path(fixed)], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as r:
+        assert r.message_count == 7
+        (conn,) = r.connections
+        assert [r.deserialize(raw, conn.msgtype).request_id
+                for conn, _, raw in r.messages()] == list(range(1, 8))
+    assert len(list(iter_records(fixed))) == 7
