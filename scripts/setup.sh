@@ -10,6 +10,11 @@ VENV="$ROOT/.venv"
 PYTHON_BIN="${PYTHON:-python3.11}"
 
 log() { printf '[setup] %s\n' "$*"; }
+
+# Serialise concurrent set-ups (parallel test sessions share one .venv).
+mkdir -p "$ROOT/build"
+exec 9> "$ROOT/build/.setup.lock"
+flock 9
 stamp_of() { cat "$@" | sha256sum | cut -d' ' -f1; }
 
 if [ ! -x "$VENV/bin/python" ]; then
@@ -22,14 +27,15 @@ if [ "$(cat "$VENV/.stamp-requirements" 2>/dev/null)" != "$req_stamp" ]; then
   log "installing pinned packages (requirements.txt)"
   "$VENV/bin/python" -m pip install --disable-pip-version-check -q -r requirements.txt
   echo "$req_stamp" > "$VENV/.stamp-requirements"
-  rm -f "$VENV/.stamp-msgs"  # new wheels: rebuild the interfaces against them
 fi
 
 # shellcheck source=env.sh
 source "$ROOT/scripts/env.sh"
 
-msgs_stamp="$(stamp_of msg_schemas/CMakeLists.txt msg_schemas/package.xml msg_schemas/msg/* \
-  msg_schemas/srv/* scripts/cmake/fix_wheel_python_include.cmake)"
+# Rebuilt when the interfaces, the fix-up or the ROS wheels they build against change.
+msgs_stamp="$( (grep -i '^ros-' requirements.txt; cat msg_schemas/CMakeLists.txt \
+  msg_schemas/package.xml msg_schemas/msg/* msg_schemas/srv/* \
+  scripts/cmake/fix_wheel_python_include.cmake) | sha256sum | cut -d' ' -f1)"
 if [ "$(cat "$VENV/.stamp-msgs" 2>/dev/null)" != "$msgs_stamp" ]; then
   log "building the cov_accel_msgs interface package into the venv"
   build="$ROOT/build/msg_schemas"
