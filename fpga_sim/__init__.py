@@ -1,6 +1,7 @@
 """The simulated covariance coprocessor: reference and golden models, job
-validation, and (in later modules) the Verilator build and its bridge."""
+validation, the Verilator build of the engine and the bridge to it."""
 
+from fpga_sim.coprocessor import Coprocessor, CoprocessorError, CoprocessorResult
 from fpga_sim.counts import (
     conventional_multiplications,
     our_multiplications,
@@ -11,6 +12,9 @@ from fpga_sim.reference import conventional_augment
 from fpga_sim.validation import Job, Limits, ValidationError, validate_job, validate_request
 
 __all__ = [
+    "Coprocessor",
+    "CoprocessorError",
+    "CoprocessorResult",
     "Job",
     "Limits",
     "ValidationError",
