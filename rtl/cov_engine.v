@@ -600,12 +600,22 @@ module cov_engine #(
 
   // bypass data at the adder input (stage 1 + LM): D_k for diagonal F tiles,
   // +0.0 for the other tiles of a 14-step group
+  /* verilator lint_off UNUSEDSIGNAL */
+  function automatic [3:0] lane_row(input integer lane);
+    integer rr;
+    begin
+      rr = lane % R;
+      lane_row = rr[3:0];
+    end
+  endfunction
+  /* verilator lint_on UNUSEDSIGNAL */
+
   reg [LANES*64-1:0] byp_bus;
   integer li;
   reg [3:0] brow;
   always @* begin
     for (li = 0; li < LANES; li = li + 1) begin
-      brow = {1'b0, p_rt[1+LM]} * R[3:0] + li[3:0] % R[3:0];
+      brow = {1'b0, p_rt[1+LM]} * R[3:0] + lane_row(li);
       byp_bus[li*64 +: 64] = p_diag[1+LM] ? d_rd[({28'd0, brow}*C + li / R)*64 +: 64] : 64'd0;
     end
   end

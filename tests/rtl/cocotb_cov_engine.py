@@ -21,7 +21,7 @@ import random
 import cocotb
 import numpy as np
 from cocotb.clock import Clock
-from cocotb.triggers import ClockCycles, RisingEdge, with_timeout
+from cocotb.triggers import ClockCycles, RisingEdge, SimTimeoutError, with_timeout
 from cocotbext.axi import (
     AxiLiteBus,
     AxiLiteMaster,
@@ -224,6 +224,12 @@ class Tb:
         for log in (self.axil.write_if.log, self.axil.read_if.log, self.src.log, self.sink.log):
             log.setLevel(logging.WARNING)
 
+    def no_pauses(self):
+        # clear_pause_generator() leaves .pause at its last value
+        for ep in (self.src, self.sink):
+            ep.clear_pause_generator()
+            ep.pause = False
+
     async def reset(self):
         self.dut.rst.value = 1
         await ClockCycles(self.dut.clk, 5)
@@ -256,10 +262,12 @@ class Tb:
         await self.wr(PADD_MODE, int(per_feature))
 
     async def wait_done(self, timeout_us: float = 100_000) -> None:
+        await self.src.wait()
         if not int(self.dut.irq.value):
             await with_timeout(RisingEdge(self.dut.irq), timeout_us, "us")
 
-    async def run_job(self, P, dv, dd, padd, *, words=None, check=True, busy_start=False):
+    async def run_job(self, P, dv, dd, padd, *, words=None, check=True, busy_start=False,
+                      timeout_us: float = 100_000):
         """Program, start, stream, collect; returns (result words, counters)."""
         n, N = dv.shape[0], P.shape[0]
         per_feature = np.asarray(padd).ndim == 3
@@ -276,7 +284,12 @@ class Tb:
             await self.wr(CTRL, START)
             _, _, err = await self.status()
             assert err == E_BUSY, err
-        frame = await with_timeout(self.sink.recv(), 100_000, "us")
+        try:
+            frame = await with_timeout(self.sink.recv(), timeout_us, "us")
+        except SimTimeoutError:
+            info = {"status": hex(await self.rd(STATUS)), "in": await self.rd(IN_COUNT),
+                    "out": await self.rd(OUT_COUNT), "sink_words": self.sink.count()}
+            raise AssertionError(f"no output packet: {info}") from None
         got = np.frombuffer(bytes(frame.tdata), dtype="<u8")
         await self.wait_done()
         busy, done, err = await self.status()
@@ -290,7 +303,8 @@ class Tb:
             exp = expected_words(ref, N, n).view("<u8")
             assert got.size == exp.size, (got.size, exp.size)
             bad = np.flatnonzero(got != exp)
-            assert bad.size == 0, f"{bad.size} words differ, first at {bad[:8]}"
+            assert bad.size == 0, (f"{bad.size} of {exp.size} words differ, first at {bad[:8]}: "
+                                   f"got {got[bad[:4]].view('<f8')} want {exp[bad[:4]].view('<f8')}")
             # the README's reassembly gives the golden matrix bit for bit
             full = assemble(got.view("<f8"), P, n)
             assert np.array_equal(full.view("<u8"), ref.view("<u8"))
@@ -369,8 +383,7 @@ async def backpressure_and_gaps(dut):
         P, dv, dd, padd = make_job(rng, m, n, pf)
         _, cnt = await tb.run_job(P, dv, dd, padd)
         dut._log.info("backpressure m=%d n=%d: %s", m, n, cnt)
-    tb.src.clear_pause_generator()
-    tb.sink.clear_pause_generator()
+    tb.no_pauses()
 
 
 async def expect_reject(tb, n, N, code):
@@ -408,6 +421,7 @@ async def error_paths(dut):
     words = input_words(P, dv, dd, padd)
     await tb.program(2, 13, False)
     await tb.wr(CTRL, START)
+    assert (await tb.status())[:2] == (1, 0)
     await tb.src.send(AxiStreamFrame(words[:-5].astype("<f8").tobytes()))
     await tb.wait_done(1000)
     busy, done, err = await tb.status()
@@ -458,6 +472,7 @@ async def error_paths(dut):
     await tb.wr(CTRL, SOFT_RESET)
     assert await tb.rd(STATUS) == 0
     assert await tb.rd(CYCLES_LO) == 0
-    tb.sink.clear_pause_generator()
+    tb.no_pauses()
     assert tb.sink.empty()
-    await small_job(tb, rng)
+    P, dv, dd, padd = make_job(rng, 1, 2, False)
+    await tb.run_job(P, dv, dd, padd, timeout_us=200)

@@ -94,7 +94,7 @@ def run(lanes: int, max_n: int, max_state: int, testcases: list[str], env: dict 
     runner.test(test_module="cocotb_cov_engine", hdl_toplevel="cov_engine",
                 hdl_toplevel_lang="verilog",
                 testcase=testcases, build_dir=build_dir, test_dir=build_dir,
-                extra_env=extra, results_xml=f"results_{tag}.xml",
+                extra_env=extra, results_xml=str(build_dir / f"results_{tag}.xml"),
                 log_file=build_dir / f"sim_{tag}.log")
 
 
