@@ -303,8 +303,9 @@ class Tb:
             exp = expected_words(ref, N, n).view("<u8")
             assert got.size == exp.size, (got.size, exp.size)
             bad = np.flatnonzero(got != exp)
-            assert bad.size == 0, (f"{bad.size} of {exp.size} words differ, first at {bad[:8]}: "
-                                   f"got {got[bad[:4]].view('<f8')} want {exp[bad[:4]].view('<f8')}")
+            assert bad.size == 0, (
+                f"{bad.size} of {exp.size} words differ, first at {bad[:8]}: "
+                f"got {got[bad[:4]].view('<f8')} want {exp[bad[:4]].view('<f8')}")
             # the README's reassembly gives the golden matrix bit for bit
             full = assemble(got.view("<f8"), P, n)
             assert np.array_equal(full.view("<u8"), ref.view("<u8"))
@@ -476,3 +477,27 @@ async def error_paths(dut):
     assert tb.sink.empty()
     P, dv, dd, padd = make_job(rng, 1, 2, False)
     await tb.run_job(P, dv, dd, padd, timeout_us=200)
+
+
+@cocotb.test()
+async def bench_jobs(dut):
+    """Benchmark jobs (COV_BENCH_JOBS, "m:n:mode,..."): bit-exact, counters to COV_BENCH_OUT."""
+    import json
+
+    tb = Tb(dut)
+    await tb.reset()
+    rng = np.random.default_rng(int(os.environ.get("COV_SEED", "1")))
+    rows = []
+    for m, n, pf in parse_jobs(os.environ.get("COV_BENCH_JOBS", "0:64:s,20:16:s")):
+        N = 13 + 6 * m
+        P, dv, dd, padd = make_job(rng, m, n, pf)
+        _, cnt = await tb.run_job(P, dv, dd, padd)
+        model = compute_model(n, N, tb.caps["lanes"], tb.lm, tb.la)
+        rows.append({"lanes": tb.caps["lanes"], "out_words": tb.caps["out_words"], "n": n,
+                     "N": N, "model_compute": model["compute"], **cnt})
+        dut._log.info("bench %s", rows[-1])
+        assert cnt["compute"] == model["compute"]
+    out = os.environ.get("COV_BENCH_OUT")
+    if out:
+        with open(out, "w") as f:
+            json.dump(rows, f)

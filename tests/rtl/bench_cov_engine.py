@@ -1,0 +1,91 @@
+"""Benchmark of the covariance engine: prints the cycle figures (not a timed test).
+
+    python tests/rtl/bench_cov_engine.py [--lanes 1 6 36] [--jobs 0:64:s,20:16:s]
+
+For each LANES it builds (once, cached in build/sim/engine_L<l>_N64_S613_O4/) the big
+configuration MAX_N=64, MAX_STATE=613, OUT_WORDS=4, runs the jobs through cocotb
+(results checked bit for bit against fpga_sim.golden.block_augment) and prints
+compute cycles, total cycles, the multiplication counter, the lower bounds and, for
+n = 64, N = 13 at LANES = 36, pass/miss against the 33,500-cycle target.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+TESTS = Path(__file__).resolve().parent
+sys.path.insert(0, str(TESTS))
+
+import test_cov_engine as tce  # noqa: E402
+from cocotb_cov_engine import expect_in, expect_out, muls_design, muls_issued  # noqa: E402
+
+TARGET = 33_500
+PAPER_CYCLES = 1_951_875  # 0.015615 s at 125 MHz
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--lanes", type=int, nargs="+", default=[1, 6, 36])
+    ap.add_argument("--jobs", default="0:64:s,20:16:s", help="m:n:mode list (N = 13 + 6m)")
+    args = ap.parse_args(argv)
+
+    rows = []
+    for lanes in args.lanes:
+        t0 = time.perf_counter()
+        tce.build(lanes, 64, 613, 4)
+        t1 = time.perf_counter()
+        with tempfile.TemporaryDirectory() as tmp:
+            out = Path(tmp) / "bench.json"
+            tce.run(lanes, 64, 613, ["bench_jobs"], out_words=4, tag="bench",
+                    env={"COV_BENCH_JOBS": args.jobs, "COV_BENCH_OUT": str(out)})
+            if not out.is_file():
+                print(f"LANES={lanes}: simulation failed, see build/sim/"
+                      f"{tce.config_name(lanes, 64, 613, 4)}/sim_bench.log")
+                return 1
+            got = json.loads(out.read_text())
+        t2 = time.perf_counter()
+        for r in got:
+            r["build_s"], r["sim_s"] = t1 - t0, t2 - t1
+        rows += got
+
+    ok = True
+    print()
+    print(f"{'LANES':>5} {'n':>3} {'N':>4} {'compute':>9} {'model':>9} {'bound':>9} "
+          f"{'bound*':>9} {'eff':>6} {'total':>9} {'in':>6} {'out_beats':>9} "
+          f"{'muls':>9} {'design':>9}  result")
+    for r in rows:
+        L, n, N = r["lanes"], r["n"], r["N"]
+        bound = math.ceil(muls_issued(N, n) / L)
+        bound_d = math.ceil(muls_design(N, n) / L)
+        beats = math.ceil(expect_out(N, n) / r["out_words"])
+        verdict = "bit-exact"
+        if L == 36 and n == 64 and N == 13:
+            hit = r["compute"] <= TARGET
+            ok &= hit
+            verdict += f", {'PASS' if hit else 'MISS'} vs {TARGET:,} (paper {PAPER_CYCLES:,})"
+        print(f"{L:>5} {n:>3} {N:>4} {r['compute']:>9,} {r['model_compute']:>9,} {bound:>9,} "
+              f"{bound_d:>9,} {bound / r['compute']:>6.1%} {r['cycles']:>9,} "
+              f"{expect_in(N, n, False):>6,} {beats:>9,} {r['muls']:>9,} "
+              f"{muls_design(N, n):>9,}  {verdict}")
+    print()
+    print("compute: COMPUTE counter (first operand fetch to last result); model: rtl/README.md")
+    print("bound: ceil(muls issued / LANES); bound*: ceil(DESIGN §2 '78Nn+468n(n+1)/2+162n' "
+          "/ LANES); eff = bound / compute")
+    print("total: CYCLES counter (START to last output beat, cocotbext-axi drivers, 64-bit "
+          "input one word per cycle); in: input words; out_beats: output beats at OUT_WORDS=4")
+    print("muls: MULS counter (= 78Nn + 468n(n-1)/2 + 390n); design: DESIGN §2 count "
+          "(diagonal blocks in full)")
+    for L in sorted({r["lanes"] for r in rows}):
+        r = next(x for x in rows if x["lanes"] == L)
+        print(f"LANES={L}: build {r['build_s']:.0f} s (0 if cached), simulation {r['sim_s']:.0f} s")
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
