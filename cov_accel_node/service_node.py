@@ -40,6 +40,7 @@ from rclpy.service_introspection import ServiceIntrospectionState
 
 from cov_accel_node.backends import BACKENDS, make_backend
 from cov_accel_node.handler import RequestHandler
+from cov_accel_node.proctree import descendants, end_descendants
 from cov_accel_node.timing_log import TimingLog, default_log_path
 from fpga_sim import Limits
 
@@ -117,6 +118,7 @@ class CovAccelNode(Node):
         self.backend = None
         self.timing_log = None
         self.service = None
+        self.start_thread: threading.Thread | None = None
 
     # -- configuration -------------------------------------------------------------
     def _read_parameters(self) -> dict:
@@ -164,7 +166,7 @@ class CovAccelNode(Node):
                                     clock_hz=cfg["clock_hz"], limits=self.limits,
                                     timeout_s=cfg["request_timeout_s"],
                                     pool_size=cfg["pool_size"],
-                                    log=lambda text: logger.info(str(text)))
+                                    log=lambda text: self._say(str(text)))
         self.backend.start()
         logger.info(f"{cfg['backend']} backend ready")
 
@@ -227,11 +229,16 @@ class CovAccelNode(Node):
     def close(self) -> None:
         """Stop the backend and close the log; safe to call more than once."""
         backend, self.backend = self.backend, None
-        if backend is not None:
+        starting = self.start_thread is not None and self.start_thread.is_alive()
+        if backend is not None and not starting:  # (a stuck start holds the backend)
             try:
                 backend.close()
             except Exception as exc:
                 self._say(f"stopping the backend failed: {exc}", error=True)
+        left = descendants()
+        if left:  # the backend should leave none; make sure of it
+            self._say(f"ending {len(left)} process(es) the backend left: {left}", error=True)
+            end_descendants()
         log, self.timing_log = self.timing_log, None
         if log is not None:
             log.close()
@@ -240,7 +247,8 @@ class CovAccelNode(Node):
 
 def _start_interruptibly(node: CovAccelNode, context) -> bool:
     """Run ``node.start_backend`` in a thread, so SIGINT/SIGTERM (which rclpy turns
-    into a context shutdown) can abandon a long model build. True when started."""
+    into a context shutdown) can abandon a long model build: the build's processes
+    are ended, so none outlives the node. True when the backend started."""
     errors = []
 
     def run():
@@ -250,15 +258,20 @@ def _start_interruptibly(node: CovAccelNode, context) -> bool:
             errors.append(exc)
 
     thread = threading.Thread(target=run, name="cov_accel-start", daemon=True)
+    node.start_thread = thread
     thread.start()
-    while thread.is_alive():
-        thread.join(0.1)
-        if not context.ok():
-            node._say("shutdown requested while the backend was starting")
-            if node.backend is not None:
-                node.backend.close()
-            thread.join(10.0)
-            return False
+    try:
+        while thread.is_alive():
+            thread.join(0.1)
+            if not context.ok():
+                raise KeyboardInterrupt
+    except KeyboardInterrupt:  # a signal (context shut down, or Python's SIGINT)
+        node._say("shutdown requested while the backend was starting: stopping it")
+        ended = end_descendants()
+        thread.join(30.0)
+        if ended:
+            node._say(f"ended {len(ended)} start-up process(es): {ended}")
+        return False
     if errors:
         raise errors[0]
     return True

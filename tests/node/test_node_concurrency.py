@@ -87,11 +87,13 @@ def test_concurrent_clients(served, ros_context):
 def test_sigint_closes_log_and_leaves_no_children(served):
     node, counter = served
     children = node.remember_descendants()
-    assert node.stop(signal.SIGINT, timeout_s=30) == 0
+    status = node.stop(signal.SIGINT, timeout_s=30)
+    output = node.output()
+    assert status == 0, output
     assert not [pid for pid in children if alive(pid)], "child processes survived"
     assert not descendants(node.pid)
-    output = node.output()
-    assert f"timing log closed: {node.timing_log} ({counter['requests']} records)" in output
+    assert f"timing log closed: {node.timing_log} ({counter['requests']} records)" in output, \
+        output
     _check_log(Path(node.timing_log), counter["requests"])
 
 
