@@ -13,6 +13,7 @@ For each case, in the same run and on the same inputs: ``conventional_augment``
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import sys
 import time
@@ -77,7 +78,11 @@ def main(argv=None) -> int:
             job = _job(rng, N, n)
             t_conv, _ = _median_time(lambda job=job: conventional_augment(*job), args.repeats)
             t_block, golden = _median_time(lambda job=job: block_augment(*job), args.repeats)
-            t_cop, result = _median_time(lambda job=job: cop.compute(*job), args.repeats)
+            cop.compute(*job)  # warm-up
+            runs = sorted((cop.compute(*job) for _ in range(args.repeats)),
+                          key=lambda r: r.wall_s)
+            result = runs[len(runs) // 2]  # the median run, all its figures together
+            t_cop = result.wall_s
             exact = np.array_equal(result.covariance.view(np.uint64), golden.view(np.uint64))
             rows.append((n, N, t_conv, t_block, t_cop, result, exact))
             print(f"n={n:3d} N={N:4d}: conventional_augment {t_conv * 1e3:8.2f} ms | "
@@ -90,8 +95,11 @@ def main(argv=None) -> int:
                   f"compute {result.compute_cycles}, {result.multiplications} muls, "
                   f"in {result.in_words} words, out {result.out_words} words / "
                   f"{result.out_beats} beats); simulated {result.sim_cycles} cycles at "
-                  f"{cycles_per_s / 1e3:.0f} k cycles/s")
-    print()
+                  f"{cycles_per_s / 1e3:.0f} k cycles/s wall, simulator CPU "
+                  f"{result.sim_cpu_s * 1e3:.2f} ms "
+                  f"({result.sim_cpu_s / max(result.sim_cycles, 1) * 1e6:.2f} us/cycle)")
+    load = ", ".join(f"{v:.1f}" for v in os.getloadavg())
+    print(f"\nload average during the run: {load} on {os.cpu_count()} cores")
     print("| n | N | conventional_augment | block_augment | coprocessor round trip | "
           "in simulator | modeled FPGA | exact |")
     print("|---|---|---|---|---|---|---|---|")

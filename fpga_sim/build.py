@@ -39,14 +39,19 @@ REPO_ROOT = Path(__file__).resolve().parent.parent
 RTL_DIR = REPO_ROOT / "rtl"
 HARNESS_DIR = Path(__file__).resolve().parent / "hdl"
 ENGINE_TOP = "cov_engine"
+# Only the ports are made visible to VPI: a public signal inside a module stops Verilator
+# from optimising around it (the whole top module public costs ~60 % more per cycle).
+ENGINE_PORTS = ("clk", "rst", "s_axil_*", "s_axis_*", "m_axis_*", "irq", "busy")
+HARNESS_PORTS = ("clk", "rst", "s_axil_*", "irq", "busy", "in_*", "out_*")
 
 # Bump when the recipe below changes in a way the key would not otherwise see.
-RECIPE_VERSION = 3
+RECIPE_VERSION = 4
 DEFAULT_VERILATOR_ARGS = ("--x-assign", "fast", "--x-initial", "fast", "-Wno-fatal", "-Wno-lint",
                           "-Wno-style")
 # C++ optimisation of the generated model (OPT_FAST / OPT_SLOW); $COV_ACCEL_SIM_OPT overrides
-DEFAULT_OPT = os.environ.get("COV_ACCEL_SIM_OPT", "-O1")
+DEFAULT_OPT = os.environ.get("COV_ACCEL_SIM_OPT", "-O2")
 STAMP = "BUILD_OK.json"
+KEEP_BUILDS = 16  # builds kept in the cache beyond a day without use
 
 Log = Callable[[str], None]
 
@@ -160,9 +165,9 @@ def engine_spec(config: EngineConfig = EngineConfig(), *, harness: bool = False)
     if harness:
         return BuildSpec(toplevel="cov_sim_harness",
                          sources=sources + (HARNESS_DIR / "cov_sim_harness.v",),
-                         includes=(RTL_DIR,), parameters=params)
+                         includes=(RTL_DIR,), parameters=params, public_ports=HARNESS_PORTS)
     return BuildSpec(toplevel=ENGINE_TOP, sources=sources, includes=(RTL_DIR,),
-                     parameters=params)
+                     parameters=params, public_ports=ENGINE_PORTS)
 
 
 def _control_file(spec: BuildSpec) -> str:
@@ -205,6 +210,8 @@ def _finished(directory: Path, spec: BuildSpec, key: str, start: float) -> Built
     stamp = directory / STAMP
     executable = directory / spec.toplevel
     if stamp.is_file() and executable.is_file() and os.access(executable, os.X_OK):
+        with contextlib.suppress(OSError):
+            os.utime(stamp)  # last use, for pruning
         return BuiltModel(spec.toplevel, directory, executable, key, True,
                           time.perf_counter() - start, dict(spec.parameters))
     return None
@@ -239,15 +246,53 @@ def build(spec: BuildSpec, *, cache: Path | None = None, force: bool = False,
             if found is not None:
                 return found
         _run_build(spec, directory, log)
+        _slim(directory, spec.toplevel)
         (directory / STAMP).write_text(json.dumps({
             "toplevel": spec.toplevel, "key": key, "parameters": dict(spec.parameters),
             "sources": [str(p) for p in spec.sources], "tools": _tool_versions(),
             "seconds": round(time.perf_counter() - start, 2)}, indent=1))
+    _prune(root, keep=KEEP_BUILDS)
     seconds = time.perf_counter() - start
     log(f"[build] {spec.toplevel} {_params_text(spec.parameters)} built in {seconds:.1f} s "
         f"-> {directory}")
     return BuiltModel(spec.toplevel, directory, directory / spec.toplevel, key, False, seconds,
                       dict(spec.parameters))
+
+
+def _slim(directory: Path, toplevel: str) -> None:
+    """Drop the intermediate files (objects, precompiled headers: ~150 MB for the
+    default engine); the executable only needs cocotb's libraries (rpath)."""
+    keep = {toplevel, STAMP, "build.log", "public_ports.vlt"}
+    for path in directory.iterdir():
+        if path.name not in keep:
+            if path.is_dir():
+                shutil.rmtree(path, ignore_errors=True)
+            else:
+                with contextlib.suppress(OSError):
+                    path.unlink()
+
+
+def _prune(root: Path, keep: int, min_age_s: float = 24 * 3600) -> None:
+    """Remove the least recently used builds beyond ``keep`` that were not used for
+    ``min_age_s`` (a running Coprocessor may restart from a recent one)."""
+    builds = []
+    for stamp in root.glob(f"*/{STAMP}"):
+        with contextlib.suppress(OSError):
+            builds.append((stamp.stat().st_mtime, stamp.parent))
+    builds.sort(reverse=True)
+    now = time.time()
+    for mtime, folder in builds[keep:]:
+        if now - mtime < min_age_s:
+            continue
+        lock_path = folder.with_name(folder.name + ".lock")
+        with open(lock_path, "w") as lock:
+            try:
+                fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                continue
+            shutil.rmtree(folder, ignore_errors=True)
+        with contextlib.suppress(OSError):
+            lock_path.unlink()
 
 
 def _params_text(params: Mapping[str, int]) -> str:

@@ -36,13 +36,19 @@ import weakref
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from fpga_sim import protocol as wire
-from fpga_sim.build import BuiltModel, EngineConfig, build_engine, simulator_env
-from fpga_sim.sim_server import PERIOD_ENV, SOCKET_ENV
+from fpga_sim.protocol import PERIOD_ENV, SOCKET_ENV
 from fpga_sim.validation import Job, Limits, ValidationError, validate_job
+
+if TYPE_CHECKING:
+    from fpga_sim.build import BuiltModel, EngineConfig
+
+# fpga_sim.build is imported when needed, not at import time: `import fpga_sim` stays
+# light, and `python -m fpga_sim.build` does not find itself imported already.
 
 SERVER_MODULE = "fpga_sim.sim_server"
 
@@ -74,6 +80,7 @@ class CoprocessorResult:
     out_words: int = 0  # output stream words
     out_beats: int = 0  # output beats (OUT_WORDS words each)
     sim_cycles: int = 0  # simulated cycles the job took, AXI4-Lite accesses included
+    sim_cpu_s: float = 0.0  # CPU time the simulator process spent on the job
     simulator_pid: int = 0
 
 
@@ -220,6 +227,8 @@ class _Worker:
         self.listener = listener
         period_ps = max(int(round(1e12 / self.config.clock_hz)), 2)
         period_ps += period_ps % 2  # cocotb's Clock wants an even period
+        from fpga_sim.build import simulator_env
+
         env = simulator_env(self.model, SERVER_MODULE, extra={
             SOCKET_ENV: path, PERIOD_ENV: str(period_ps),
             "COCOTB_LOG_LEVEL": os.environ.get("COV_ACCEL_SIM_LOG_LEVEL", "WARNING"),
@@ -407,6 +416,8 @@ class Coprocessor:
         self.pool_size = pool_size
         self._log = log or _default_log
         self._build_log = build_log or self._log
+        from fpga_sim.build import EngineConfig
+
         self.config = _Config(
             engine=EngineConfig(lanes=lanes, max_n=limits.max_features,
                                 max_state=limits.max_state_dim, out_words=out_words),
@@ -436,6 +447,8 @@ class Coprocessor:
             if self._started and not self._closed:
                 return self
             self._closed = False
+            from fpga_sim.build import build_engine
+
             self.model = build_engine(self.config.engine, harness=self.config.harness,
                                       cache=self.config.cache, log=self._build_log)
             workers = [_Worker(i, self.model, self.config, self._log)
@@ -602,6 +615,7 @@ class Coprocessor:
             wall_s=time.perf_counter() - t0, clock_hz=self.clock_hz,
             in_words=reply.in_count, out_words=reply.out_count,
             out_beats=-(-reply.out_count // out_words), sim_cycles=reply.sim_cycles,
+            sim_cpu_s=reply.sim_cpu_s,
             simulator_pid=worker.pid)
 
     # ---- for tests

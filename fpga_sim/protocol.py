@@ -21,7 +21,7 @@ All integers and floats are little-endian; arrays are raw IEEE-754 binary64
 * JOB (client -> server): ``u32 N, u32 n, u32 padd_mode, u32 0, u64 count`` then
   ``count`` float64: the engine's input stream, in its order (rtl/README.md).
 * RESULT (server -> client): ``u64 cycles, compute, muls, in_count, out_count,
-  sim_cycles, f64 sim_wall_s, u64 count`` then ``count`` float64: the output
+  sim_cycles, f64 sim_wall_s, f64 sim_cpu_s, u64 count`` then ``count`` float64: the output
   stream words in stream order.
 * ERROR (server -> client, or client -> client side): ``u32 code, u32 fatal``
   then a UTF-8 sentence. ``fatal`` = 1 means the server could not keep the
@@ -43,6 +43,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+# environment of the simulator process, set by the client
+SOCKET_ENV = "COV_ACCEL_SIM_SOCKET"  # path of the Unix socket to connect to
+PERIOD_ENV = "COV_ACCEL_SIM_PERIOD_PS"  # clock period
+
 MAGIC = b"CVAB"
 PROTOCOL_VERSION = 1
 MAX_FRAME = 64 * 1024 * 1024  # bytes after the length prefix
@@ -51,7 +55,7 @@ _LEN = struct.Struct("<I")
 _HEADER = struct.Struct("<4sHHII")
 _HELLO = struct.Struct("<11I")
 _JOB = struct.Struct("<IIIIQ")
-_RESULT = struct.Struct("<QQQQQQdQ")
+_RESULT = struct.Struct("<QQQQQQddQ")
 _ERROR = struct.Struct("<II")
 
 
@@ -124,6 +128,7 @@ class JobReply:
     out_count: int
     sim_cycles: int
     sim_wall_s: float
+    sim_cpu_s: float  # CPU time of the simulator process for the job
     words: np.ndarray  # float64, the output stream
 
 
@@ -163,7 +168,8 @@ def encode_result(seq: int, reply: JobReply) -> bytes:
     words = _f64(reply.words)
     return encode(Kind.RESULT, seq, _RESULT.pack(
         reply.cycles, reply.compute_cycles, reply.multiplications, reply.in_count,
-        reply.out_count, reply.sim_cycles, reply.sim_wall_s, len(words) // 8) + words)
+        reply.out_count, reply.sim_cycles, reply.sim_wall_s, reply.sim_cpu_s,
+        len(words) // 8) + words)
 
 
 def encode_error(seq: int, code: int, message: str, fatal: bool = False) -> bytes:

@@ -24,8 +24,8 @@ from cocotb.clock import Clock
 from fpga_sim import protocol as wire
 from fpga_sim.engine_driver import EngineDriver, EngineError
 
-SOCKET_ENV = "COV_ACCEL_SIM_SOCKET"
-PERIOD_ENV = "COV_ACCEL_SIM_PERIOD_PS"
+SOCKET_ENV = wire.SOCKET_ENV
+PERIOD_ENV = wire.PERIOD_ENV
 
 
 class _Reconnect(Exception):
@@ -118,6 +118,7 @@ def _check_job(job: wire.JobRequest, hello: wire.Hello) -> str | None:
 
 async def _job(frame: wire.Frame, driver: EngineDriver, hello: wire.Hello, dut) -> bytes:
     start = time.perf_counter()
+    cpu_start = time.process_time()
     try:
         job = wire.decode_job(frame)
     except wire.ProtocolError as exc:
@@ -137,4 +138,5 @@ async def _job(frame: wire.Frame, driver: EngineDriver, hello: wire.Hello, dut) 
         cycles=counters["cycles"], compute_cycles=counters["compute_cycles"],
         multiplications=counters["multiplications"], in_count=counters["in_count"],
         out_count=counters["out_count"], sim_cycles=counters["sim_cycles"],
-        sim_wall_s=time.perf_counter() - start, words=words))
+        sim_wall_s=time.perf_counter() - start, sim_cpu_s=time.process_time() - cpu_start,
+        words=words))

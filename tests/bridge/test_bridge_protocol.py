@@ -31,10 +31,10 @@ def test_job_and_result_roundtrip():
     job = wire.decode_job(frame)
     assert (job.state_dim, job.num_features, job.padd_mode) == (13, 1, 0)
     assert job.words.view(np.uint64).tolist() == words.view(np.uint64).tolist()
-    reply = wire.JobReply(10, 5, 99, 4, 3, 12, 0.25, words[:3])
+    reply = wire.JobReply(10, 5, 99, 4, 3, 12, 0.25, 0.125, words[:3])
     got = wire.decode_result(_roundtrip(wire.encode_result(9, reply)))
-    fields = (got.cycles, got.compute_cycles, got.multiplications, got.sim_wall_s)
-    assert fields == (10, 5, 99, 0.25)
+    fields = (got.cycles, got.compute_cycles, got.multiplications, got.sim_wall_s, got.sim_cpu_s)
+    assert fields == (10, 5, 99, 0.25, 0.125)
     assert got.words.view(np.uint64).tolist() == words[:3].view(np.uint64).tolist()
 
 

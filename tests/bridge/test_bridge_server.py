@@ -15,7 +15,7 @@ from fpga_sim import block_augment
 from fpga_sim import protocol as wire
 from fpga_sim.build import EngineConfig, build_engine, simulator_env
 from fpga_sim.coprocessor import assemble
-from fpga_sim.sim_server import SOCKET_ENV
+from fpga_sim.protocol import SOCKET_ENV
 
 
 @pytest.fixture

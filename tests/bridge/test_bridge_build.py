@@ -1,0 +1,87 @@
+"""The Verilator build and its cache."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from fpga_sim import build as vbuild
+
+TINY = """
+module tiny #(parameter integer W = 8) (input clk, input [W-1:0] d, output reg [W-1:0] q);
+  always @(posedge clk) q <= d + 1;
+endmodule
+"""
+
+
+def _tiny_spec(folder: Path, width: int = 8, text: str = TINY) -> vbuild.BuildSpec:
+    source = folder / "tiny.v"
+    if not source.exists() or source.read_text() != text:
+        source.write_text(text)
+    return vbuild.BuildSpec(toplevel="tiny", sources=(source,), parameters={"W": width})
+
+
+def test_key_follows_sources_parameters_and_flags(tmp_path):
+    spec = _tiny_spec(tmp_path)
+    key = spec.key()
+    assert _tiny_spec(tmp_path).key() == key
+    assert _tiny_spec(tmp_path, width=9).key() != key
+    assert vbuild.BuildSpec("tiny", spec.sources, parameters={"W": 8}, opt="-O3").key() != key
+    changed = _tiny_spec(tmp_path, text=TINY.replace("+ 1", "+ 2"))
+    assert changed.key() != key
+
+
+def test_cold_build_prints_progress_then_cache_hit_is_fast(tmp_path, monkeypatch):
+    cache = tmp_path / "cache"
+    spec = _tiny_spec(tmp_path)
+    messages: list[str] = []
+    cold = vbuild.build(spec, cache=cache, log=messages.append)
+    assert not cold.cached and cold.executable.is_file()
+    text = "\n".join(messages)
+    assert "verilator" in text and "c++" in text and "built in" in text
+    # slimmed: no objects or precompiled headers left behind
+    assert not list(cold.directory.glob("*.o")) and not list(cold.directory.glob("*.gch"))
+
+    def no_build(*args, **kwargs):
+        raise AssertionError("the cached configuration was rebuilt")
+
+    monkeypatch.setattr(vbuild, "_run_build", no_build)
+    t0 = time.perf_counter()
+    warm = vbuild.build(spec, cache=cache, log=messages.append)
+    assert time.perf_counter() - t0 < 1.0
+    assert warm.cached and warm.executable == cold.executable and warm.key == cold.key
+
+
+def test_build_command_uses_the_cache_without_verilator(tmp_path, small_cop):
+    """`python -m fpga_sim.build` on a configuration the session already built:
+    under a second, and Verilator is not run (a fake one on PATH would fail)."""
+    fake_bin = tmp_path / "bin"
+    fake_bin.mkdir()
+    marker = tmp_path / "verilator_was_run"
+    for tool in ("verilator", "verilator_bin", "make"):
+        script = fake_bin / tool
+        script.write_text(f"#!/bin/sh\ntouch {marker}\nexit 1\n")
+        script.chmod(0o755)
+    env = dict(os.environ, PATH=f"{fake_bin}{os.pathsep}{os.environ['PATH']}")
+    t0 = time.perf_counter()
+    out = subprocess.run([sys.executable, "-m", "fpga_sim.build", "--lanes", "6", "--max-n", "16",
+                          "--max-state", "133", "--harness", "--json"], env=env, check=True,
+                         capture_output=True, text=True, timeout=60)
+    elapsed = time.perf_counter() - t0
+    info = json.loads(out.stdout.strip().splitlines()[-1])
+    assert info["cached"] is True and info["seconds"] < 1.0
+    assert not marker.exists()
+    assert elapsed < 10  # the whole command, Python start-up included
+    assert Path(info["executable"]) == small_cop.model.executable
+
+
+def test_engine_build_failure_is_reported(tmp_path):
+    broken = _tiny_spec(tmp_path, text=TINY.replace("endmodule", ""))
+    with pytest.raises(RuntimeError, match="building tiny failed"):
+        vbuild.build(broken, cache=tmp_path / "cache", log=lambda m: None)
