@@ -187,7 +187,7 @@ class RtlBackend(Backend):
 
 
 def make_backend(name: str, lanes: int = 36, clock_hz: float = 125e6,
-                 limits: Limits | None = None, timeout_s: float = 30.0, pool_size: int = 1,
+                 limits: Limits | None = None, timeout_s: float | None = None, pool_size: int = 1,
                  log=None) -> Backend:
     """The backend called ``name`` (one of ``BACKENDS``), not yet started."""
     if name == "golden":

@@ -84,9 +84,11 @@ PARAMETERS = {
                      "Largest number n of new features accepted in one request."),
     "max_state_dim": (_LIMITS.max_state_dim, ParameterType.PARAMETER_INTEGER,
                       "Largest prior state dimension N (13 + 6 m) accepted."),
-    "request_timeout_s": (30.0, ParameterType.PARAMETER_DOUBLE,
-                          "Longest a coprocessor job may run before the simulator is "
-                          "restarted and the request answered with an error (rtl)."),
+    "request_timeout_s": (10.0, ParameterType.PARAMETER_DOUBLE,
+                          "Base reply timeout of a coprocessor job in seconds (rtl only), to "
+                          "which the coprocessor adds an allowance per word moved and per "
+                          "modelled cycle; a job over it is abandoned, the simulator "
+                          "restarted, and the request answered success = false."),
     "pool_size": (1, ParameterType.PARAMETER_INTEGER,
                   "Number of simulator processes serving requests in parallel (rtl)."),
     "validate": (False, ParameterType.PARAMETER_BOOL,

@@ -267,7 +267,10 @@ def main(argv=None) -> int:
     if args.recover:
         print(f"recovered {recover(args.path, args.recover)} records into {args.recover}")
         return 0
-    _print_table(args.path)
+    try:
+        _print_table(args.path)
+    except BrokenPipeError:  # piped into head
+        sys.stderr.close()
     return 0
 
 

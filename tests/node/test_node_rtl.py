@@ -136,3 +136,17 @@ def test_sigint_stops_simulator(rtl):
     records = read_timings(node.timing_log)
     assert len(records) == 2 * 6 + 1 + 2 + 2  # bit-exact, large, the two kill tests
     assert {r.backend for r in records} == {"rtl"}
+
+
+def test_sigint_during_start(start_node):
+    """SIGINT 3 s after start (for a lane count not built before, in the middle of the
+    Verilator build): the node exits 0 promptly and none of its processes survive."""
+    node = start_node("rtl", namespace="abort", lanes=5)
+    time.sleep(3.0)
+    seen = node.remember_descendants()
+    assert node.proc.poll() is None, node.output()
+    assert node.stop(signal.SIGINT, timeout_s=45) == 0, node.output()
+    deadline = time.monotonic() + 10
+    while any(alive(pid) for pid in seen) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not [pid for pid in seen if alive(pid)], node.output()

@@ -193,3 +193,30 @@ def test_bad_parameter_refused(start_node):
     node = start_node("no_such_backend", namespace="badbackend")
     assert node.proc.wait(30) == 1
     assert "expected one of rtl, golden, conventional" in node.output()
+
+
+def test_documented_service_call(golden):
+    """The `ros2 service call` example of docs/node.md is a valid request."""
+    import re
+    from pathlib import Path
+
+    import yaml
+    from cov_accel_msgs.srv import ComputeCovariance
+
+    from cov_accel_node.conversions import to_float64_array
+
+    doc = (Path(__file__).parents[2] / "docs" / "node.md").read_text()
+    match = re.search(r'ros2 service call /cov_accel/compute_covariance '
+                      r'cov_accel_msgs/srv/ComputeCovariance "(\{.*?\})"', doc, re.S)
+    assert match, "no service call example in docs/node.md"
+    fields = yaml.safe_load(match.group(1))
+    request = ComputeCovariance.Request()
+    for key, value in fields.items():
+        if isinstance(value, list):
+            assert all(isinstance(v, float) for v in value), f"{key}: write floats"
+            value = to_float64_array(value)
+        setattr(request, key, value)
+    _, client = golden
+    response, _ = client.call(request)
+    assert response.success, response.message
+    assert response.state_dim == 19 and len(response.p) == 361
