@@ -6,9 +6,10 @@
   to the RTL.
 * ``conventional``: ``fpga_sim.conventional_augment``, Civera's sequential J P J'.
 
-For the two software backends the cycle fields are the ideal figures of DESIGN §4,
-not a measurement: ``ceil(multiplications / lanes)`` compute cycles plus one
-64-bit bus beat per input and output word.
+For the two software backends the cycle fields are the lower bound of DESIGN §4,
+not a measurement: ``ceil(multiplications / lanes)`` compute cycles, the inputs
+streamed in first at one 64-bit word per cycle, the output stream (four words per
+beat, as the engine's) overlapping the compute (``ideal_cycles``).
 
 Every backend serialises its jobs onto the one coprocessor it models (the rtl
 backend may own a pool of simulators); ``compute`` is safe to call from many
@@ -51,13 +52,27 @@ class BackendResult:
     backend_wall_s: float  # wall time of the computation itself
 
 
-def transfer_words(state_dim: int, num_features: int, padd_shared: bool) -> int:
-    """64-bit words moved over the bus: Pv, dv, dd, Padd in; L and the lower
-    triangle of the new-feature block out."""
+IN_WORDS_PER_BEAT = 1  # 64-bit input stream, as the engine's
+OUT_WORDS_PER_BEAT = 4  # 256-bit output stream (the engine's OUT_WORDS = 4)
+
+
+def stream_words(state_dim: int, num_features: int, padd_shared: bool) -> tuple[int, int]:
+    """64-bit words in (Pv, dv, dd, Padd) and out (L, lower triangle of the new block)."""
     n, N = num_features, state_dim
     words_in = 13 * N + 78 * n + 18 * n + (9 if padd_shared else 9 * n)
     words_out = 6 * n * N + (6 * n) * (6 * n + 1) // 2
-    return words_in + words_out
+    return words_in, words_out
+
+
+def ideal_cycles(multiplications: int, lanes: int, state_dim: int, num_features: int,
+                 padd_shared: bool) -> tuple[int, int]:
+    """(compute, total) cycles of DESIGN §4's lower bound: ceil(mults / lanes) compute
+    cycles; the inputs streamed in first, the output stream overlapping the compute."""
+    words_in, words_out = stream_words(state_dim, num_features, padd_shared)
+    compute = math.ceil(multiplications / lanes)
+    beats_in = math.ceil(words_in / IN_WORDS_PER_BEAT)
+    beats_out = math.ceil(words_out / OUT_WORDS_PER_BEAT)
+    return compute, beats_in + max(compute, beats_out)
 
 
 class Backend:
@@ -105,8 +120,8 @@ class _SoftwareBackend(Backend):
             covariance = self._run(job)
             wall = time.perf_counter() - start
         mults = self._multiplications(job)
-        compute_cycles = math.ceil(mults / self.lanes)
-        total = compute_cycles + transfer_words(job.state_dim, job.num_features, job.padd_shared)
+        compute_cycles, total = ideal_cycles(mults, self.lanes, job.state_dim,
+                                             job.num_features, job.padd_shared)
         return BackendResult(covariance=covariance, compute_cycles=compute_cycles,
                              total_cycles=total, multiplications=mults, lanes=self.lanes,
                              fpga_time_s=total / self.clock_hz, backend_wall_s=wall)

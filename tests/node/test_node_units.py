@@ -115,7 +115,9 @@ def test_timing_fields_of_golden():
     assert (t.request_id, t.backend, t.num_features, t.state_dim_in, t.lanes) == \
         (9, "golden", 3, 13, 6)
     assert t.multiplications == mults and t.compute_cycles == -(-mults // 6)
-    assert t.total_cycles == t.compute_cycles + backends.transfer_words(13, 3, True)
+    words_in, words_out = backends.stream_words(13, 3, True)
+    assert (words_in, words_out) == (13 * 13 + 96 * 3 + 9, 6 * 3 * 13 + 18 * 19 // 2)
+    assert t.total_cycles == words_in + max(t.compute_cycles, -(-words_out // 4))
     assert t.fpga_time_s == pytest.approx(t.total_cycles / 100e6)
     assert t.header.frame_id == "camera" and np.isnan(t.max_abs_error)
 
