@@ -7,10 +7,14 @@
 //
 //   S1 compare/swap + align: order the operands by magnitude, special-case
 //      result, right-shift the smaller significand by the exponent difference
-//      into guard, round and sticky bits.
-//   S2 add: significand add or subtract (the result is never negative); a
-//      one-hot limit mask that stops normalisation at the subnormal exponent.
-//   S3 LZC + normalise: leading-zero count of (sum | limit mask), left shift.
+//      into guard, round and sticky bits; one-hot normalisation limit mask.
+//   S2 add + LZA/LZC: significand add or subtract (the result is never
+//      negative) and, in parallel, leading-zero anticipation from the operands
+//      and its count; the limit mask from S1 caps the count so the exponent
+//      stops at the subnormal one. (Counting the sum itself after
+//      the carry chain, or next to the shifter, was the critical path in a
+//      trial ECP5 place and route.)
+//   S3 normalise: left shift by the anticipated count, 1-place correction.
 //   S4 round: round to nearest even, pack, overflow to infinity, exact-zero
 //      sign, special-case select. y is driven straight from this register.
 //
@@ -99,12 +103,21 @@ module fp_add #(
   wire [ALN_W-1:0] lost_mask = ~({ALN_W{1'b1}} << ash);
   wire [ALN_W:0]   small_al_d = {small_ext >> ash, |(small_ext & lost_mask)};
 
+  // Normalising by lz lowers the exponent e + 1 to e + 1 - lz; a one at bit
+  // SUM_W-1-e caps lz at e so the exponent stops at 1 (subnormal range).
+  // Decoded from both exponents here, off the S2 path into the LZC.
+  localparam [SUM_W-1:0] LIMIT_TOP = {1'b1, {(SUM_W - 1){1'b0}}};
+  wire [SUM_W-1:0] limit_a = LIMIT_TOP >> ea;
+  wire [SUM_W-1:0] limit_b = LIMIT_TOP >> eb;
+  wire [SUM_W-1:0] limit_d = swap ? limit_b : limit_a;
+
   reg             v1_q;
   reg             s1_q, sub1_q, zsign1_q, special1_q;
   reg [W-1:0]     special_y1_q;
   reg [EXP_W-1:0] e1_q;
   reg [MAN_W-1:0] m_big1_q;
   reg [ALN_W:0]   small_al1_q;
+  reg [SUM_W-1:0] limit1_q;
 
   always @(posedge clk) begin
     if (rst) v1_q <= 1'b0;
@@ -121,6 +134,7 @@ module fp_add #(
     e1_q         <= e_big;
     m_big1_q     <= m_big;
     small_al1_q  <= small_al_d;
+    limit1_q     <= limit_d;
   end
 
   // ---------------------------------------------------------------------------
@@ -130,15 +144,27 @@ module fp_add #(
   wire [SUM_W-1:0] small_ext2 = {1'b0, small_al1_q};
   wire [SUM_W-1:0] sum_d     = sub1_q ? big_ext - small_ext2 : big_ext + small_ext2;
 
-  // Normalising by lz lowers the exponent e + 1 to e + 1 - lz; a one at bit
-  // SUM_W-1-e caps lz at e so the exponent stops at 1 (subnormal range).
-  wire [SUM_W-1:0] limit_d = {1'b1, {(SUM_W - 1){1'b0}}} >> e1_q;
+  // Leading-zero anticipation, in parallel with the carry chain: for big - small
+  // (never negative) the highest set bit of
+  //   f[i] = (a[i] ^ b[i]) & ~(~a[i-1] & b[i-1])
+  // sits at the difference's leading one or one place above it (the first
+  // differing bit, extended down a run of borrow bits a=0/b=1). An effective add
+  // needs at most one place of normalisation (carry or not), so its predictor
+  // is a constant top bit. The 1-place error is fixed after the shift in S3.
+  wire [SUM_W-1:0] lza_x  = big_ext ^ small_ext2;
+  wire [SUM_W-2:0] lza_bw = ~big_ext[SUM_W-2:0] & small_ext2[SUM_W-2:0];
+  wire [SUM_W-1:0] lza_f  = sub1_q ? (lza_x & ~{lza_bw, 1'b0}) :
+                                     {1'b1, {(SUM_W - 1){1'b0}}};
+
+  wire [LZ_W-1:0] lz_d;
+  fp_lzc #(.WIDTH(SUM_W)) u_lzc (.in_i(lza_f | limit1_q), .cnt_o(lz_d));
 
   reg             v2_q;
-  reg             s2_q, zsign2_q, special2_q;
+  reg             s2_q, zsign2_q, special2_q, zero2_q;
   reg [W-1:0]     special_y2_q;
   reg [EXP_W-1:0] e2_q;
-  reg [SUM_W-1:0] sum2_q, limit2_q;
+  reg [SUM_W-1:0] sum2_q;
+  reg [LZ_W-1:0]  lz2_q;
 
   always @(posedge clk) begin
     if (rst) v2_q <= 1'b0;
@@ -152,18 +178,21 @@ module fp_add #(
     special_y2_q <= special_y1_q;
     e2_q         <= e1_q;
     sum2_q       <= sum_d;
-    limit2_q     <= limit_d;
+    lz2_q        <= lz_d;
+    zero2_q      <= ~|sum_d;
   end
 
   // ---------------------------------------------------------------------------
-  // S3: leading-zero count, normalise
+  // S3: normalise
   // ---------------------------------------------------------------------------
-  wire [LZ_W-1:0] lz;
-  fp_lzc #(.WIDTH(SUM_W)) u_lzc (.in_i(sum2_q | limit2_q), .cnt_o(lz));
-
-  wire [SUM_W-1:0] norm = sum2_q << lz;
-  wire [ER_W-1:0]  er_d = {2'b00, e2_q} + {{(ER_W - 1){1'b0}}, 1'b1} -
-                          {{(ER_W - LZ_W){1'b0}}, lz};
+  // Shift by the anticipated count, then one more place if the MSB is still 0,
+  // unless the count already reached the subnormal limit (count == e).
+  wire [SUM_W-1:0] norm_p = sum2_q << lz2_q;
+  wire             fine   = ~norm_p[SUM_W-1] & ({{(EXP_W - LZ_W){1'b0}}, lz2_q} < e2_q);
+  wire [SUM_W-1:0] norm   = fine ? {norm_p[SUM_W-2:0], 1'b0} : norm_p;
+  wire [ER_W-1:0]  er_p   = {2'b00, e2_q} + {{(ER_W - 1){1'b0}}, 1'b1} -
+                            {{(ER_W - LZ_W){1'b0}}, lz2_q};
+  wire [ER_W-1:0]  er_d   = fine ? er_p - {{(ER_W - 1){1'b0}}, 1'b1} : er_p;
 
   reg             v3_q;
   reg             s3_q, zsign3_q, special3_q, zero3_q, g3_q, st3_q;
@@ -181,7 +210,7 @@ module fp_add #(
     zsign3_q     <= zsign2_q;
     special3_q   <= special2_q;
     special_y3_q <= special_y2_q;
-    zero3_q      <= ~|sum2_q;
+    zero3_q      <= zero2_q;
     er3_q        <= er_d;
     m3_q         <= norm[SUM_W-1:4];
     g3_q         <= norm[3];

@@ -10,9 +10,10 @@
 //      as two partial products ma * mb[lo] and ma * mb[hi] (DSP-sized halves).
 //   S2 product: sum of the partial products; normalisation shift chosen from the
 //      input leading-zero counts (the product has lza+lzb or lza+lzb+1 leading
-//      zeros), clamped so the exponent does not drop below the subnormal one.
-//   S3 normalise: one barrel shift, left for normalisation or right (with
-//      sticky) for subnormal results.
+//      zeros), clamped so the exponent does not drop below the subnormal one;
+//      mask of the product bits that will end up in the sticky bit.
+//   S3 normalise: one barrel shift, left for normalisation or right for
+//      subnormal results; sticky = OR of the masked product, beside the shift.
 //   S4 round: last 1-bit normalisation, round to nearest even, pack, overflow to
 //      infinity, special-case select. y is driven straight from this register.
 //
@@ -145,12 +146,19 @@ module fp_mul #(
                           e1m0[SH_W-1:0];
   wire [E_W-1:0] er_hi_d = full_norm ? ek : E_ONE;
 
+  // Product bits that S3 folds into the sticky bit (everything that lands below
+  // the guard and its neighbour, plus what a right shift drops), as a mask
+  // decoded here so the OR in S3 runs beside the shifter rather than after it.
+  localparam [PROD_W-1:0] LOW_KEEP = {{(MAN_W + 2){1'b0}}, {(MAN_W - 2){1'b1}}};
+  wire [PROD_W-1:0] st_mask_d = go_right ? ~(~LOW_KEEP << rsh_d) : (LOW_KEEP >> lsh_d);
+
   reg              v2_q;
   reg              s2_q, special2_q, full_norm2_q, go_right2_q;
   reg [W-1:0]      special_y2_q;
   reg [E_W-1:0]    er_hi2_q;
   reg [PROD_W-1:0] prod2_q;
   reg [SH_W-1:0]   lsh2_q, rsh2_q;
+  reg [PROD_W-1:0] st_mask2_q;
 
   always @(posedge clk) begin
     if (rst) v2_q <= 1'b0;
@@ -167,19 +175,20 @@ module fp_mul #(
     prod2_q      <= prod_d;
     lsh2_q       <= lsh_d;
     rsh2_q       <= rsh_d;
+    st_mask2_q   <= st_mask_d;
   end
 
   // ---------------------------------------------------------------------------
   // S3: normalise
   // ---------------------------------------------------------------------------
-  wire [PROD_W-1:0] lost_mask = ~({PROD_W{1'b1}} << rsh2_q);
-  wire              lost      = |(prod2_q & lost_mask);
-  wire [PROD_W-1:0] shifted   = go_right2_q ? (prod2_q >> rsh2_q) : (prod2_q << lsh2_q);
+  wire [PROD_W-1:0] shifted = go_right2_q ? (prod2_q >> rsh2_q) : (prod2_q << lsh2_q);
 
   // Keep the significand plus two bits (one for the final 1-bit normalisation,
   // one guard); everything below collapses into the sticky bit.
   wire [MAN_W+1:0] n_d  = shifted[PROD_W-1:MAN_W-2];
-  wire             st_d = (|shifted[MAN_W-3:0]) | lost;
+  wire             st_d = |(prod2_q & st_mask2_q);
+  // The shifted-out low part is covered by the mask above (trimmed in synthesis).
+  wire unused_shifted_low = |shifted[MAN_W-3:0];
 
   reg             v3_q;
   reg             s3_q, special3_q, full_norm3_q, st3_q;
