@@ -23,10 +23,12 @@ from __future__ import annotations
 import argparse
 import contextlib
 import fcntl
+import functools
 import hashlib
 import importlib.metadata
 import json
 import os
+import platform
 import shutil
 import sys
 import threading
@@ -45,11 +47,13 @@ ENGINE_PORTS = ("clk", "rst", "s_axil_*", "s_axis_*", "m_axis_*", "irq", "busy")
 HARNESS_PORTS = ("clk", "rst", "s_axil_*", "irq", "busy", "in_*", "out_*")
 
 # Bump when the recipe below changes in a way the key would not otherwise see.
-RECIPE_VERSION = 4
+RECIPE_VERSION = 5
 DEFAULT_VERILATOR_ARGS = ("--x-assign", "fast", "--x-initial", "fast", "-Wno-fatal", "-Wno-lint",
                           "-Wno-style")
 # C++ optimisation of the generated model (OPT_FAST / OPT_SLOW); $COV_ACCEL_SIM_OPT overrides
-DEFAULT_OPT = os.environ.get("COV_ACCEL_SIM_OPT", "-O2")
+# (-O3 -march=native: about 20 % fewer CPU us per simulated cycle than -O1/-O2 here, the
+# same build time; the key includes the CPU's flags, so a shared cache stays safe)
+DEFAULT_OPT = os.environ.get("COV_ACCEL_SIM_OPT", "-O3 -march=native")
 STAMP = "BUILD_OK.json"
 KEEP_BUILDS = 16  # builds kept in the cache beyond a day without use
 
@@ -148,7 +152,20 @@ def _tool_versions() -> dict[str, str]:
     root = os.environ.get("VERILATOR_ROOT", "")
     versions["verilator_root"] = root
     versions["cxx"] = shutil.which("g++") or shutil.which("c++") or "?"
+    versions["cpu"] = _cpu_signature()
     return versions
+
+
+@functools.lru_cache(maxsize=1)
+def _cpu_signature() -> str:
+    """The machine and its CPU flags (the model is built with -march=native)."""
+    flags = ""
+    with contextlib.suppress(OSError):
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("flags"):
+                flags = line.split(":", 1)[1].strip()
+                break
+    return platform.machine() + ":" + hashlib.sha256(flags.encode()).hexdigest()[:12]
 
 
 def rtl_sources(rtl_dir: Path = RTL_DIR) -> tuple[Path, ...]:

@@ -101,7 +101,7 @@ def _default_log(message: str) -> None:
 
 # ------------------------------------------------------------ index maps
 
-@functools.lru_cache(maxsize=32)
+@functools.lru_cache(maxsize=8)
 def _output_map(N: int, n: int) -> tuple[np.ndarray, np.ndarray]:
     """Flat positions (lower, mirror) in the (N+6n)^2 matrix of each output word,
     in stream order (rtl/README.md, Output stream)."""
@@ -449,8 +449,12 @@ class Coprocessor:
             self._closed = False
             from fpga_sim.build import build_engine
 
-            self.model = build_engine(self.config.engine, harness=self.config.harness,
-                                      cache=self.config.cache, log=self._build_log)
+            try:
+                self.model = build_engine(self.config.engine, harness=self.config.harness,
+                                          cache=self.config.cache, log=self._build_log)
+            except (RuntimeError, OSError) as exc:
+                self._closed = True
+                raise CoprocessorError(f"the simulator model could not be built: {exc}") from None
             workers = [_Worker(i, self.model, self.config, self._log)
                        for i in range(self.pool_size)]
             self._workers = workers

@@ -210,7 +210,10 @@ class EngineDriver:
                               f"({ERROR_NAMES.get(code, '?')})")
         out_beats = math.ceil(out_count / self.caps["out_words"])
         lanes = max(self.caps["lanes"], 1)
-        budget = 64 * (len(words) + out_beats + 600 * n * (N + 6 * n) // lanes) + 100_000
+        # cycles any one wait may take before the job is declared stuck (a backstop:
+        # the client's own timeout normally fires first)
+        muls = 78 * N * n + 234 * n * (n - 1) + 390 * n
+        budget = 4 * (len(words) + out_beats + muls // lanes) + 20_000
         if self.harness:
             await self._send_harness(chunks, budget)
             out = await self._collect_harness(out_beats, budget)

@@ -48,30 +48,37 @@ def test_validation_before_sending(small_cop):
     assert_bit_identical(small_cop.compute(*job).covariance, job)
 
 
-def test_pool_of_two_threads():
-    rng = np.random.default_rng(7)
-    jobs = [random_job(rng, m, n) for m in (0, 1, 5, 20) for n in (1, 4, 9, 16)]
+def _run_threads(cop, jobs, threads=4):
     results: dict[int, object] = {}
     errors = []
-    with Coprocessor(lanes=6, limits=SMALL_LIMITS, pool_size=2, log=lambda m: None) as cop:
-        assert len(set(cop.pids)) == 2
 
-        def work(indices):
-            try:
-                for i in indices:
-                    results[i] = cop.compute(*jobs[i])
-            except Exception as exc:  # noqa: BLE001
-                errors.append(exc)
+    def work(indices):
+        try:
+            for i in indices:
+                results[i] = cop.compute(*jobs[i])
+        except Exception as exc:  # noqa: BLE001
+            errors.append(exc)
 
-        threads = [threading.Thread(target=work, args=(range(t, len(jobs), 4),))
-                   for t in range(4)]
-        for t in threads:
-            t.start()
-        for t in threads:
-            t.join()
-    assert not errors
+    pool = [threading.Thread(target=work, args=(range(t, len(jobs), threads),))
+            for t in range(threads)]
+    for t in pool:
+        t.start()
+    for t in pool:
+        t.join()
+    assert not errors, errors
     for i, job in enumerate(jobs):
         assert_bit_identical(results[i].covariance, job)
+    return results
+
+
+def test_pool_of_two_threads():
+    """The same grid as above (m in {0, 1, 5, 20}, n in 1..16) through a pool of 2,
+    from 4 threads."""
+    rng = np.random.default_rng(7)
+    jobs = [random_job(rng, m, n) for m in (0, 1, 5, 20) for n in range(1, 17)]
+    with Coprocessor(lanes=6, limits=SMALL_LIMITS, pool_size=2, log=lambda m: None) as cop:
+        assert len(set(cop.pids)) == 2
+        results = _run_threads(cop, jobs)
     assert len({r.simulator_pid for r in results.values()}) == 2
 
 
@@ -85,14 +92,17 @@ def test_direct_stream_drivers():
 
 
 def test_default_config_lanes36_up_to_n64():
-    """The Coprocessor's default engine (LANES=36, MAX_N=64, MAX_STATE=613)."""
+    """The Coprocessor's default engine (LANES=36, MAX_N=64, MAX_STATE=613), alone and
+    as a pool of 2, with one n = 64 job each."""
     rng = np.random.default_rng(36)
+    jobs = [random_job(rng, m, n) for m, n in [(0, 1), (1, 6), (5, 13), (20, 16), (0, 64)]]
     with Coprocessor(log=lambda m: None) as cop:
-        for m, n in [(0, 1), (1, 6), (5, 13), (20, 16), (0, 64)]:
-            job = random_job(rng, m, n)
+        for job in jobs:
             r = cop.compute(*job)
             assert_bit_identical(r.covariance, job)
             assert r.lanes == 36
+    with Coprocessor(pool_size=2, log=lambda m: None) as cop:
+        _run_threads(cop, jobs + [random_job(rng, 1, 64)], threads=2)
 
 
 @pytest.mark.slow

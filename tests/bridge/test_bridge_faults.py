@@ -38,13 +38,20 @@ def cop():
         yield c
 
 
+def _mid_job_delay(cop, job) -> float:
+    """A delay that lands inside the job: a third of a measured run of it."""
+    return max(0.01, cop.compute(*job).wall_s / 3)
+
+
 def test_kill_9_during_a_job(cop):
     rng = np.random.default_rng(9)
+    big = random_job(rng, *BIG)
+    delay = _mid_job_delay(cop, big)
     pid = cop.pids[0]
-    _later(0.08, os.kill, pid, signal.SIGKILL)
+    _later(delay, os.kill, pid, signal.SIGKILL)
     with pytest.raises(CoprocessorError, match=r"died during the job \(killed by signal SIGKILL\)"
                        r".*restarted") as info:
-        cop.compute(*random_job(rng, *BIG))
+        cop.compute(*big)
     assert "job is lost" in str(info.value)
     assert _gone(pid) and cop.pids and cop.pids[0] != pid
     job = random_job(rng, 5, 7)
@@ -99,16 +106,18 @@ def test_close_while_a_job_runs():
     cop = Coprocessor(lanes=6, limits=SMALL_LIMITS, pool_size=2, log=lambda m: None).start()
     pids = cop.pids
     outcome = {}
+    big = random_job(rng, *BIG)
+    delay = _mid_job_delay(cop, big)
 
     def run():
         try:
-            outcome["result"] = cop.compute(*random_job(rng, *BIG))
+            outcome["result"] = cop.compute(*big)
         except Exception as exc:  # noqa: BLE001
             outcome["error"] = exc
 
     thread = threading.Thread(target=run)
     thread.start()
-    time.sleep(0.08)
+    time.sleep(delay)
     cop.close()
     thread.join(timeout=30)
     assert not thread.is_alive()
