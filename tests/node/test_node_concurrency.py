@@ -1,6 +1,7 @@
-"""4 clients x 10 requests at once, all answered correctly; then SIGINT: the node
-exits 0, its MCAP timing log opens with the mcap reader and with rosbags and holds
-one record per request, and none of the node's child processes is left."""
+"""4 clients x 10 requests at once, all answered correctly (golden, and rtl once
+``fpga_sim.Coprocessor`` imports); then SIGINT: the node exits 0, its MCAP timing
+log opens with the mcap reader and with rosbags and holds one record per request,
+and none of the node's child processes is left."""
 
 from __future__ import annotations
 
@@ -11,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from cov_accel_msgs.srv import ComputeCovariance
-from node_harness import alive, bits_equal, connect, descendants
+from node_harness import alive, bits_equal, connect, coprocessor_import_error, descendants
 
 from cov_accel_node.client import CovAccelClient
 from cov_accel_node.conversions import fill_request, response_matrix
@@ -23,11 +24,16 @@ CLIENTS = 4
 REQUESTS = 10
 
 
-@pytest.fixture(scope="module")
-def served(start_node, ros_context):
-    node = start_node("golden")
+_MISSING = coprocessor_import_error()
+BACKENDS = ["golden", pytest.param("rtl", marks=pytest.mark.skipif(
+    _MISSING is not None, reason=f"fpga_sim.Coprocessor does not import yet ({_MISSING})"))]
+
+
+@pytest.fixture(scope="module", params=BACKENDS)
+def served(request, start_node, ros_context):
+    node = start_node(request.param, namespace=f"conc_{request.param}")
     connect(node, ros_context, "probe").close()
-    return node, {"requests": 0}
+    return node, {"requests": 0, "backend": request.param}
 
 
 def test_concurrent_clients(served, ros_context):
@@ -94,10 +100,11 @@ def test_sigint_closes_log_and_leaves_no_children(served):
     assert not descendants(node.pid)
     assert f"timing log closed: {node.timing_log} ({counter['requests']} records)" in output, \
         output
-    _check_log(Path(node.timing_log), counter["requests"])
+    _check_log(Path(node.timing_log), counter["requests"], counter["backend"],
+               node.service.replace("compute_covariance", "timing"))
 
 
-def _check_log(path: Path, expected: int):
+def _check_log(path: Path, expected: int, backend: str, topic: str):
     from mcap.reader import make_reader
     from mcap_ros2.decoder import DecoderFactory
     from rosbags.highlevel import AnyReader
@@ -115,11 +122,11 @@ def _check_log(path: Path, expected: int):
         assert f"{'=' * 80}\nMSG: std_msgs/Header\n" in text
         assert f"{'=' * 80}\nMSG: builtin_interfaces/Time\n" in text
         (channel,) = summary.channels.values()
-        assert (channel.topic, channel.message_encoding) == ("/cov_accel/timing", "cdr")
+        assert (channel.topic, channel.message_encoding) == (topic, "cdr")
         decoded = [m for _, _, _, m in reader.iter_decoded_messages()]
     assert len(decoded) == expected
     assert sorted(m.request_id for m in decoded) == list(range(1, expected + 1))
-    assert all(m.success and m.backend == "golden" for m in decoded)
+    assert all(m.success and m.backend == backend for m in decoded)
 
     typestore = get_typestore(Stores.ROS2_JAZZY)
     with AnyReader([path], default_typestore=typestore) as reader:

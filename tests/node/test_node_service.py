@@ -77,18 +77,26 @@ def test_golden_and_conventional_agree(golden, conventional, m, n):
     assert np.isnan(response.timing.max_abs_error)
 
 
-def test_large_request(golden):
-    """n = 64 new features on a 100-feature map (N = 613): an 8 MB answer."""
-    _, client = golden
-    rng = np.random.default_rng(64)
-    job = random_scenario(rng, 100, 64)
-    assert job.state_dim == 613
-    response, matrix, elapsed = client.compute(job.P, job.dydxv, job.dydhd, job.padd,
-                                               timeout_s=120)
-    assert response.success, response.message
-    assert matrix.shape == (997, 997)
-    assert bits_equal(matrix, block_augment(job.P, job.dydxv, job.dydhd, job.padd))
-    assert elapsed < 60
+def test_large_request(start_node, ros_context):
+    """n = 64 new features on a 100-feature map (N = 613): a 3 MB request and an 8 MB
+    answer, twice (and through service introspection). Its own node: validation
+    (a J P J' of up to 997 x 997 per feature) would dominate the time."""
+    node = start_node("golden", namespace="large")
+    client = connect(node, ros_context, "large_client")
+    try:
+        rng = np.random.default_rng(64)
+        job = random_scenario(rng, 100, 64)
+        assert job.state_dim == 613
+        expected = block_augment(job.P, job.dydxv, job.dydhd, job.padd)
+        for _ in range(2):
+            response, matrix, elapsed = client.compute(job.P, job.dydxv, job.dydhd, job.padd,
+                                                       timeout_s=120)
+            assert response.success, response.message
+            assert matrix.shape == (997, 997)
+            assert bits_equal(matrix, expected)
+            assert elapsed < 30
+    finally:
+        client.close()
 
 
 def test_timing_topic_and_introspection(golden, ros_context):
