@@ -2,8 +2,9 @@
 // gradual underflow, canonical quiet NaN out. Subtraction: flip b's sign bit.
 //
 // Binary64 by default; EXP_W = 8, FRAC_W = 23 gives binary32 from the same code.
-// One operation per clock, latency FP_ADD_LATENCY (fp_latency.vh) clocks from
-// sampling in_valid/a/b to out_valid/y. The four pipeline registers are:
+// One operation per clock: out_valid is in_valid delayed by exactly FP_ADD_LATENCY
+// (fp_latency.vh) flip-flops and y is registered, so operands presented in
+// cycle t are on y in cycle t + FP_ADD_LATENCY. The four pipeline registers are:
 //
 //   S1 compare/swap + align: order the operands by magnitude, special-case
 //      result, right-shift the smaller significand by the exponent difference
