@@ -21,6 +21,7 @@ existing JSON, so targets can be run one at a time) to ``bench/synth.json``.
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import os
 import re
@@ -55,14 +56,16 @@ class Target:
         return [RTL / f for f in self.files]
 
 
-def _engine(lanes: int, flow: str, max_n: int, max_state: int) -> Target:
-    return Target(
-        name=f"cov_engine_l{lanes}_n{max_n}_s{max_state}_{flow}",
-        top="cov_engine",
-        flow=flow,
-        params={"LANES": lanes, "MAX_N": max_n, "MAX_STATE": max_state},
-        note=f"engine, binary64, LANES={lanes}, MAX_N={max_n}, MAX_STATE={max_state}",
-    )
+def _engine(lanes: int, flow: str, max_n: int, max_state: int,
+            ofifo: int | None = None) -> Target:
+    params = {"LANES": lanes, "MAX_N": max_n, "MAX_STATE": max_state}
+    name = f"cov_engine_l{lanes}_n{max_n}_s{max_state}"
+    note = f"engine, binary64, LANES={lanes}, MAX_N={max_n}, MAX_STATE={max_state}"
+    if ofifo is not None:
+        params["OFIFO_WORDS"] = ofifo
+        name += f"_ofifo{ofifo}"
+        note += f", OFIFO_WORDS={ofifo} (variant, not the simulated build)"
+    return Target(name=f"{name}_{flow}", top="cov_engine", flow=flow, params=params, note=note)
 
 
 TARGETS: list[Target] = [
@@ -81,8 +84,13 @@ TARGETS: list[Target] = [
            "six binary64 MAC lanes", FP_FILES + ["cov_engine_lanes.v"]),
     _engine(1, "xc7", 64, 613),
     _engine(6, "xc7", 64, 613),
+    # The default 512-word result FIFO has LANES write ports from LANES = 2 on, so no
+    # RAM primitive fits it and Yosys builds it from flip-flops: this variant shows
+    # how much of the LANES = 6 engine that FIFO is.
+    _engine(6, "xc7", 64, 613, ofifo=32),
     _engine(1, "xc3sda", 64, 613),
-    _engine(6, "xc3sda", 64, 613),
+    _engine(1, "xc3sda", 64, 613, ofifo=32),
+    _engine(6, "xc3sda", 64, 613, ofifo=32),
     Target("fp_mul_b64_ecp5", "fp_mul", "ecp5", note="binary64 multiplier, P&R",
            files=FP_FILES),
     Target("fp_add_b64_ecp5", "fp_add", "ecp5", note="binary64 adder, P&R", files=FP_FILES),
@@ -221,10 +229,26 @@ def run_target(t: Target, freq: float = 125.0, timeout: float = 6 * 3600) -> dic
                 wd / "yosys.out", timeout)
     cells = _read_stat(wd, t.top)
     res = {"name": t.name, "top": t.top, "flow": t.flow, "params": t.params, "note": t.note,
+           "rtl": rtl_version(t),
            "synth_seconds": round(secs, 1), "cells": cells, "summary": summarize_cells(cells)}
     if t.flow == "ecp5":
         res.update(_nextpnr_run(wd, freq, timeout))
     return res
+
+
+def rtl_version(t: Target) -> dict:
+    """The git commit and a hash of the sources this target read (the tree may be dirty)."""
+    h = hashlib.sha256()
+    for p in t.sources():
+        h.update(p.name.encode() + b"\0" + p.read_bytes())
+    try:
+        commit = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"],
+                                capture_output=True, text=True, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "-C", str(ROOT), "status", "--porcelain", "rtl"],
+                               capture_output=True, text=True, check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        commit, dirty = "unknown", ""
+    return {"git_commit": commit, "rtl_dirty": bool(dirty), "sources_sha256": h.hexdigest()[:16]}
 
 
 def tool_versions() -> dict[str, str]:
@@ -255,7 +279,8 @@ def main(argv: list[str] | None = None) -> int:
     if unknown:
         raise SystemExit(f"unknown targets: {sorted(unknown)}")
     data = json.loads(args.out.read_text()) if args.out.exists() else {}
-    data.setdefault("targets", {})
+    known = {t.name for t in TARGETS}
+    data["targets"] = {k: v for k, v in data.get("targets", {}).items() if k in known}
     data["what"] = ("Open-source synthesis estimates (Yosys synth_xilinx / synth_ecp5, "
                     "nextpnr-ecp5 out of context). Not vendor results; see bench/README.md.")
     data["tools"] = tool_versions()
