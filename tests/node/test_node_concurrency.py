@@ -31,7 +31,9 @@ BACKENDS = ["golden", pytest.param("rtl", marks=pytest.mark.skipif(
 
 @pytest.fixture(scope="module", params=BACKENDS)
 def served(request, start_node, ros_context):
-    node = start_node(request.param, namespace=f"conc_{request.param}")
+    # rtl: a pool of two simulators, so jobs really run side by side
+    extra = {"pool_size": 2} if request.param == "rtl" else {}
+    node = start_node(request.param, namespace=f"conc_{request.param}", **extra)
     connect(node, ros_context, "probe").close()
     return node, {"requests": 0, "backend": request.param}
 
@@ -93,6 +95,8 @@ def test_concurrent_clients(served, ros_context):
 def test_sigint_closes_log_and_leaves_no_children(served):
     node, counter = served
     children = node.remember_descendants()
+    if counter["backend"] == "rtl":
+        assert len(children) >= 2, "pool_size:=2 should run two simulators"
     status = node.stop(signal.SIGINT, timeout_s=30)
     output = node.output()
     assert status == 0, output
