@@ -98,7 +98,8 @@ module cov_engine #(
   localparam [1:0] PH_L = 2'd0, PH_T = 2'd1, PH_D = 2'd2, PH_F = 2'd3;
 
   localparam [7:0] E_OK = 8'd0, E_N_ZERO = 8'd1, E_N_RANGE = 8'd2, E_STATE = 8'd3,
-                   E_SHORT = 8'd4, E_LONG = 8'd5, E_BUSY = 8'd6;
+                   E_SHORT = 8'd4, E_LONG = 8'd5, E_BUSY = 8'd6, E_COLS = 8'd7,
+                   E_COLS_NZ = 8'd8;
 
   localparam [1:0] S_IDLE = 2'd0, S_INPUT = 2'd1, S_DISCARD = 2'd2, S_RUN = 2'd3;
 
@@ -107,6 +108,7 @@ module cov_engine #(
   // ---------------------------------------------------------------------------
   wire [15:0] cfg_n, cfg_state;
   wire        cfg_pf;
+  wire [12:0] cfg_dv_cols;
   wire        ctrl_start, ctrl_soft_reset, ctrl_clear;
 
   reg  [1:0]  state_q;
@@ -141,6 +143,7 @@ module cov_engine #(
     .s_axil_rdata (s_axil_rdata), .s_axil_rresp (s_axil_rresp),
     .s_axil_rvalid (s_axil_rvalid), .s_axil_rready (s_axil_rready),
     .cfg_n_o (cfg_n), .cfg_state_o (cfg_state), .cfg_padd_mode_o (cfg_pf),
+    .cfg_dv_cols_o (cfg_dv_cols),
     .ctrl_start_o (ctrl_start), .ctrl_soft_reset_o (ctrl_soft_reset),
     .ctrl_clear_o (ctrl_clear),
     .st_busy_i (busy_q), .st_done_i (done_q), .st_err_i (err_q), .st_phase_i (phase_st),
@@ -159,11 +162,39 @@ module cov_engine #(
   reg           pf_q;
   reg  [31:0]   exp_in_q, exp_out_q;
   reg           comp_q;
+  reg  [12:0]   dv_cols_q;    // dv columns that take part in the L and F chains
+  reg  [3:0]    kcols_q;      // their number K
+  reg  [3:0]    col_list_q [0:13];
+  reg           cols_nz_q;    // a word of a skipped dv column was not +-0.0
 
+  // the K columns of DV_COLS in increasing order (entry 13: the bypass step)
+  reg [3:0] col_list_c [0:13];
+  reg [3:0] kcols_c;
+  integer cj;
+  always @* begin
+    kcols_c = 4'd0;
+    for (cj = 0; cj < 14; cj = cj + 1) col_list_c[cj] = 4'd0;
+    for (cj = 0; cj < 13; cj = cj + 1) begin
+      if (cfg_dv_cols[cj]) begin
+        col_list_c[kcols_c] = cj[3:0];
+        kcols_c = kcols_c + 4'd1;
+      end
+    end
+  end
+
+  // input position (see the input stream section)
+  localparam [1:0] SEC_PV = 2'd0, SEC_DV = 2'd1, SEC_DD = 2'd2, SEC_PA = 2'd3;
+  reg [1:0]    sec_q;
+  reg [3:0]    in_r_q;
+  reg [15:0]   in_c_q;         // column (Pv), or j
+  reg [15:0]   in_cq_q;        // Pv column / C
+  reg [7:0]    in_cb_q;        // Pv column % C
+  reg [KW-1:0] in_k_q;
   wire [7:0] cfg_err = (cfg_n == 16'd0)                      ? E_N_ZERO :
                        (cfg_n > MAX_N[15:0])                 ? E_N_RANGE :
                        ((cfg_state < 16'd13) ||
-                        (cfg_state > MAX_STATE[15:0]))        ? E_STATE : E_OK;
+                        (cfg_state > MAX_STATE[15:0]))        ? E_STATE :
+                       (cfg_dv_cols == 13'd0)                ? E_COLS : E_OK;
   wire job_start = ctrl_start && (state_q == S_IDLE) && (cfg_err == E_OK);
 
   wire in_fire   = s_axis_tvalid && s_axis_tready;
@@ -173,6 +204,10 @@ module cov_engine #(
   wire sched_done;
   wire out_last  = beat && (sent + {{(32 - $clog2(OUT_WORDS + 1)){1'b0}}, beat_words}
                             == exp_out_q);
+
+  wire in_wr = in_fire && (state_q == S_INPUT);
+  // a dv word in a column DV_COLS leaves out must be +0.0 or -0.0
+  wire word_nz = (sec_q == SEC_DV) && !dv_cols_q[in_c_q[3:0]] && (s_axis_tdata[62:0] != 63'd0);
 
   assign s_axis_tready = (state_q == S_INPUT) || (state_q == S_DISCARD);
   assign irq  = done_q;
@@ -193,6 +228,9 @@ module cov_engine #(
       pf_q       <= 1'b0;
       exp_in_q   <= 32'd0;
       exp_out_q  <= 32'd0;
+      dv_cols_q  <= 13'h1FFF;
+      kcols_q    <= 4'd13;
+      cols_nz_q  <= 1'b0;
     end else begin
       if (busy_q) cycles_q <= cycles_q + 64'd1;
       if (comp_q) compute_q <= compute_q + 64'd1;
@@ -217,19 +255,28 @@ module cov_engine #(
             pf_q      <= cfg_pf;
             exp_in_q  <= expect_in;
             exp_out_q <= expect_out;
+            dv_cols_q <= cfg_dv_cols;
+            kcols_q   <= kcols_c;
+            cols_nz_q <= 1'b0;
           end
         end
       end
       case (state_q)
         S_INPUT: if (in_fire) begin
           in_count_q <= in_count_q + 32'd1;
+          if (word_nz) cols_nz_q <= 1'b1;
           if (s_axis_tlast && !in_last) begin
             err_q   <= E_SHORT;
             done_q  <= 1'b1;
             busy_q  <= 1'b0;
             state_q <= S_IDLE;
           end else if (in_last) begin
-            if (s_axis_tlast) begin
+            if (s_axis_tlast && (cols_nz_q || word_nz)) begin
+              err_q   <= E_COLS_NZ;
+              done_q  <= 1'b1;
+              busy_q  <= 1'b0;
+              state_q <= S_IDLE;
+            end else if (s_axis_tlast) begin
               state_q <= S_RUN;
               comp_q  <= 1'b1;
             end else begin
@@ -262,15 +309,13 @@ module cov_engine #(
   // ---------------------------------------------------------------------------
   // input stream -> operand buffers
   // ---------------------------------------------------------------------------
-  localparam [1:0] SEC_PV = 2'd0, SEC_DV = 2'd1, SEC_DD = 2'd2, SEC_PA = 2'd3;
-  reg [1:0]    sec_q;
-  reg [3:0]    in_r_q;
-  reg [15:0]   in_c_q;         // column (Pv), or j
-  reg [15:0]   in_cq_q;        // Pv column / C
-  reg [7:0]    in_cb_q;        // Pv column % C
-  reg [KW-1:0] in_k_q;
 
-  wire in_wr = in_fire && (state_q == S_INPUT);
+
+  always @(posedge clk) begin
+    if (job_start) begin
+      for (cj = 0; cj < 14; cj = cj + 1) col_list_q[cj] <= col_list_c[cj];
+    end
+  end
 
   always @(posedge clk) begin
     if (core_rst || job_start) begin
@@ -378,7 +423,8 @@ module cov_engine #(
     .KW(KW), .CTW(CTW), .FW(FW)
   ) u_sched (
     .clk (clk), .rst (core_rst),
-    .start_i (job_start), .n_i (sched_n), .state_i (sched_state), .go_i (state_q == S_RUN),
+    .start_i (job_start), .n_i (sched_n), .state_i (sched_state), .kcols_i (kcols_q),
+    .go_i (state_q == S_RUN),
     .ofree_i (ofree),
     .grp_start_o (grp_start), .grp_words_o (grp_words),
     .op_valid_o (op_valid), .op_phase_o (op_phase), .op_step_o (op_step),
@@ -453,7 +499,10 @@ module cov_engine #(
   // ---------------------------------------------------------------------------
   // Address arithmetic is done in 32 bits and sliced to the RAM address width.
   /* verilator lint_off UNUSEDSIGNAL */
-  wire [31:0] op_step32 = {28'd0, op_step};
+  // L and F chains run over the DV_COLS columns only (step s -> column col_list[s])
+  wire [3:0]  op_col    = ((op_phase == PH_L) || (op_phase == PH_F)) ? col_list_q[op_step]
+                                                                     : op_step;
+  wire [31:0] op_step32 = {28'd0, op_col};
   wire [31:0] op_k32    = {{(32 - KW){1'b0}}, op_k};
   wire [31:0] op_j32    = {{(32 - KW){1'b0}}, op_j};
   wire [31:0] op_ct32   = {{(32 - CTW){1'b0}}, op_ct};

@@ -11,12 +11,13 @@
 //   * the result FIFO has less room than the group's output words.
 //
 // Phases and tile order (also the output order, see rtl/README.md):
-//   L: k < n,  ct < ceil(N/COLS), rt < 6/ROWS          13 steps
+// (K = kcols_i = 13 unless the host marks all-zero dv columns, see DV_COLS)
+//   L: k < n,  ct < ceil(N/COLS), rt < 6/ROWS          K steps
 //   T: k < n,  ct < ceil(3/COLS), rt < 6/ROWS           3 steps
 //   D: k < n,  ct < 6/COLS,       rt < 6/ROWS           3 steps (tiles wholly
 //      above the diagonal skipped)
-//   F: k < n, j <= k, ct < 6/COLS, rt < 6/ROWS         13 steps, 14 when the
-//      group holds a tile of a diagonal block (step 13 adds D_k, or +0.0)
+//   F: k < n, j <= k, ct < 6/COLS, rt < 6/ROWS         K steps, K+1 when the
+//      group holds a tile of a diagonal block (step K adds D_k, or +0.0)
 // The tile generator fills the next group while the current one executes.
 module cov_engine_sched #(
   parameter integer ROWS      = 6,
@@ -31,6 +32,7 @@ module cov_engine_sched #(
   input  wire                  start_i,    // job start: restart the generator
   input  wire [KW-1:0]         n_i,        // features (>= 1), stable during the job
   input  wire [15:0]           state_i,    // N (>= 13), stable during the job
+  input  wire [3:0]            kcols_i,    // chain length K of L and F (1..13), stable
   input  wire                  go_i,       // inputs are in: execution may start
   input  wire [FW-1:0]         ofree_i,    // free result FIFO words (not reserved)
 
@@ -255,7 +257,7 @@ module cov_engine_sched #(
         ccnt_q   <= ncnt_q;
         cph_q    <= nph_q;
         csteps_q <= (nph_q == PH_T || nph_q == PH_D) ? 4'd3 :
-                    (nany_diag_q ? 4'd14 : 4'd13);
+                    (nany_diag_q ? kcols_i + 4'd1 : kcols_i);
         run_q    <= 1'b1;
         es_q     <= 4'd0;
         eg_q     <= {GW{1'b0}};
@@ -285,7 +287,7 @@ module cov_engine_sched #(
   assign op_step_o   = es_q;
   assign op_first_o  = (es_q == 4'd0);
   assign op_last_o   = (es_q == csteps_q - 4'd1);
-  assign op_byp_o    = (es_q == 4'd13);
+  assign op_byp_o    = (cph_q == PH_F) && (es_q == kcols_i);
   assign op_diag_o   = cdg[eg_q];
   assign op_k_o      = ck[eg_q];
   assign op_j_o      = cj[eg_q];

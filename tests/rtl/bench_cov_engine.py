@@ -32,7 +32,8 @@ PAPER_CYCLES = 1_951_875  # 0.015615 s at 125 MHz
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--lanes", type=int, nargs="+", default=[1, 6, 36])
-    ap.add_argument("--jobs", default="0:64:s,20:16:s", help="m:n:mode list (N = 13 + 6m)")
+    ap.add_argument("--jobs", default="0:64:s,20:16:s,0:64:sz",
+                    help="m:n:mode list (N = 13 + 6m; mode z: skip Civera's zero dv columns)")
     args = ap.parse_args(argv)
 
     rows = []
@@ -61,11 +62,12 @@ def main(argv=None) -> int:
           f"{'muls':>9} {'design':>9}  result")
     for r in rows:
         L, n, N = r["lanes"], r["n"], r["N"]
-        bound = math.ceil(muls_issued(N, n) / L)
+        k = r["k"]
+        bound = math.ceil(muls_issued(N, n, k) / L)
         bound_d = math.ceil(muls_design(N, n) / L)
         beats = math.ceil(expect_out(N, n) / r["out_words"])
-        verdict = "bit-exact"
-        if L == 36 and n == 64 and N == 13:
+        verdict = "bit-exact" + ("" if k == 13 else f", K={k} dv columns (DV_COLS)")
+        if L == 36 and n == 64 and N == 13 and k == 13:
             hit = r["compute"] <= TARGET
             ok &= hit
             verdict += f", {'PASS' if hit else 'MISS'} vs {TARGET:,} (paper {PAPER_CYCLES:,})"
@@ -79,8 +81,8 @@ def main(argv=None) -> int:
           "/ LANES); eff = bound / compute")
     print("total: CYCLES counter (START to last output beat, cocotbext-axi drivers, 64-bit "
           "input one word per cycle); in: input words; out_beats: output beats at OUT_WORDS=4")
-    print("muls: MULS counter (= 78Nn + 468n(n-1)/2 + 390n); design: DESIGN §2 count "
-          "(diagonal blocks in full)")
+    print("muls: MULS counter (= 78Nn + 468n(n-1)/2 + 390n; with K dv columns "
+          "6KNn + 18Kn(n-1) + 21Kn + 117n); design: DESIGN §2 count (diagonal blocks in full)")
     for L in sorted({r["lanes"] for r in rows}):
         r = next(x for x in rows if x["lanes"] == L)
         print(f"LANES={L}: build {r['build_s']:.0f} s (0 if cached), simulation {r['sim_s']:.0f} s")

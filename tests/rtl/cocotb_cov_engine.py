@@ -7,7 +7,7 @@ rtl/README.md, and the error paths.
 
 Environment:
   COV_JOBS   jobs for ``jobs_bit_exact``: "m:n:mode,..." (mode s = shared Padd,
-             f = per feature), default a CI set
+             f = per feature, trailing z = skip Civera's zero dv columns), default a CI set
   COV_SEED   random seed (default 1)
 """
 
@@ -35,16 +35,17 @@ from fpga_sim.golden import block_augment
 
 # register map (rtl/README.md)
 CTRL, STATUS, ERR_CODE = 0x000, 0x004, 0x008
-N_FEAT, N_STATE, PADD_MODE = 0x010, 0x014, 0x018
+N_FEAT, N_STATE, PADD_MODE, DV_COLS = 0x010, 0x014, 0x018, 0x01C
 CYCLES_LO, COMPUTE_LO, MULS_LO = 0x020, 0x028, 0x030
 IN_COUNT, OUT_COUNT, EXPECT_IN, EXPECT_OUT = 0x038, 0x03C, 0x040, 0x044
 MAGIC, VERSION, LANES, MAX_N, MAX_STATE = 0x080, 0x084, 0x088, 0x08C, 0x090
 FLOAT_FORMAT, OUT_WORDS, FP_LATENCY, GEOMETRY = 0x094, 0x098, 0x09C, 0x0A0
 
 START, SOFT_RESET, CLEAR = 1, 2, 4
-E_OK, E_N_ZERO, E_N_RANGE, E_STATE, E_SHORT, E_LONG, E_BUSY = range(7)
+E_OK, E_N_ZERO, E_N_RANGE, E_STATE, E_SHORT, E_LONG, E_BUSY, E_COLS, E_COLS_NZ = range(9)
+ALL_COLS, CIVERA_COLS = 0x1FFF, 0x007F  # Civera: dv columns 7..12 (v, w) are zero
 
-DEFAULT_JOBS = "0:1:s,1:2:f,5:3:s,0:7:f,1:16:s,5:16:f,5:7:s,0:2:s"
+DEFAULT_JOBS = "0:1:s,1:2:f,5:3:s,0:7:f,1:16:s,5:16:f,5:7:s,0:2:s,1:7:sz,5:3:fz"
 
 
 # ---------------------------------------------------------------------------
@@ -126,9 +127,10 @@ def expect_out(N: int, n: int) -> int:
     return 6 * n * N + 18 * n * (n - 1) + 21 * n
 
 
-def muls_issued(N: int, n: int) -> int:
-    """What the engine issues: DESIGN §2 'ours' minus 240 n (diagonal lower triangles)."""
-    return 78 * N * n + 468 * n * (n - 1) // 2 + 390 * n
+def muls_issued(N: int, n: int, k: int = 13) -> int:
+    """What the engine issues: DESIGN §2 'ours' minus 240 n (diagonal lower triangles);
+    k = dv columns taken part (13, or fewer with DV_COLS)."""
+    return 6 * k * N * n + 18 * k * n * (n - 1) + 21 * k * n + 117 * n
 
 
 def muls_design(N: int, n: int) -> int:
@@ -139,7 +141,7 @@ def geometry(lanes: int) -> tuple[int, int]:
     return (lanes, 1) if lanes <= 6 else (6, lanes // 6)
 
 
-def tile_groups(n: int, N: int, lanes: int, G: int):
+def tile_groups(n: int, N: int, lanes: int, G: int, k: int = 13):
     """The scheduler's groups: list of (phase, steps, [lanes used per tile])."""
     R, C = geometry(lanes)
     phases = []
@@ -168,11 +170,11 @@ def tile_groups(n: int, N: int, lanes: int, G: int):
                     t.append(diag_lanes(ct, rt))
     phases.append(("D", t))
     t = []
-    for k in range(n):
-        for j in range(k + 1):
+    for kk in range(n):
+        for j in range(kk + 1):
             for ct in range(6 // C):
                 for rt in range(6 // R):
-                    if j < k:
+                    if j < kk:
                         t.append((R * C, False))
                     elif diag_lanes(ct, rt):
                         t.append((diag_lanes(ct, rt), True))
@@ -180,15 +182,15 @@ def tile_groups(n: int, N: int, lanes: int, G: int):
     for name, tl in phases:
         for i in range(0, len(tl), G):
             g = tl[i:i + G]
-            groups.append((name, 13 if name == "L" else 3, g))
+            groups.append((name, k if name == "L" else 3, g))
     for i in range(0, len(t), G):
         g = t[i:i + G]
-        steps = 14 if any(d for _, d in g) else 13
+        steps = k + 1 if any(d for _, d in g) else k
         groups.append(("F", steps, [u for u, _ in g]))
     return groups
 
 
-def compute_model(n: int, N: int, lanes: int, lm: int, la: int) -> dict:
+def compute_model(n: int, N: int, lanes: int, lm: int, la: int, k: int = 13) -> dict:
     """Cycle model of rtl/README.md (no output back-pressure)."""
     G = la
     PD = 1 + lm + la
@@ -197,14 +199,14 @@ def compute_model(n: int, N: int, lanes: int, lm: int, la: int) -> dict:
     prev = None
     muls = 0
     issue = 0
-    for name, steps, g in tile_groups(n, N, lanes, G):
+    for name, steps, g in tile_groups(n, N, lanes, G, k):
         start = t
         if name in ("D", "F") and prev != name:
             start = max(t, last_op + PD + 1)
         last_op = start + (steps - 1) * G + len(g) - 1
         t = start + steps * G
         issue += steps * G
-        mul_steps = 3 if name in ("T", "D") else 13
+        mul_steps = 3 if name in ("T", "D") else k
         muls += mul_steps * sum(g)
         prev = name
     return {"compute": last_op + PD + 2, "muls": muls, "issue": issue}
@@ -256,10 +258,11 @@ class Tb:
         s = await self.rd(STATUS)
         return s & 1, (s >> 1) & 1, (s >> 8) & 0xFF
 
-    async def program(self, n: int, N: int, per_feature: bool) -> None:
+    async def program(self, n: int, N: int, per_feature: bool, dv_cols: int = ALL_COLS):
         await self.wr(N_FEAT, n)
         await self.wr(N_STATE, N)
         await self.wr(PADD_MODE, int(per_feature))
+        await self.wr(DV_COLS, dv_cols)
 
     async def wait_done(self, timeout_us: float = 100_000) -> None:
         await self.src.wait()
@@ -267,11 +270,11 @@ class Tb:
             await with_timeout(RisingEdge(self.dut.irq), timeout_us, "us")
 
     async def run_job(self, P, dv, dd, padd, *, words=None, check=True, busy_start=False,
-                      timeout_us: float = 100_000):
+                      timeout_us: float = 100_000, dv_cols: int = ALL_COLS):
         """Program, start, stream, collect; returns (result words, counters)."""
         n, N = dv.shape[0], P.shape[0]
         per_feature = np.asarray(padd).ndim == 3
-        await self.program(n, N, per_feature)
+        await self.program(n, N, per_feature, dv_cols)
         assert await self.rd(EXPECT_IN) == expect_in(N, n, per_feature)
         assert await self.rd(EXPECT_OUT) == expect_out(N, n)
         await self.wr(CTRL, START)
@@ -310,15 +313,18 @@ class Tb:
             full = assemble(got.view("<f8"), P, n)
             assert np.array_equal(full.view("<u8"), ref.view("<u8"))
             assert cnt["in"] == words.size and cnt["out"] == exp.size
-            assert cnt["muls"] == muls_issued(N, n), (cnt["muls"], muls_issued(N, n))
+            k = bin(dv_cols).count("1")
+            assert cnt["muls"] == muls_issued(N, n, k), (cnt["muls"], muls_issued(N, n, k))
         return got, cnt
 
 
 def parse_jobs(spec: str):
+    """"m:n:mode,...": mode s = shared Padd, f = per feature, a trailing z = DV_COLS
+    marks Civera's zero dv columns 7..12 (skipped)."""
     jobs = []
     for item in spec.split(","):
         m, n, mode = item.split(":")
-        jobs.append((int(m), int(n), mode == "f"))
+        jobs.append((int(m), int(n), "f" in mode, CIVERA_COLS if "z" in mode else ALL_COLS))
     return jobs
 
 
@@ -328,7 +334,8 @@ async def registers(dut):
     tb = Tb(dut)
     await tb.reset()
     assert await tb.rd(MAGIC) == 0x434F5645
-    assert await tb.rd(VERSION) == 0x00010000
+    assert await tb.rd(VERSION) == 0x00010100
+    assert await tb.rd(DV_COLS) == ALL_COLS
     assert await tb.rd(FLOAT_FORMAT) == 0x0001340B
     assert await tb.rd(STATUS) == 0
     assert await tb.rd(N_FEAT) == 0
@@ -351,15 +358,17 @@ async def jobs_bit_exact(dut):
     tb = Tb(dut)
     await tb.reset()
     rng = np.random.default_rng(int(os.environ.get("COV_SEED", "1")))
-    for m, n, pf in parse_jobs(os.environ.get("COV_JOBS", DEFAULT_JOBS)):
+    for m, n, pf, cols in parse_jobs(os.environ.get("COV_JOBS", DEFAULT_JOBS)):
         N = 13 + 6 * m
         if n > tb.caps["max_n"] or N > tb.caps["max_state"]:
             dut._log.info("skip m=%d n=%d (above this build's maximum)", m, n)
             continue
         P, dv, dd, padd = make_job(rng, m, n, pf)
-        _, cnt = await tb.run_job(P, dv, dd, padd)
-        model = compute_model(n, N, tb.caps["lanes"], tb.lm, tb.la)
-        dut._log.info("m=%d n=%d %s: %s model=%s", m, n, "pf" if pf else "shared", cnt, model)
+        _, cnt = await tb.run_job(P, dv, dd, padd, dv_cols=cols)
+        k = bin(cols).count("1")
+        model = compute_model(n, N, tb.caps["lanes"], tb.lm, tb.la, k)
+        dut._log.info("m=%d n=%d %s K=%d: %s model=%s", m, n, "pf" if pf else "shared", k,
+                      cnt, model)
         assert cnt["compute"] == model["compute"], (cnt["compute"], model["compute"])
 
 
@@ -415,6 +424,23 @@ async def error_paths(dut):
     await expect_reject(tb, 1, max_state + 1, E_STATE)
     await small_job(tb, rng)
     await expect_reject(tb, 1, 12, E_STATE)
+    await small_job(tb, rng)
+    await tb.program(1, 13, False, dv_cols=0)
+    await tb.wr(CTRL, START)
+    assert await tb.status() == (0, 1, E_COLS)
+    await small_job(tb, rng)
+
+    # DV_COLS skips a column that is not zero: whole input consumed, no output
+    P, dv, dd, padd = make_job(rng, 0, 2, False)
+    dv[1, 3, 9] = 0.5
+    await tb.program(2, 13, False, dv_cols=CIVERA_COLS)
+    await tb.wr(CTRL, START)
+    assert (await tb.status())[:2] == (1, 0)
+    await tb.src.send(AxiStreamFrame(input_words(P, dv, dd, padd).astype("<f8").tobytes()))
+    await tb.wait_done(1000)
+    assert await tb.status() == (0, 1, E_COLS_NZ)
+    await ClockCycles(dut.clk, 20)
+    assert tb.sink.empty()
     await small_job(tb, rng)
 
     # too few words: tlast early
@@ -488,13 +514,14 @@ async def bench_jobs(dut):
     await tb.reset()
     rng = np.random.default_rng(int(os.environ.get("COV_SEED", "1")))
     rows = []
-    for m, n, pf in parse_jobs(os.environ.get("COV_BENCH_JOBS", "0:64:s,20:16:s")):
+    for m, n, pf, cols in parse_jobs(os.environ.get("COV_BENCH_JOBS", "0:64:s,20:16:s")):
         N = 13 + 6 * m
         P, dv, dd, padd = make_job(rng, m, n, pf)
-        _, cnt = await tb.run_job(P, dv, dd, padd)
-        model = compute_model(n, N, tb.caps["lanes"], tb.lm, tb.la)
+        _, cnt = await tb.run_job(P, dv, dd, padd, dv_cols=cols)
+        k = bin(cols).count("1")
+        model = compute_model(n, N, tb.caps["lanes"], tb.lm, tb.la, k)
         rows.append({"lanes": tb.caps["lanes"], "out_words": tb.caps["out_words"], "n": n,
-                     "N": N, "model_compute": model["compute"], **cnt})
+                     "N": N, "k": k, "model_compute": model["compute"], **cnt})
         dut._log.info("bench %s", rows[-1])
         assert cnt["compute"] == model["compute"]
     out = os.environ.get("COV_BENCH_OUT")
