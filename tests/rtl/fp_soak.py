@@ -511,7 +511,11 @@ def compare(f: Fmt, op: str, a, b, y, max_examples: int = 10) -> Report:
 # Simulation plumbing (cocotb runner + Verilator)
 # ---------------------------------------------------------------------------
 RTL_SOURCES = ["fp_lzc.v", "fp_round.v", "fp_delay.v", "fp_mul.v", "fp_add.v"]
+# Lean builds for a shared 2-core machine. The short CI runs are dominated by
+# cocotb, so their C++ is compiled at -O0 (about a third less compile time);
+# the soak bench runs a million cycles per build and gets -O1.
 BUILD_ARGS = ["--x-assign", "fast", "--x-initial", "fast", "-CFLAGS", "-O1"]
+BUILD_ARGS_UNIT = ["--x-assign", "fast", "--x-initial", "fast", "-CFLAGS", "-O0"]
 
 
 def get_verilator_runner():
@@ -534,7 +538,8 @@ def build_unit(op: str, fmt: str, stream: bool):
         name, top = f"fp_{op}_{fmt}", f"fp_{op}"
     build_dir = BUILD / name
     runner.build(sources=sources, includes=[RTL], hdl_toplevel=top, parameters=params,
-                 build_args=BUILD_ARGS, build_dir=build_dir, timescale=("1ns", "1ps"),
+                 build_args=BUILD_ARGS if stream else BUILD_ARGS_UNIT, build_dir=build_dir,
+                 timescale=("1ns", "1ps"),
                  log_file=build_dir / "build.log")
     return runner, top, build_dir
 
