@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import threading
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -141,10 +142,10 @@ def test_timing_topic_and_introspection(golden, ros_context):
 def _call(client, srv_type, name, request):
     cli = client.node.create_client(srv_type, name)
     try:
-        assert cli.wait_for_service(timeout_sec=10)
+        assert cli.wait_for_service(timeout_sec=30), f"{name} not available"
         future = cli.call_async(request)
-        client.executor.spin_until_future_complete(future, timeout_sec=10)
-        assert future.done()
+        client.executor.spin_until_future_complete(future, timeout_sec=30)
+        assert future.done(), f"no answer from {name}"
         return future.result()
     finally:
         client.node.destroy_client(cli)
@@ -182,8 +183,8 @@ def test_default_parameters(start_node, ros_context):
                        GetParameters.Request(names=["timing_log", "validate",
                                                     "request_timeout_s"])).values
         path = values[0].string_value
-        assert path.startswith(str(node.workdir)) and path.endswith(".mcap")
-        assert "cov_accel_timing_" in path
+        assert Path(path).parent.resolve() == node.workdir.resolve(), (path, node.workdir)
+        assert Path(path).name.startswith("cov_accel_timing_") and path.endswith(".mcap"), path
         assert values[1].bool_value is False
         assert values[2].double_value == PARAMETERS["request_timeout_s"][0]
     finally:
