@@ -15,6 +15,7 @@ Command::
 
     python -m fpga_sim.build                       # the Coprocessor's default config
     python -m fpga_sim.build --lanes 6 --max-n 16 --max-state 133
+    python -m fpga_sim.build --direct              # the bare engine (harness=False)
     python -m fpga_sim.build --force               # rebuild even if cached
 """
 
@@ -467,8 +468,9 @@ def main(argv: Iterable[str] | None = None) -> int:
     parser.add_argument("--max-n", type=int, default=defaults.max_n)
     parser.add_argument("--max-state", type=int, default=defaults.max_state)
     parser.add_argument("--out-words", type=int, default=defaults.out_words)
-    parser.add_argument("--harness", action="store_true",
-                        help="build the sim harness (wide DMA-like stream gearbox) around it")
+    parser.add_argument("--direct", action="store_true",
+                        help="the bare engine as the top (Coprocessor(harness=False)); default: "
+                             "the sim harness around it, as the Coprocessor uses")
     parser.add_argument("--force", action="store_true", help="rebuild even if cached")
     parser.add_argument("--cache", type=Path, default=None,
                         help=f"cache folder (default {cache_root()})")
@@ -476,7 +478,7 @@ def main(argv: Iterable[str] | None = None) -> int:
     args = parser.parse_args(list(argv) if argv is not None else None)
     config = EngineConfig(lanes=args.lanes, max_n=args.max_n, max_state=args.max_state,
                           out_words=args.out_words)
-    model = build_engine(config, harness=args.harness, cache=args.cache, force=args.force)
+    model = build_engine(config, harness=not args.direct, cache=args.cache, force=args.force)
     if args.json:
         out = asdict(model)
         out.update(directory=str(model.directory), executable=str(model.executable))

@@ -331,6 +331,9 @@ class _Worker:
         Unsolicited ERROR frames (replies to garbage someone else wrote into the
         socket) are skipped; if the server lost the framing and reconnected, the
         request is sent again on the new connection (it was never executed)."""
+        if self.closed:
+            raise _Failure("the Coprocessor was closed while the job was running.",
+                           restart=False)
         if not self.alive():
             raise _Failure("the simulator is not running.", restart=True)
         pid = self.pid

@@ -71,7 +71,7 @@ def test_build_command_uses_the_cache_without_verilator(tmp_path, small_cop):
     env = dict(os.environ, PATH=f"{fake_bin}{os.pathsep}{os.environ['PATH']}")
     t0 = time.perf_counter()
     out = subprocess.run([sys.executable, "-m", "fpga_sim.build", "--lanes", "6", "--max-n", "16",
-                          "--max-state", "133", "--harness", "--json"], env=env, check=True,
+                          "--max-state", "133", "--json"], env=env, check=True,
                          capture_output=True, text=True, timeout=60)
     elapsed = time.perf_counter() - t0
     info = json.loads(out.stdout.strip().splitlines()[-1])

@@ -40,7 +40,16 @@ def cop():
 
 def _mid_job_delay(cop, job) -> float:
     """A delay that lands inside the job: a third of a measured run of it."""
-    return max(0.01, cop.compute(*job).wall_s / 3)
+    cop.compute(*job)
+    return max(0.01, cop.compute(*job).sim_wall_s / 3)
+
+
+def _wait_until_busy(cop, busy: int = 1, timeout: float = 10.0) -> None:
+    """Until ``busy`` simulators have been taken by a caller."""
+    deadline = time.monotonic() + timeout
+    while cop._idle.qsize() > cop.pool_size - busy:
+        assert time.monotonic() < deadline, "the job never started"
+        time.sleep(0.001)
 
 
 def test_kill_9_during_a_job(cop):
@@ -117,6 +126,7 @@ def test_close_while_a_job_runs():
 
     thread = threading.Thread(target=run)
     thread.start()
+    _wait_until_busy(cop)
     time.sleep(delay)
     cop.close()
     thread.join(timeout=30)
