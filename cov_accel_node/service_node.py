@@ -295,12 +295,22 @@ def main(args=None) -> int:
             # spin_once with a timeout, not spin(): should a signal's wake-up race
             # with the context shutdown, the loop still sees it within 0.5 s
             while context.ok():
-                executor.spin_once(timeout_sec=0.5)
+                try:
+                    executor.spin_once(timeout_sec=0.5)
+                except Exception:
+                    # a signal shut the context down under the executor's feet
+                    # ("failed to initialize wait set: the given context is not valid")
+                    if context.ok():
+                        raise
+                    break
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception as exc:
-        print(f"[cov_accel] fatal: {exc}", file=sys.stderr, flush=True)
-        status = 1
+        if context.ok():
+            print(f"[cov_accel] fatal: {exc}", file=sys.stderr, flush=True)
+            status = 1
+        else:  # a signal arrived while the node was being set up: a normal stop
+            print(f"[cov_accel] stopped during set-up ({exc})", file=sys.stderr, flush=True)
     finally:
         if executor is not None:
             executor.shutdown(timeout_sec=30.0)

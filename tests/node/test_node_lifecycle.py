@@ -4,6 +4,7 @@ record already answered, and the log can be rebuilt."""
 from __future__ import annotations
 
 import signal
+import time
 
 import numpy as np
 from node_harness import connect
@@ -48,3 +49,41 @@ def test_sigkill_keeps_answered_records(start_node, ros_context, tmp_path):
     node.proc.wait(10)
     assert [t.request_id for t in read_timings(node.timing_log)] == ids
     assert recover(node.timing_log, tmp_path / "recovered.mcap") == 5
+
+
+def test_signal_at_any_moment(start_node, ros_context):
+    """SIGINT or SIGTERM at random moments (starting up, idle, requests in flight):
+    the node always exits 0 with its log closed."""
+    from cov_accel_msgs.srv import ComputeCovariance
+
+    from cov_accel_node.client import CovAccelClient
+    from cov_accel_node.conversions import fill_request
+
+    rng = np.random.default_rng(2024)
+    job = random_scenario(rng, 5, 16)
+    request = fill_request(ComputeCovariance.Request(), job.P, job.dydxv, job.dydhd, job.padd)
+    for round_ in range(8):
+        node = start_node("golden", namespace=f"sig{round_}", validate=True)
+        client = CovAccelClient(f"sig_client_{round_}", service=node.service,
+                                context=ros_context)
+        try:
+            deadline = time.monotonic() + float(rng.uniform(0.0, 2.5))
+            futures = []
+            while time.monotonic() < deadline:
+                if client.client.service_is_ready() and len(futures) < 20:
+                    futures.append(client.call_async(request))
+                client.executor.spin_once(timeout_sec=0.02)
+            sig = signal.SIGINT if round_ % 2 == 0 else signal.SIGTERM
+            status = node.stop(sig, timeout_s=30)
+            output = node.output()
+            if "starting the golden backend" not in output:
+                # the signal came while Python was still loading (before rclpy.init):
+                # the default action ends the process; nothing had been started
+                assert status in (0, 1, -sig), output
+                assert not node.timing_log.exists()
+                continue
+            assert status == 0, f"round {round_}, {sig!r}: exit {status}\n{output}"
+            if "timing log:" in output:
+                assert "timing log closed" in output, output
+        finally:
+            client.close()
