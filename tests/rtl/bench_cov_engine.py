@@ -67,6 +67,8 @@ def main(argv=None) -> int:
         bound_d = math.ceil(muls_design(N, n) / L)
         beats = math.ceil(expect_out(N, n) / r["out_words"])
         verdict = "bit-exact" + ("" if k == 13 else f", K={k} dv columns (DV_COLS)")
+        if r["compute"] > r["model_compute"]:
+            verdict += f", output-bound ({beats:,} beats)"
         if L == 36 and n == 64 and N == 13 and k == 13:
             hit = r["compute"] <= TARGET
             ok &= hit
