@@ -48,6 +48,15 @@ def _median_time(fn, repeats: int) -> tuple[float, object]:
     return statistics.median(times), out
 
 
+def _one_blas_thread(fn):
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:
+        return float("nan")
+    with threadpool_limits(limits=1, user_api="blas"):
+        return fn()
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m fpga_sim.bench_bridge", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -77,17 +86,22 @@ def main(argv=None) -> int:
         for n, N in cases:
             job = _job(rng, N, n)
             t_conv, _ = _median_time(lambda job=job: conventional_augment(*job), args.repeats)
+            t_conv1 = _one_blas_thread(lambda job=job: _median_time(
+                lambda: conventional_augment(*job), args.repeats)[0])
             t_block, golden = _median_time(lambda job=job: block_augment(*job), args.repeats)
             cop.compute(*job)  # warm-up
             runs = sorted((cop.compute(*job) for _ in range(args.repeats)),
                           key=lambda r: r.wall_s)
             result = runs[len(runs) // 2]  # the median run, all its figures together
             t_cop = result.wall_s
+            t_cop_min = runs[0].wall_s
             exact = np.array_equal(result.covariance.view(np.uint64), golden.view(np.uint64))
             rows.append((n, N, t_conv, t_block, t_cop, result, exact))
-            print(f"n={n:3d} N={N:4d}: conventional_augment {t_conv * 1e3:8.2f} ms | "
+            print(f"n={n:3d} N={N:4d}: conventional_augment {t_conv * 1e3:8.2f} ms "
+                  f"(1 BLAS thread {t_conv1 * 1e3:.2f} ms) | "
                   f"block_augment {t_block * 1e3:8.2f} ms | coprocessor round trip "
-                  f"{t_cop * 1e3:8.2f} ms (in the simulator {result.sim_wall_s * 1e3:.2f} ms) | "
+                  f"{t_cop * 1e3:8.2f} ms (min {t_cop_min * 1e3:.2f}; in the simulator "
+                  f"{result.sim_wall_s * 1e3:.2f} ms) | "
                   f"bit-identical: {exact}")
             cycles_per_s = result.sim_cycles / result.sim_wall_s if result.sim_wall_s else 0
             print(f"          modeled FPGA at {args.clock_hz / 1e6:.0f} MHz: "

@@ -105,8 +105,8 @@ def test_default_config_lanes36_up_to_n64():
         _run_threads(cop, jobs + [random_job(rng, 1, 64)], threads=2)
 
 
-@pytest.mark.slow
 def test_default_config_large_jobs():
+    """Up to the node's limits: N = 613 (a 100-feature map), n = 64."""
     rng = np.random.default_rng(613)
     with Coprocessor(log=lambda m: None) as cop:
         for m, n in [(100, 64), (50, 64), (20, 40)]:
