@@ -34,7 +34,6 @@ from rclpy.qos import (
     HistoryPolicy,
     QoSProfile,
     ReliabilityPolicy,
-    qos_profile_system_default,
 )
 from rclpy.service_introspection import ServiceIntrospectionState
 
@@ -55,6 +54,9 @@ _LIMITS = Limits()
 # on the coprocessor, a burst from several clients would overwrite queued ones.
 SERVICE_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
                          history=HistoryPolicy.KEEP_LAST)
+# The system default (keep-last 1 under Fast DDS) drops service events of large
+# jobs before `ros2 bag record --services` has taken them; keep as many as requests.
+INTROSPECTION_QOS = SERVICE_QOS
 
 
 class ConfigurationError(ValueError):
@@ -190,7 +192,7 @@ class CovAccelNode(Node):
         self.service = self.create_service(ComputeCovariance, "~/compute_covariance",
                                            self._on_request, qos_profile=SERVICE_QOS,
                                            callback_group=ReentrantCallbackGroup())
-        self.service.configure_introspection(self.get_clock(), qos_profile_system_default,
+        self.service.configure_introspection(self.get_clock(), INTROSPECTION_QOS,
                                              INTROSPECTION[cfg["introspection"]])
         self.get_logger().info(
             f"serving {self.service.service_name} (backend {cfg['backend']}, "

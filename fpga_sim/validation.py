@@ -91,9 +91,10 @@ def _as_float_array(name: str, values) -> np.ndarray:
 
 def _check_finite(name: str, array: np.ndarray) -> None:
     if not np.isfinite(array).all():
-        bad = int(np.flatnonzero(~np.isfinite(array.reshape(-1)))[0])
+        flat = array.reshape(-1)
+        bad = int(np.flatnonzero(~np.isfinite(flat))[0])
         raise ValidationError(
-            f"{name} holds a non-finite value ({array.reshape(-1)[bad]!r} at flat index {bad}); "
+            f"{name} holds a non-finite value ({float(flat[bad])!r} at flat index {bad}); "
             f"all values must be finite.")
 
 

@@ -117,7 +117,6 @@ BAD = [
     ("padd of 4", _fields(padd=np.eye(2)), "padd has 4 values; expected 9"),
     ("padd of 18 for one feature", _resize("padd", 9), "padd has 18 values; expected 9"),
     ("empty padd", _fields(padd=[]), "padd has 0 values; expected 9"),
-    # (the value is printed as "nan" or, with numpy 2 repr, "np.float64(nan)")
     ("NaN in p", _nonfinite("p", 14, math.nan), "p holds a non-finite value"),
     ("inf in dydxv", _nonfinite("dydxv", 3, math.inf), "dydxv holds a non-finite value"),
     ("-inf in dydhd", _nonfinite("dydhd", 0, -math.inf), "dydhd holds a non-finite value"),
