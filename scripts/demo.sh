@@ -2,6 +2,8 @@
 # The main-job demo: start the cov_accel node (rtl backend when fpga_sim.Coprocessor
 # imports, else golden), send it a few realistic feature initialisations with the
 # demo client (each answer checked against block_augment / conventional_augment),
+# then a short monocular SLAM sequence (cov_accel_slam_demo: simulated camera,
+# inverse-depth initialisation, each answer checked against the client's own J P J'),
 # stop the node with SIGINT and check that it exited cleanly.
 #
 #   bash scripts/demo.sh            # output in a fresh /tmp/cov_accel_demo.XXXXXX
@@ -98,6 +100,11 @@ say "running the demo client"
 demo_status=0
 cov_accel_demo_client --wait 60 || demo_status=$?
 
+SLAM_FRAMES="${COV_ACCEL_DEMO_FRAMES:-50}"
+say "running the SLAM client for $SLAM_FRAMES frames against the node"
+slam_status=0
+cov_accel_slam_demo --node connect --frames "$SLAM_FRAMES" || slam_status=$?
+
 say "stopping the node with SIGINT"
 kids="$(descendants "$NODE_PID")"
 kill -INT "$NODE_PID"
@@ -131,6 +138,10 @@ python -m cov_accel_node.timing_log "$TIMING_LOG"
 say "timing log: $TIMING_LOG (read it: python -m cov_accel_node.timing_log $TIMING_LOG)"
 if [ "$demo_status" -ne 0 ]; then
   say "the demo client failed (status $demo_status)"
+  exit 1
+fi
+if [ "$slam_status" -ne 0 ]; then
+  say "the SLAM client failed (status $slam_status)"
   exit 1
 fi
 say "demo passed (backend $BACKEND)"
