@@ -3,7 +3,7 @@
 
 Start it with ``cov_accel_node --ros-args -p backend:=golden`` (console script) or
 ``ros2 run cov_accel cov_accel_node`` in a colcon install. The parameters are
-declared read-only below, with their descriptions; see docs/node.md.
+declared read-only below, with their descriptions; see the README.
 
 Threading: the service lives in a reentrant callback group served by a
 multi-threaded executor, so requests from several clients are taken at once

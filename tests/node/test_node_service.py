@@ -205,7 +205,7 @@ def test_bad_parameter_refused(start_node):
 
 
 def test_documented_service_call(golden):
-    """The `ros2 service call` example of docs/node.md is a valid request."""
+    """The `ros2 service call` example of the README is a valid request."""
     import re
     from pathlib import Path
 
@@ -214,10 +214,10 @@ def test_documented_service_call(golden):
 
     from cov_accel_node.conversions import to_float64_array
 
-    doc = (Path(__file__).parents[2] / "docs" / "node.md").read_text()
+    doc = (Path(__file__).parents[2] / "README.md").read_text()
     match = re.search(r'ros2 service call /cov_accel/compute_covariance '
                       r'cov_accel_msgs/srv/ComputeCovariance "(\{.*?\})"', doc, re.S)
-    assert match, "no service call example in docs/node.md"
+    assert match, "no service call example in README.md"
     fields = yaml.safe_load(match.group(1))
     request = ComputeCovariance.Request()
     for key, value in fields.items():

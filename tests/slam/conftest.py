@@ -36,14 +36,6 @@ def json_of(proc) -> dict:
                              f"{proc.stderr[-3000:]}") from None
 
 
-def rtl_available() -> bool:
-    try:
-        from fpga_sim import Coprocessor  # noqa: F401
-    except ImportError:
-        return False
-    return True
-
-
 class Node:
     """cov_accel_node in its own domain; ``wait`` until its service is offered."""
 
@@ -94,8 +86,6 @@ def golden_node(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def rtl_node(tmp_path_factory):
-    if not rtl_available():
-        pytest.skip("fpga_sim.Coprocessor does not import yet: no rtl backend")
     node = Node("rtl", 38, tmp_path_factory.mktemp("rtl_node"))
     try:
         node.wait(600)  # the first start builds the Verilator model

@@ -10,7 +10,7 @@ from conftest import BAGS, MAX_BAG_BYTES
 
 from cov_accel_node import bag_io
 from cov_accel_node.replay import main as replay_main
-from fpga_sim import block_augment, validate_request
+from fpga_sim import Coprocessor, block_augment, validate_request
 
 EVENT_TOPIC = "/cov_accel/compute_covariance/_service_event"
 EVENT_TYPE = "cov_accel_msgs/srv/ComputeCovariance_Event"
@@ -219,9 +219,8 @@ def test_replay_timing_log_is_readable(tmp_path, capsys):
 def test_recorded_answers_are_what_the_rtl_computes(bag: Path):
     """Bags recorded with the golden backend hold exactly what the RTL engine returns
     (the Verilator model through the coprocessor client, without the node)."""
-    coprocessor = pytest.importorskip("fpga_sim.coprocessor")
     records, _ = bag_io.read_service_records(bag)
-    with coprocessor.Coprocessor(lanes=36, clock_hz=125e6) as cop:
+    with Coprocessor(lanes=36, clock_hz=125e6) as cop:
         for record in records:
             req = record.request
             job = validate_request(req.state_dim, req.p, req.num_features, req.dydxv,
