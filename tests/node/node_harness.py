@@ -24,15 +24,6 @@ from cov_accel_node.client import CovAccelClient  # noqa: E402
 STARTUP_TIMEOUT_S = float(os.environ.get("COV_ACCEL_TEST_STARTUP_S", "600"))
 
 
-def coprocessor_import_error() -> str | None:
-    """None when ``fpga_sim.Coprocessor`` imports, else the ImportError text."""
-    try:
-        from fpga_sim import Coprocessor  # noqa: F401
-    except ImportError as exc:
-        return str(exc)
-    return None
-
-
 def node_command() -> list[str]:
     """The console script (what `ros2 run cov_accel cov_accel_node` starts)."""
     script = shutil.which("cov_accel_node")

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from cov_accel_msgs.srv import ComputeCovariance
-from node_harness import alive, bits_equal, connect, coprocessor_import_error, descendants
+from node_harness import alive, bits_equal, connect, descendants
 
 from cov_accel_node.client import CovAccelClient
 from cov_accel_node.conversions import fill_request, response_matrix
@@ -24,9 +24,7 @@ CLIENTS = 4
 REQUESTS = 10
 
 
-_MISSING = coprocessor_import_error()
-BACKENDS = ["golden", pytest.param("rtl", marks=pytest.mark.skipif(
-    _MISSING is not None, reason=f"fpga_sim.Coprocessor does not import yet ({_MISSING})"))]
+BACKENDS = ["golden", "rtl"]
 
 
 @pytest.fixture(scope="module", params=BACKENDS)

@@ -14,18 +14,13 @@ import time
 
 import numpy as np
 import pytest
-from node_harness import alive, bits_equal, connect, coprocessor_import_error, descendants
+from node_harness import alive, bits_equal, connect, descendants
 
 from cov_accel_node.scenarios import random_scenario
 from cov_accel_node.timing_log import read_timings
 from fpga_sim import block_augment, conventional_augment
 
 DOMAIN_ID = 64
-_MISSING = coprocessor_import_error()
-pytestmark = pytest.mark.skipif(
-    _MISSING is not None,
-    reason=f"fpga_sim.Coprocessor does not import yet ({_MISSING}); the rtl backend "
-           f"cannot run")
 
 
 @pytest.fixture(scope="module")
