@@ -2,28 +2,28 @@ rosbag2_bagfile_information:
   compression_format: ''
   compression_mode: ''
   custom_data:
-    cov_accel.backend: golden
-    cov_accel.command: cov_accel_make_bags --backend golden --only growing
+    cov_accel.backend: rtl
+    cov_accel.command: cov_accel_make_bags --backend rtl --only growing
     cov_accel.sequence: growing
     cov_accel.slam_config: '{"dt": 0.03333333333333333, "features_per_frame": 64,
       "first_frame_features": null, "frames": 10, "max_state": 613, "schedule": [8,
       16, 24, 32, 40, 48, 56, 64], "seed": 2, "sigma_a": 6.3, "sigma_alpha": 6.3,
       "sigma_v0": 0.75, "update_features": 12}'
   duration:
-    nanoseconds: 2873354804
+    nanoseconds: 4591743994
   files:
   - duration:
-      nanoseconds: 2873354804
+      nanoseconds: 4591743994
     message_count: 20
-    path: slam_growing_golden.mcap
+    path: slam_growing_rtl.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797054752253904986
+      nanoseconds_since_epoch: 1797057562243571775
   message_count: 20
   relative_file_paths:
-  - slam_growing_golden.mcap
+  - slam_growing_rtl.mcap
   ros_distro: rosbags
   starting_time:
-    nanoseconds_since_epoch: 1797054752253904986
+    nanoseconds_since_epoch: 1797057562243571775
   storage_identifier: mcap
   topics_with_message_count:
   - message_count: 20
@@ -35,7 +35,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
           sec: 9223372036
         depth: 0
-        durability: transient_local
+        durability: volatile
         history: unknown
         lifespan:
           nsec: 854775807

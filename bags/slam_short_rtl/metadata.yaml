@@ -2,27 +2,27 @@ rosbag2_bagfile_information:
   compression_format: ''
   compression_mode: ''
   custom_data:
-    cov_accel.backend: golden
-    cov_accel.command: cov_accel_make_bags --backend golden --only short
+    cov_accel.backend: rtl
+    cov_accel.command: cov_accel_make_bags --backend rtl --only short
     cov_accel.sequence: short
     cov_accel.slam_config: '{"dt": 0.03333333333333333, "features_per_frame": 2, "first_frame_features":
       6, "frames": 50, "max_state": 97, "schedule": [], "seed": 1, "sigma_a": 6.3,
       "sigma_alpha": 6.3, "sigma_v0": 0.75, "update_features": 8}'
   duration:
-    nanoseconds: 3749602616
+    nanoseconds: 2215879561
   files:
   - duration:
-      nanoseconds: 3749602616
+      nanoseconds: 2215879561
     message_count: 100
-    path: slam_short_golden.mcap
+    path: slam_short_rtl.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797054742318224947
+      nanoseconds_since_epoch: 1797057556382058401
   message_count: 100
   relative_file_paths:
-  - slam_short_golden.mcap
+  - slam_short_rtl.mcap
   ros_distro: rosbags
   starting_time:
-    nanoseconds_since_epoch: 1797054742318224947
+    nanoseconds_since_epoch: 1797057556382058401
   storage_identifier: mcap
   topics_with_message_count:
   - message_count: 100
@@ -34,7 +34,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
           sec: 9223372036
         depth: 0
-        durability: transient_local
+        durability: volatile
         history: unknown
         lifespan:
           nsec: 854775807
