@@ -24,11 +24,11 @@ from dataclasses import dataclass
 
 import numpy as np
 import pytest
-from conftest import proc_stat, report
 from cov_accel_msgs.srv import ComputeCovariance
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from node_harness import bits_equal, connect
+from rel_helpers import proc_stat, report
 
 from cov_accel_node.backends import GoldenBackend
 from cov_accel_node.conversions import response_matrix, to_float64_array

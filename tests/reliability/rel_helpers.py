@@ -1,0 +1,140 @@
+"""Helpers of the reliability tests (imported by conftest.py and the test modules;
+a uniquely named module, since several test folders have a conftest.py):
+process sampling from /proc, a simulator served by the test itself, the figures
+printed at the end of the run."""
+
+from __future__ import annotations
+
+import os
+import signal
+import socket
+import subprocess
+import time
+from pathlib import Path
+
+# the small engine configuration the bridge tests also build (shared build cache)
+SMALL_RTL = {"lanes": 6, "max_features": 16, "max_state_dim": 133}
+
+
+# ----------------------------------------------------------------- /proc sampling
+
+def proc_stat(pid: int) -> dict:
+    """state, utime + stime (clock ticks), RSS (kB), open fds of a live process."""
+    with open(f"/proc/{pid}/stat") as f:
+        fields = f.read().rsplit(")", 1)[1].split()
+    rss_kb = 0
+    with open(f"/proc/{pid}/status") as f:
+        for line in f:
+            if line.startswith("VmRSS:"):
+                rss_kb = int(line.split()[1])
+    try:
+        fds = len(os.listdir(f"/proc/{pid}/fd"))
+    except OSError:
+        fds = -1
+    return {"state": fields[0], "cpu_ticks": int(fields[11]) + int(fields[12]),
+            "rss_kb": rss_kb, "fds": fds}
+
+
+def wait_busy(pid: int, ticks: int = 2, timeout_s: float = 30.0) -> bool:
+    """Wait until ``pid`` has used ``ticks`` more clock ticks of CPU (it is computing);
+    False if that does not happen in time. The simulator idles blocked on its socket,
+    so CPU use means a job is in flight."""
+    start = proc_stat(pid)["cpu_ticks"]
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        try:
+            if proc_stat(pid)["cpu_ticks"] - start >= ticks:
+                return True
+        except OSError:
+            return False
+        time.sleep(0.003)
+    return False
+
+
+def simulator_pids(node_pid: int) -> list[int]:
+    """The node's simulator processes (children whose environment names a sim socket)."""
+    from node_harness import descendants
+
+    from fpga_sim.protocol import SOCKET_ENV
+
+    found = []
+    for pid in sorted(descendants(node_pid)):
+        try:
+            with open(f"/proc/{pid}/environ", "rb") as f:
+                env = f.read().split(b"\0")
+        except OSError:
+            continue
+        if any(item.startswith(SOCKET_ENV.encode() + b"=") for item in env):
+            found.append(pid)
+    return found
+
+
+def simulator_socket(pid: int) -> Path:
+    from fpga_sim.protocol import SOCKET_ENV
+
+    with open(f"/proc/{pid}/environ", "rb") as f:
+        for item in f.read().split(b"\0"):
+            if item.startswith(SOCKET_ENV.encode() + b"="):
+                return Path(item.split(b"=", 1)[1].decode())
+    raise AssertionError(f"process {pid} has no {SOCKET_ENV}")
+
+
+# ----------------------------------------------------------------- a bare simulator
+
+class SimServer:
+    """The simulator (``fpga_sim.sim_server``) with the test as its parent: the test
+    listens on a Unix socket in a private directory and speaks the wire protocol."""
+
+    def __init__(self, workdir: Path, lanes: int = 6, max_n: int = 16, max_state: int = 133):
+        from fpga_sim import protocol as wire
+        from fpga_sim.build import EngineConfig, build_engine, simulator_env
+
+        self.wire = wire
+        model = build_engine(EngineConfig(lanes=lanes, max_n=max_n, max_state=max_state),
+                             harness=True, log=lambda m: None)
+        self.dir = Path(workdir) / "sock"
+        self.dir.mkdir(mode=0o700)
+        path = str(self.dir / "s")
+        self.listener = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+        self.listener.bind(path)
+        self.listener.listen(2)
+        self.listener.settimeout(60)
+        env = simulator_env(model, "fpga_sim.sim_server",
+                            extra={wire.SOCKET_ENV: path, "COCOTB_LOG_LEVEL": "WARNING",
+                                   "COCOTB_RESULTS_FILE": str(Path(workdir) / "results.xml")})
+        self.log_path = Path(workdir) / "sim.log"
+        self._log = open(self.log_path, "wb")  # noqa: SIM115 - closed in close()
+        self.proc = subprocess.Popen([str(model.executable)], env=env, cwd=workdir,
+                                     stdout=self._log, stderr=subprocess.STDOUT,
+                                     start_new_session=True)
+        self.conn = None
+        self.reconnects = 0
+        self.accept()
+
+    def accept(self) -> None:
+        """Take the simulator's (next) connection and its HELLO."""
+        if self.conn is not None:
+            self.conn.close()
+        self.conn, _ = self.listener.accept()
+        self.hello = self.wire.decode_hello(
+            self.wire.recv_frame(self.conn, time.monotonic() + 30))
+
+    def close(self) -> None:
+        if self.conn is not None:
+            self.conn.close()
+        self.listener.close()
+        if self.proc.poll() is None:
+            os.killpg(self.proc.pid, signal.SIGKILL)
+        self.proc.wait(10)
+        self._log.close()
+
+
+# ----------------------------------------------------------------- figures
+
+FIGURES: list[str] = []
+
+
+def report(line: str) -> None:
+    """A figure for the end of the run (cases tried, faults survived, latency, memory)."""
+    FIGURES.append(line)
+    print(line, flush=True)
