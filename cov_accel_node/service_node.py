@@ -178,9 +178,15 @@ class CovAccelNode(Node):
         """Open the timing log, create the publisher and the service."""
         cfg = self.config
         if cfg["timing_log"].lower() != "none":
-            self.timing_log = TimingLog(cfg["timing_log"],
-                                        topic=self.resolve_topic_name("~/timing"))
-            self.get_logger().info(f"timing log: {self.timing_log.path.resolve()}")
+            try:
+                self.timing_log = TimingLog(cfg["timing_log"],
+                                            topic=self.resolve_topic_name("~/timing"))
+            except OSError as exc:  # unwritable path, full disk: serve without the file
+                self.get_logger().error(
+                    f"the timing log {cfg['timing_log']} cannot be written ({exc}); serving "
+                    f"without it (each response still carries its timing record)")
+            else:
+                self.get_logger().info(f"timing log: {self.timing_log.path.resolve()}")
         else:
             self.get_logger().info("timing log disabled (timing_log:=none)")
         self.timing_pub = None
@@ -245,8 +251,15 @@ class CovAccelNode(Node):
             end_descendants()
         log, self.timing_log = self.timing_log, None
         if log is not None:
-            log.close()
-            self._say(f"timing log closed: {log.path} ({log.records} records)")
+            try:
+                log.close()
+            except OSError as exc:  # e.g. the disk filled up
+                self._say(f"the timing log {log.path} could not be finished ({exc}); its "
+                          f"{log.records} records are readable, and `python -m "
+                          f"cov_accel_node.timing_log {log.path} --recover OUT.mcap` rebuilds "
+                          f"a finished file", error=True)
+            else:
+                self._say(f"timing log closed: {log.path} ({log.records} records)")
 
 
 def _start_interruptibly(node: CovAccelNode, context) -> bool:

@@ -136,6 +136,16 @@ class TimingLog:
         self._lock = threading.Lock()
         self._closed = False
         self.records = 0
+        try:
+            self._start(topic)
+        except BaseException:  # e.g. a full disk: do not leave the file open
+            try:
+                self._stream.close()
+            except OSError:
+                pass
+            raise
+
+    def _start(self, topic: str) -> None:
         self._writer = Writer(self._stream, chunk_size=1 << 20,
                               compression=CompressionType.NONE, index_types=IndexType.ALL,
                               enable_crcs=True)
