@@ -243,9 +243,19 @@ def md_targets(rows: list[dict]) -> str:
 
 
 def markdown(res: dict) -> str:
+    meta = res["meta"]
+    pools = meta["blas"].get("threadpools")
+    blas = ", ".join(f"{p['internal_api']} {p['version']} ({p['architecture']}, "
+                     f"{p['num_threads']} threads)" for p in pools) if isinstance(pools, list) \
+        else str(pools)
+    load = "/".join(f"{x:.1f}" for x in meta["load_average_at_start"])
+    load_end = "/".join(f"{x:.1f}" for x in meta["load_average_at_end"])
     parts = [
-        f"Run: {res['meta']['date']}, commit `{res['meta']['git_commit']}`, "
-        f"mode `{res['meta']['mode']}`, {res['meta']['run_seconds']:.0f} s.",
+        f"Run: {meta['date']}, commit `{meta['git_commit']}`, mode `{meta['mode']}`, "
+        f"{meta['run_seconds']:.0f} s. Machine: {meta['host']['cpu']}, "
+        f"{meta['host']['nproc']} cores, numpy {meta['blas']['numpy']}, BLAS: {blas}; "
+        f"OPENBLAS_CORETYPE={meta['blas']['OPENBLAS_CORETYPE']}. Load average (1/5/15 min) "
+        f"{load} at the start, {load_end} at the end (the machine is shared).",
         "### Targets", md_targets(res["targets"]),
         "### Against the paper's Table 3 (64 features, N = 13)", md_table3(res["table3"]),
         "### Cycles (engine counters)", md_cycles(res["cycles"]),

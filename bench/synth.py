@@ -91,6 +91,10 @@ TARGETS: list[Target] = [
     _engine(1, "xc3sda", 64, 613),
     _engine(1, "xc3sda", 64, 613, ofifo=32),
     _engine(6, "xc3sda", 64, 613, ofifo=32),
+    # the paper's scope: N = 13 only (no map), up to 64 features
+    _engine(1, "xc7", 64, 13),
+    _engine(6, "xc7", 64, 13, ofifo=32),
+    _engine(6, "xc3sda", 64, 13, ofifo=32),
     Target("fp_mul_b64_ecp5", "fp_mul", "ecp5", note="binary64 multiplier, P&R",
            files=FP_FILES),
     Target("fp_add_b64_ecp5", "fp_add", "ecp5", note="binary64 adder, P&R", files=FP_FILES),

@@ -25,29 +25,37 @@ CPU_METHODS = {
 ONE_THREAD = ("conventional_augment", "blas_block_augment")
 
 
-def _one_thread(fn, args):
-    """``fn(*args)`` with BLAS limited to one thread (threadpoolctl), to show what the
-    default thread count costs on a loaded machine; the limit is part of the timing
-    (it is microseconds)."""
-    from threadpoolctl import threadpool_limits
-
-    with threadpool_limits(limits=1, user_api="blas"):
-        return fn(*args)
-
-
-def interleaved(fns: dict[str, Callable[[], object]], reps: dict[str, int]) -> dict:
-    """Round-robin timing: round i calls every method that still needs a run, so a
-    change of machine load during the measurement affects every method alike. One
-    untimed warm-up call of each method first."""
-    for fn in fns.values():
+def _timed(fn: Callable[[], object]) -> Callable[[], float]:
+    def run() -> float:
+        t0 = time.perf_counter()
         fn()
-    times: dict[str, list[float]] = {k: [] for k in fns}
+        return time.perf_counter() - t0
+    return run
+
+
+def _timed_one_thread(fn: Callable[[], object], controller) -> Callable[[], float]:
+    """Time ``fn()`` with BLAS limited to one thread (threadpoolctl). Only the call
+    is timed: OpenBLAS re-creates its threads when the limit is lifted, and that
+    happens outside the measured interval."""
+    def run() -> float:
+        with controller.limit(limits=1, user_api="blas"):
+            t0 = time.perf_counter()
+            fn()
+            return time.perf_counter() - t0
+    return run
+
+
+def interleaved(timers: dict[str, Callable[[], float]], reps: dict[str, int]) -> dict:
+    """Round-robin timing: round i runs every method that still needs a run, so a
+    change of machine load during the measurement affects every method alike. One
+    untimed warm-up call of each method first. Each timer returns its seconds."""
+    for timer in timers.values():
+        timer()
+    times: dict[str, list[float]] = {k: [] for k in timers}
     for i in range(max(reps.values())):
-        for name, fn in fns.items():
+        for name, timer in timers.items():
             if i < reps[name]:
-                t0 = time.perf_counter()
-                fn()
-                times[name].append(time.perf_counter() - t0)
+                times[name].append(timer())
     return times
 
 
@@ -59,6 +67,9 @@ def measure(points: list[tuple[int, int]], lanes: int, cpu_repeats: int, cosim_r
     cop = Coprocessor(lanes=lanes, limits=Limits(max_features=max(max_n, *(n for _, n in points))),
                       build_log=lambda m: None, log=lambda m: None).start()
     start_s = time.perf_counter() - t0
+    from threadpoolctl import ThreadpoolController
+
+    controller = ThreadpoolController()
     rows = []
     try:
         for state_dim, n in points:
@@ -69,12 +80,13 @@ def measure(points: list[tuple[int, int]], lanes: int, cpu_repeats: int, cosim_r
             def cosim(last=last, a=args):
                 last["r"] = cop.compute(*a)
 
-            fns = {name: (lambda fn=fn, a=args: fn(*a)) for name, fn in CPU_METHODS.items()}
+            calls = {name: (lambda fn=fn, a=args: fn(*a)) for name, fn in CPU_METHODS.items()}
+            timers = {name: _timed(call) for name, call in calls.items()}
             for name in ONE_THREAD:
-                fns[f"{name}_1thread"] = lambda f=CPU_METHODS[name], a=args: _one_thread(f, a)
-            fns["cosim_round_trip"] = cosim
-            reps = {name: cpu_repeats for name in fns} | {"cosim_round_trip": cosim_repeats}
-            times = interleaved(fns, reps)
+                timers[f"{name}_1thread"] = _timed_one_thread(calls[name], controller)
+            timers["cosim_round_trip"] = _timed(cosim)
+            reps = {name: cpu_repeats for name in timers} | {"cosim_round_trip": cosim_repeats}
+            times = interleaved(timers, reps)
             entry: dict = {"N": state_dim, "n": n,
                            "methods": {k: summarize_times(v) for k, v in times.items()}}
             r = last["r"]
