@@ -387,8 +387,13 @@ def test_node_survived_and_logged_no_traceback(node):
     out = proc.output()
     assert "Traceback" not in out and "internal error" not in out, out[-3000:]
     rss = proc_stat(proc.pid)["rss_kb"]
+    report(f"bad input: node RSS after the run {rss / 1024:.0f} MB, no traceback in its log")
+    assert rss < 400 * 1024
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _figures():
+    yield
     for where, tally in sorted(OUTCOMES.items()):
         report(f"bad input via {where}: {tally['cases']} cases, {tally['answered']} correct "
                f"results, {tally['refused']} refusals with the expected sentence")
-    report(f"bad input: node RSS after the run {rss / 1024:.0f} MB, no traceback in its log")
-    assert rss < 400 * 1024

@@ -228,6 +228,12 @@ def test_pickle_with_side_effect_is_not_unpickled(sim, tmp_path):
 def test_still_serving_after_fuzz(sim):
     real_job(sim, 99)
     assert sim.proc.poll() is None
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _figures(sim):
+    yield
+    assert sim.proc.poll() is None
     report(f"wire fuzz: {STATS['frames']} malformed frames sent, {STATS['errors']} ERROR "
            f"replies ({STATS['fatal']} fatal: framing lost, {STATS['reconnects']} "
            f"reconnections), {STATS['jobs']} real jobs bit-exact in between, one simulator "
