@@ -33,13 +33,12 @@ BAG = sorted((ROOT / "bags").glob("slam_short_*"))[0]  # a short recorded SLAM s
 def mcap_messages(path: Path) -> tuple[list, str]:
     """The messages of a log with the mcap library: the seeking reader for a finished
     file, the non-seeking (streaming) reader up to the cut for an unfinished one."""
-    from mcap.exceptions import McapError
     from mcap.reader import NonSeekingReader, make_reader
 
     with open(path, "rb") as f:
         try:
             return [m for _, _, m in make_reader(f).iter_messages()], "seeking reader"
-        except (McapError, EOFError, ValueError, OSError):
+        except Exception:  # noqa: BLE001 - no footer / summary: the file is unfinished
             pass
     got = []
     with open(path, "rb") as f:
