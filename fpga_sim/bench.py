@@ -74,7 +74,7 @@ def _git_commit() -> str:
         out = subprocess.run(["git", "-C", str(REPO_ROOT), "rev-parse", "--short", "HEAD"],
                              capture_output=True, text=True, check=True).stdout.strip()
         dirty = subprocess.run(["git", "-C", str(REPO_ROOT), "status", "--porcelain",
-                                "--untracked-files=no", "rtl", "fpga_sim", "bench"],
+                                "--untracked-files=no", "rtl", "fpga_sim", "bench/*.py"],
                                capture_output=True, text=True, check=True).stdout.strip()
         return out + ("+dirty" if dirty else "")
     except (OSError, subprocess.CalledProcessError):
