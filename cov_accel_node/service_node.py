@@ -12,14 +12,18 @@ pool); the parameter services stay responsive meanwhile.
 
 Lifetime: the backend (the simulator process for ``rtl``) is started before the
 service is offered and stopped after the executor has drained; SIGINT and SIGTERM
-(handled by rclpy) end the spin, close the MCAP timing log properly and stop
-the simulator.
+end the spin, close the MCAP timing log properly and stop the simulator. The node
+handles the signals itself instead of rclpy: rclpy's handlers shut the context
+down at once, under callbacks still running in executor threads, which crashed
+the process now and then (exit -11). Here a signal only sets a flag; the context
+is shut down after the executor has drained.
 """
 
 from __future__ import annotations
 
 import itertools
 import math
+import signal
 import sys
 import threading
 
@@ -36,6 +40,7 @@ from rclpy.qos import (
     ReliabilityPolicy,
 )
 from rclpy.service_introspection import ServiceIntrospectionState
+from rclpy.signals import SignalHandlerOptions
 
 from cov_accel_node.backends import BACKENDS, make_backend
 from cov_accel_node.handler import RequestHandler
@@ -262,10 +267,22 @@ class CovAccelNode(Node):
                 self._say(f"timing log closed: {log.path} ({log.records} records)")
 
 
-def _start_interruptibly(node: CovAccelNode, context) -> bool:
-    """Run ``node.start_backend`` in a thread, so SIGINT/SIGTERM (which rclpy turns
-    into a context shutdown) can abandon a long model build: the build's processes
-    are ended, so none outlives the node. True when the backend started."""
+def _install_stop_handlers() -> threading.Event:
+    """SIGINT and SIGTERM set the returned event (and nothing else)."""
+    stop = threading.Event()
+
+    def request_stop(signum, frame):
+        stop.set()
+
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, request_stop)
+    return stop
+
+
+def _start_interruptibly(node: CovAccelNode, stop: threading.Event) -> bool:
+    """Run ``node.start_backend`` in a thread, so SIGINT/SIGTERM can abandon a long
+    model build: the build's processes are ended, so none outlives the node.
+    True when the backend started."""
     errors = []
 
     def run():
@@ -280,9 +297,9 @@ def _start_interruptibly(node: CovAccelNode, context) -> bool:
     try:
         while thread.is_alive():
             thread.join(0.1)
-            if not context.ok():
+            if stop.is_set():
                 raise KeyboardInterrupt
-    except KeyboardInterrupt:  # a signal (context shut down, or Python's SIGINT)
+    except KeyboardInterrupt:  # a signal
         node._say("shutdown requested while the backend was starting: stopping it")
         ended = end_descendants()
         thread.join(30.0)
@@ -295,33 +312,26 @@ def _start_interruptibly(node: CovAccelNode, context) -> bool:
 
 
 def main(args=None) -> int:
-    rclpy.init(args=args)
+    stop = _install_stop_handlers()  # before rclpy.init: no window without a handler
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     context = rclpy.get_default_context()
     node = None
     executor = None
     status = 0
     try:
         node = CovAccelNode()
-        if _start_interruptibly(node, context):
+        if _start_interruptibly(node, stop):
             node.offer_service()
             threads = max(4, node.config["pool_size"] + 2)
             executor = MultiThreadedExecutor(num_threads=threads)
             executor.add_node(node)
-            # spin_once with a timeout, not spin(): should a signal's wake-up race
-            # with the context shutdown, the loop still sees it within 0.5 s
-            while context.ok():
-                try:
-                    executor.spin_once(timeout_sec=0.5)
-                except Exception:
-                    # a signal shut the context down under the executor's feet
-                    # ("failed to initialize wait set: the given context is not valid")
-                    if context.ok():
-                        raise
-                    break
+            # spin_once with a short timeout: the signal handler runs between calls
+            while not stop.is_set() and context.ok():
+                executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception as exc:
-        if context.ok():
+        if not stop.is_set():
             print(f"[cov_accel] fatal: {exc}", file=sys.stderr, flush=True)
             status = 1
         else:  # a signal arrived while the node was being set up: a normal stop
