@@ -117,7 +117,8 @@ _BRAM_UNITS = {"xc7": "RAMB36", "xc3sda": "RAMB16", "ecp5": "DP16KD"}
 
 def hardware_rows(synth: dict) -> list[dict]:
     """Synthesis estimates next to the paper's Figure 13 (one row per target)."""
-    rows = [{"design": "paper, Figure 13", "device": FIGURE13["device"],
+    rows = [{"design": "paper, Figure 13",
+             "device": f"{FIGURE13['device']} ({FIGURE13['slices']:,} slices)",
              "luts": FIGURE13["luts"], "ffs": FIGURE13["ffs"], "dsp": FIGURE13["dsp48"],
              "bram": FIGURE13["bram"], "slices": FIGURE13["slices"],
              "fmax_mhz": FIGURE13["fmax_mhz"], "flow": "vendor (ISE), as published"}]
@@ -221,7 +222,7 @@ def md_hardware(rows: list[dict]) -> str:
                 tt += f" + P&R {r['pnr_seconds']:.0f} s"
         name = r["design"] + (f" ({r['note']})" if r.get("note") else "")
         lines.append(f"| {name} | {r['device']} | {r['luts']:,} | {r['ffs']:,} | {r['dsp']} "
-                     f"| {bram} | {r.get('lutram_cells', r.get('slices', ''))} | {fmax} "
+                     f"| {bram} | {r.get('lutram_cells', '')} | {fmax} "
                      f"| {tt} |")
     return "\n".join(lines)
 

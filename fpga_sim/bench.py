@@ -147,13 +147,19 @@ def run(cfg: dict, out: Path, mode: str, run_synth: bool) -> dict:
     res["targets"] = report.targets(res)
     res["meta"]["run_seconds"] = time.perf_counter() - t0
     res["meta"]["load_average_at_end"] = os.getloadavg()
+    write_outputs(res, out)
+    return res
+
+
+def write_outputs(res: dict, out: Path) -> None:
+    """results.json, results.md, the plots, and the generated part of bench/README.md."""
+    _, _, report, plots, _ = _bench_modules()
     out.mkdir(parents=True, exist_ok=True)
     res["plots"] = plots.all_plots(res, out)
     (out / "results.json").write_text(json.dumps(res, indent=1, default=float) + "\n")
     (out / "results.md").write_text(report.markdown(res))
     if out.resolve() == BENCH_DIR.resolve():
         report.update_readme(BENCH_DIR / "README.md", res, res["plots"])
-    return res
 
 
 def print_targets(res: dict) -> None:
@@ -171,7 +177,18 @@ def main(argv: list[str] | None = None) -> int:
                     help="re-run the synthesis (bench/synth.py) in this run")
     ap.add_argument("--out", type=Path, default=None,
                     help="output folder (default bench/, or build/bench-quick/ with --quick)")
+    ap.add_argument("--report-only", type=Path, default=None, metavar="RESULTS_JSON",
+                    help="measure nothing: redraw the plots, results.md (and bench/README.md "
+                         "when the output is bench/) from an existing results.json")
     args = ap.parse_args(argv)
+    if args.report_only is not None:
+        out = args.out or args.report_only.resolve().parent
+        res = json.loads(args.report_only.read_text())
+        _, _, report, _, _ = _bench_modules()
+        res["hardware"]["rows"] = report.hardware_rows(res["hardware"]["synth"])
+        write_outputs(res, out)
+        print_targets(res)
+        return 0
     if args.quick and args.synth:
         ap.error("--quick never synthesises; run bench/synth.py separately")
     cfg = QUICK if args.quick else FULL
