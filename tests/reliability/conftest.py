@@ -63,12 +63,16 @@ def ros_context(domain_id):
 
 @pytest.fixture(scope="module")
 def start_node(tmp_path_factory, domain_id):
-    """Factory: ``start_node(backend=..., namespace=..., **params)`` -> NodeProcess;
+    """Factory: ``start_node(backend=..., namespace=..., **params)`` -> NodeProcess
+    (its namespace gets this process's id appended; ``node.service`` is its service);
     every node still running at the end of the module is stopped (SIGINT, then kill)."""
     started: list[NodeProcess] = []
     base = tmp_path_factory.mktemp("node")
 
     def factory(backend: str = "golden", namespace: str | None = None, **params):
+        # the test process id in the namespace: two runs of these tests at once on this
+        # machine (same domain ids) must not answer each other's requests
+        namespace = f"{namespace or 'rel'}_{os.getpid()}"
         node = NodeProcess(base, domain_id, backend, namespace, **params)
         started.append(node)
         return node

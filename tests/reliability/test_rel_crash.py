@@ -88,7 +88,9 @@ def test_kill_9_after_k_requests(start_node, ros_context, tmp_path):
         with open(fixed, "rb") as f:
             assert make_reader(f).get_summary().statistics.message_count == len(messages)
         decoded = [m.ros_msg for m in read_ros2_messages(str(fixed))]
-        assert [d.request_id for d in decoded] == ids and all(d.success for d in decoded)
+        # (read_ros2_messages yields in log-time order, the file holds answer order)
+        assert sorted(d.request_id for d in decoded) == sorted(ids)
+        assert all(d.success for d in decoded)
         figures.append(f"K={K}: {len(messages)} records")
     report(f"crash-safe log: node killed -9 after K answers (4 more in flight), "
            f"{'; '.join(figures)} read by mcap's streaming reader from the unfinished file, "
@@ -99,13 +101,14 @@ def test_node_restarted_mid_replay(start_node, ros_context, tmp_path, domain_id)
     """SIGKILL the node while cov_accel_replay sends a bag through it; a new node is
     started on the same service. The requests sent while no node ran fail with the
     replay's sentence, the next ones succeed, every answer matches the recording."""
-    first = start_node("golden", namespace=None)
+    first = start_node("golden", namespace="replayed")
     connect(first, ros_context, "replay_probe").close()
     summary_path = tmp_path / "replay.json"
     out = open(summary_path, "w")  # noqa: SIM115
     replay = subprocess.Popen(
         [sys.executable, "-m", "cov_accel_node.replay", str(BAG), "--json", "--quiet",
-         "--timeout", "4", "--wait", "30", "--timing-log", str(tmp_path / "replay.mcap")],
+         "--timeout", "4", "--wait", "30", "--service", first.service,
+         "--timing-log", str(tmp_path / "replay.mcap")],
         stdout=out, stderr=subprocess.PIPE, text=True, cwd=ROOT)
     try:
         deadline = time.monotonic() + 120
@@ -116,7 +119,7 @@ def test_node_restarted_mid_replay(start_node, ros_context, tmp_path, domain_id)
         first.proc.wait(10)
         kept = read_timings(first.timing_log)
         time.sleep(1.0)
-        second = start_node("golden", namespace=None,
+        second = start_node("golden", namespace="replayed",
                             timing_log=str(tmp_path / "second.mcap"))
         _, err = replay.communicate(timeout=300)
     finally:
@@ -127,8 +130,7 @@ def test_node_restarted_mid_replay(start_node, ros_context, tmp_path, domain_id)
     problems = summary["problems"]
     assert summary["mismatches"] == 0 and summary["invalid"] == 0, summary
     assert summary["failed"] >= 1, "no request was in flight when the node died"
-    assert all("no answer from /cov_accel/compute_covariance in 4 s" in p for p in problems), \
-        problems
+    assert all(f"no answer from {first.service} in 4 s" in p for p in problems), problems
     assert summary["answered"] + summary["failed"] == summary["requests"]
     later = read_timings(tmp_path / "second.mcap")
     assert later, "the restarted node answered nothing"

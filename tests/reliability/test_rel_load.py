@@ -44,6 +44,10 @@ def _jobs(seed: int, count: int, max_m: int, ns: tuple[int, ...]):
 def _load(node, ros_context, label: str, max_m: int, ns: tuple[int, ...]) -> None:
     work = [_jobs(c, PER_CLIENT, max_m, ns) for c in range(CLIENTS)]
     clients = [connect(node, ros_context, f"load_client_{c}") for c in range(CLIENTS)]
+    # one call each first: the service matches a client's response reader only after
+    # discovery, and rmw_fastrtps drops a response sent before that (ros2/rmw_fastrtps#390)
+    for client in clients:
+        client.call(work[0][0][0], timeout_s=60)
     results: dict[int, list] = {c: [] for c in range(CLIENTS)}
     errors: list[str] = []
     go = threading.Barrier(CLIENTS + 1)
@@ -68,7 +72,17 @@ def _load(node, ros_context, label: str, max_m: int, ns: tuple[int, ...]) -> Non
     wall = time.perf_counter() - t0
     for client in clients:
         client.close()
-    assert not errors, errors
+    if errors:
+        assert node.stop(signal.SIGINT, timeout_s=60) == 0
+        logged = {t.header.frame_id for t in read_timings(node.timing_log)}
+        lost = []
+        for c in range(CLIENTS):
+            for request, _ in work[c][len(results[c]):][:1]:
+                where = request.header.frame_id
+                how = ("answered by the node, the response never came" if where in logged
+                       else "never reached the node")
+                lost.append(f"{where} ({how})")
+        raise AssertionError(f"{errors}; lost: {lost}")
     latencies, ids = [], []
     for c in range(CLIENTS):
         assert len(results[c]) == PER_CLIENT, f"client {c} got {len(results[c])} answers"
@@ -80,7 +94,15 @@ def _load(node, ros_context, label: str, max_m: int, ns: tuple[int, ...]) -> Non
             latencies.append(latency)
             ids.append(response.timing.request_id)
     total = CLIENTS * PER_CLIENT
-    assert len(set(ids)) == total
+    if len(set(ids)) != total:
+        from collections import defaultdict
+        by_id = defaultdict(list)
+        for c in range(CLIENTS):
+            for request, _, response, _ in results[c]:
+                by_id[response.timing.request_id].append(request.header.frame_id)
+        dup = {k: v for k, v in by_id.items() if len(v) > 1}
+        raise AssertionError(f"{total - len(set(ids))} duplicate request ids: "
+                             f"{list(dup.items())[:5]}")
     p50, p95, p99 = np.percentile(latencies, [50, 95, 99]) * 1e3
     report(f"load ({label}): {CLIENTS} clients x {PER_CLIENT} requests (n in {ns}, N 13.."
            f"{13 + 6 * max_m}): {total}/{total} bit-exact, none lost or mixed up; "
@@ -93,7 +115,8 @@ def test_eight_clients_golden(start_node, ros_context):
     node = start_node("golden", namespace="load_golden", publish_timing=False)
     ids = _load(node, ros_context, "golden", 20, (1, 2, 4, 8, 16, 32))
     assert node.stop(signal.SIGINT, timeout_s=60) == 0
-    assert sorted(t.request_id for t in read_timings(node.timing_log)) == sorted(ids)
+    logged = [t.request_id for t in read_timings(node.timing_log)]
+    assert len(logged) == len(ids) + CLIENTS and set(ids) <= set(logged)  # + the warm-ups
 
 
 @pytest.mark.slow
@@ -102,4 +125,5 @@ def test_eight_clients_rtl_pool(start_node, ros_context):
                       request_timeout_s=30.0, **SMALL_RTL)
     ids = _load(node, ros_context, "rtl, pool of 2 simulators", 10, (1, 2, 4, 8, 16))
     assert node.stop(signal.SIGINT, timeout_s=60) == 0
-    assert sorted(t.request_id for t in read_timings(node.timing_log)) == sorted(ids)
+    logged = [t.request_id for t in read_timings(node.timing_log)]
+    assert len(logged) == len(ids) + CLIENTS and set(ids) <= set(logged)  # + the warm-ups

@@ -38,8 +38,8 @@ class LimitedNode:
         self.timing_log = timing_log
         args = node_command() + ["--ros-args", "-p", "backend:=golden",
                                  "-p", f"timing_log:={timing_log}",
-                                 "-r", f"__ns:=/{namespace}"]
-        self.service = f"/{namespace}/cov_accel/compute_covariance"
+                                 "-r", f"__ns:=/{namespace}_{os.getpid()}"]
+        self.service = f"/{namespace}_{os.getpid()}/cov_accel/compute_covariance"
 
         def limit():
             if fsize is not None:

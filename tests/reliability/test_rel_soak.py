@@ -39,7 +39,7 @@ def test_soak(start_node, domain_id):
     samples: list[dict] = []
     stop = threading.Event()
     try:
-        caller = ServiceCaller(node_name="soak_slam_client", timeout_s=120)
+        caller = ServiceCaller(node.service, node_name="soak_slam_client", timeout_s=120)
         assert caller.wait(600), node.output()
         (sim,) = simulator_pids(node.pid)
         period = max(2.0, MINUTES * 60 / 120)
