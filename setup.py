@@ -30,6 +30,7 @@ setup(
             "cov_accel_slam_demo = cov_accel_node.slam_demo:main",
             "cov_accel_replay = cov_accel_node.replay:main",
             "cov_accel_make_bags = cov_accel_node.make_bags:main",
+            "cov_accel_bench = fpga_sim.bench:main",
         ],
     },
 )

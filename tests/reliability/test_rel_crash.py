@@ -16,7 +16,6 @@ import time
 from pathlib import Path
 
 import numpy as np
-import pytest
 from cov_accel_msgs.srv import ComputeCovariance
 from node_harness import connect
 from rel_helpers import report
@@ -142,7 +141,6 @@ def test_node_restarted_mid_replay(start_node, ros_context, tmp_path, domain_id)
     report(f"node restarted mid-replay: {summary['requests']} requests, {summary['answered']} "
            f"answered and matching, {summary['failed']} failed while no node ran (records "
            f"{failed_at}), old node's log kept {len(kept)} records, new node's {len(later)}")
-    if status != 0:
-        # seen once in 4 runs: the restarted node died of SIGSEGV on SIGINT (exit -11),
-        # before it logged anything; reported, not yet understood
-        pytest.xfail(f"known defect: the restarted node exited {status} on SIGINT")
+    # once a SIGSEGV (exit -11): rclpy's signal handler shut the context down under
+    # running callbacks; the node now handles SIGINT itself (service_node.main)
+    assert status == 0, f"the restarted node exited {status} on SIGINT"
