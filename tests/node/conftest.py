@@ -6,12 +6,8 @@ context use that ROS domain, with localhost-only discovery.
 
 from __future__ import annotations
 
-import signal
-
 import pytest
-import rclpy
-from node_harness import NodeProcess
-from rclpy.context import Context
+from node_harness import node_starter, ros_context_on
 
 
 @pytest.fixture(scope="module")
@@ -24,36 +20,13 @@ def domain_id(request) -> int:
 @pytest.fixture(scope="module")
 def ros_context(domain_id):
     """An rclpy context of the test process on the module's domain."""
-    context = Context()
-    rclpy.init(context=context, domain_id=domain_id)
-    try:
+    with ros_context_on(domain_id) as context:
         yield context
-    finally:
-        rclpy.try_shutdown(context=context)
 
 
 @pytest.fixture(scope="module")
 def start_node(tmp_path_factory, domain_id):
     """Factory: ``start_node(backend=..., namespace=..., **params)`` -> NodeProcess;
     every node still running at the end of the module is stopped (SIGINT, then kill)."""
-    started: list[NodeProcess] = []
-    base = tmp_path_factory.mktemp("node")
-
-    def factory(backend: str = "golden", namespace: str | None = None, **params):
-        node = NodeProcess(base, domain_id, backend, namespace, **params)
-        started.append(node)
-        return node
-
-    try:
-        yield factory
-    finally:
-        for node in started:
-            try:
-                if node.proc.poll() is None:
-                    node.stop(signal.SIGINT, timeout_s=15)
-            except AssertionError:
-                pass
-            finally:
-                node.kill()
-
-
+    with node_starter(tmp_path_factory.mktemp("node"), domain_id) as start:
+        yield start

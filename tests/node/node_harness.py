@@ -12,6 +12,8 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -137,6 +139,48 @@ class NodeProcess:
                     pass
         if not self._output.closed:
             self._output.close()
+
+
+@contextmanager
+def ros_context_on(domain_id: int):
+    """An rclpy context of the test process on ``domain_id``."""
+    import rclpy
+    from rclpy.context import Context
+
+    context = Context()
+    rclpy.init(context=context, domain_id=domain_id)
+    try:
+        yield context
+    finally:
+        rclpy.try_shutdown(context=context)
+
+
+@contextmanager
+def node_starter(base: Path, domain_id: int, default_namespace: str | None = None,
+                 namespace_suffix: str = "", stop_timeout_s: float = 15.0) -> Iterator:
+    """Factory ``start(backend=..., namespace=..., **params)`` -> NodeProcess; every node
+    still running when the block ends is stopped (SIGINT, then kill)."""
+    started: list[NodeProcess] = []
+
+    def start(backend: str = "golden", namespace: str | None = None, **params):
+        namespace = namespace or default_namespace
+        if namespace_suffix:
+            namespace = f"{namespace}{namespace_suffix}"
+        node = NodeProcess(base, domain_id, backend, namespace, **params)
+        started.append(node)
+        return node
+
+    try:
+        yield start
+    finally:
+        for node in started:
+            try:
+                if node.proc.poll() is None:
+                    node.stop(signal.SIGINT, timeout_s=stop_timeout_s)
+            except AssertionError:
+                pass
+            finally:
+                node.kill()
 
 
 def connect(node: NodeProcess, context, name: str = "test_client",

@@ -14,7 +14,6 @@ sockets), is bounded in count and time, and stops what it started.
 from __future__ import annotations
 
 import os
-import signal
 import sys
 from pathlib import Path
 
@@ -28,9 +27,7 @@ for helper_dir in (HERE.parent / "node", HERE.parent / "bridge"):
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.pop("ROS_STATIC_PEERS", None)
 
-import rclpy  # noqa: E402
-from node_harness import NodeProcess  # noqa: E402
-from rclpy.context import Context  # noqa: E402
+from node_harness import node_starter, ros_context_on  # noqa: E402
 from rel_helpers import FIGURES  # noqa: E402
 
 # ----------------------------------------------------------------- ROS domain / node
@@ -53,12 +50,8 @@ def domain_id(request) -> int:
 @pytest.fixture(scope="module")
 def ros_context(domain_id):
     """An rclpy context of the test process on the module's domain."""
-    context = Context()
-    rclpy.init(context=context, domain_id=domain_id)
-    try:
+    with ros_context_on(domain_id) as context:
         yield context
-    finally:
-        rclpy.try_shutdown(context=context)
 
 
 @pytest.fixture(scope="module")
@@ -66,28 +59,11 @@ def start_node(tmp_path_factory, domain_id):
     """Factory: ``start_node(backend=..., namespace=..., **params)`` -> NodeProcess
     (its namespace gets this process's id appended; ``node.service`` is its service);
     every node still running at the end of the module is stopped (SIGINT, then kill)."""
-    started: list[NodeProcess] = []
-    base = tmp_path_factory.mktemp("node")
-
-    def factory(backend: str = "golden", namespace: str | None = None, **params):
-        # the test process id in the namespace: two runs of these tests at once on this
-        # machine (same domain ids) must not answer each other's requests
-        namespace = f"{namespace or 'rel'}_{os.getpid()}"
-        node = NodeProcess(base, domain_id, backend, namespace, **params)
-        started.append(node)
-        return node
-
-    try:
-        yield factory
-    finally:
-        for node in started:
-            try:
-                if node.proc.poll() is None:
-                    node.stop(signal.SIGINT, timeout_s=20)
-            except AssertionError:
-                pass
-            finally:
-                node.kill()
+    # the test process id in the namespace: two runs of these tests at once on this
+    # machine (same domain ids) must not answer each other's requests
+    with node_starter(tmp_path_factory.mktemp("node"), domain_id, default_namespace="rel",
+                      namespace_suffix=f"_{os.getpid()}", stop_timeout_s=20) as start:
+        yield start
 
 
 def pytest_terminal_summary(terminalreporter):
