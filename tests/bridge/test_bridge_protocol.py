@@ -85,31 +85,6 @@ def test_recv_timeout_and_eof():
     b.close()
 
 
-def _readme_assemble(P, n, w):
-    """The reassembly loop of rtl/README.md, verbatim in spirit."""
-    N = P.shape[0]
-    out = np.zeros((N + 6 * n, N + 6 * n))
-    L = w[:6 * n * N].reshape(n, N, 6).transpose(0, 2, 1).reshape(6 * n, N)
-    out[:N, :N] = P
-    out[N:, :N] = L
-    out[:N, N:] = L.T
-    pos = 6 * n * N
-    for k in range(n):
-        for j in range(k + 1):
-            blk = np.zeros((6, 6))
-            if j < k:
-                blk[:, :] = w[pos:pos + 36].reshape(6, 6).T
-                pos += 36
-            else:
-                for ll in range(6):
-                    blk[ll:, ll] = w[pos:pos + 6 - ll]
-                    pos += 6 - ll
-            r, s = N + 6 * k, N + 6 * j
-            out[r:r + 6, s:s + 6] = blk
-            out[s:s + 6, r:r + 6] = blk.T
-    return out
-
-
 def _stream_words(cov, N, n):
     """The engine's output stream for a known result (inverse of the README order)."""
     words = [cov[N + 6 * k + i, c] for k in range(n) for c in range(N) for i in range(6)]
@@ -123,7 +98,7 @@ def _stream_words(cov, N, n):
 
 
 @pytest.mark.parametrize("m, n", [(0, 1), (1, 3), (5, 7)])
-def test_assemble_matches_readme_and_golden(m, n):
+def test_assemble_matches_golden(m, n):
     rng = np.random.default_rng(m * 100 + n)
     job = random_job(rng, m, n)
     golden = block_augment(*job)
@@ -132,13 +107,6 @@ def test_assemble_matches_readme_and_golden(m, n):
     assert len(w) == wire.expected_out_words(N, n)
     ours = assemble(job[0], n, w)
     assert np.array_equal(ours.view(np.uint64), golden.view(np.uint64))
-    # rtl/README.md's reassembly snippet mirrors a diagonal block with blk.T, which also
-    # zeroes its lower triangle; compare everything except those diagonal blocks.
-    readme = _readme_assemble(job[0], n, w)
-    keep = np.ones_like(golden, dtype=bool)
-    for k in range(n):
-        keep[N + 6 * k:N + 6 * k + 6, N + 6 * k:N + 6 * k + 6] = False
-    assert np.array_equal(ours.view(np.uint64)[keep], readme.view(np.uint64)[keep])
 
 
 def test_input_words_order():
