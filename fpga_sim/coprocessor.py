@@ -339,51 +339,64 @@ class _Worker:
         pid = self.pid
         deadline = time.monotonic() + timeout
         resent = False
-        try:
-            wire.send_frame(self.conn, data, deadline)
-            while True:
-                frame = wire.recv_frame(self.conn, deadline)
-                if frame.kind == wire.Kind.ERROR:
-                    err = wire.decode_error(frame)
-                    if err.fatal:
-                        if resent:
-                            raise _Failure(f"the simulator lost the framing twice "
-                                           f"({err.message})", restart=True)
-                        self._reconnect(deadline)
-                        wire.send_frame(self.conn, data, deadline)
-                        resent = True
-                        continue
+        reconnect_first = False
+        while True:
+            try:
+                if reconnect_first:
+                    self._reconnect(deadline)
+                wire.send_frame(self.conn, data, deadline)
+                while True:
+                    frame = wire.recv_frame(self.conn, deadline)
+                    if frame.kind == wire.Kind.ERROR:
+                        err = wire.decode_error(frame)
+                        if err.fatal:
+                            if resent:
+                                raise _Failure(f"the simulator lost the framing twice "
+                                               f"({err.message})", restart=True)
+                            self._reconnect(deadline)
+                            wire.send_frame(self.conn, data, deadline)
+                            resent = True
+                            continue
+                        if frame.seq != seq:
+                            self.log(f"simulator {self.index}: ignored an error reply to a "
+                                     f"frame this client did not send: {err.message}")
+                            continue
+                        return frame
                     if frame.seq != seq:
-                        self.log(f"simulator {self.index}: ignored an error reply to a frame "
-                                 f"this client did not send: {err.message}")
-                        continue
+                        raise _Failure(f"the simulator answered job {frame.seq} instead of "
+                                       f"job {seq}", restart=True)
                     return frame
-                if frame.seq != seq:
-                    raise _Failure(f"the simulator answered job {frame.seq} instead of job {seq}",
-                                   restart=True)
-                return frame
-        except TimeoutError:
-            if self.closed:
-                raise _Failure("the Coprocessor was closed while the job was running.",
-                               restart=False) from None
-            raise _Failure(f"the simulator (pid {pid}) did not answer within {timeout:.1f} s "
-                           f"(hung or stopped)", restart=True) from None
-        except (wire.PeerClosed, OSError) as exc:
-            if self.closed:
-                raise _Failure("the Coprocessor was closed while the job was running.",
-                               restart=False) from None
-            code = None
-            if self.proc is not None:
-                try:
-                    code = self.proc.wait(timeout=2)
-                except subprocess.TimeoutExpired:
-                    code = None
-            how = _exit_text(code) if code is not None else f"connection lost: {exc}"
-            raise _Failure(f"the simulator process (pid {pid}) died during the job ({how})",
-                           restart=True) from None
-        except wire.ProtocolError as exc:
-            raise _Failure(f"the simulator sent a malformed frame ({exc})",
-                           restart=True) from None
+            except TimeoutError:
+                if self.closed:
+                    raise _Failure("the Coprocessor was closed while the job was running.",
+                                   restart=False) from None
+                raise _Failure(f"the simulator (pid {pid}) did not answer within "
+                               f"{timeout:.1f} s (hung or stopped)", restart=True) from None
+            except (wire.PeerClosed, OSError) as exc:
+                if self.closed:
+                    raise _Failure("the Coprocessor was closed while the job was running.",
+                                   restart=False) from None
+                code = None
+                if self.proc is not None:
+                    try:
+                        code = self.proc.wait(timeout=2)
+                    except subprocess.TimeoutExpired:
+                        code = None
+                if code is None and not resent:
+                    # Still running, but the connection is gone: the server lost the
+                    # framing (garbage in the socket) and hung up before it could read
+                    # this request, so its fatal ERROR was never read here. It is
+                    # reconnecting: take the new connection and send the request again,
+                    # with the job's full timeout (it has not run yet).
+                    reconnect_first = resent = True
+                    deadline = time.monotonic() + timeout
+                    continue
+                how = _exit_text(code) if code is not None else f"connection lost: {exc}"
+                raise _Failure(f"the simulator process (pid {pid}) died during the job "
+                               f"({how})", restart=True) from None
+            except wire.ProtocolError as exc:
+                raise _Failure(f"the simulator sent a malformed frame ({exc})",
+                               restart=True) from None
 
     def _reconnect(self, deadline: float) -> None:
         if self.conn is not None:
