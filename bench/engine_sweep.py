@@ -20,7 +20,7 @@ Log = Callable[[str], None]
 def scenario(state_dim: int, n: int):
     """The benchmark's job for (N, n): a seeded SPD prior with (N - 13) / 6 map
     features and dense Jacobians (every multiplication of the engine is real)."""
-    from cov_accel_node.scenarios import random_scenario
+    from fpga_sim.scenarios import random_scenario
 
     rng = np.random.default_rng(1000 * state_dim + n)
     return random_scenario(rng, (state_dim - 13) // 6, n, dense=True)
@@ -65,7 +65,7 @@ def sweep(lanes_list: Iterable[int], points: list[tuple[int, int]], max_n: int,
     for lanes in lanes_list:
         mn = max(max_n, max(n for _, n in points))
         t0 = time.perf_counter()
-        limits = Limits(max_features=mn)
+        limits = Limits(max_n=mn)
         try:
             cop = Coprocessor(lanes=lanes, limits=limits, out_words=out_words,
                               build_log=lambda m: None, log=lambda m: None).start()
@@ -73,7 +73,7 @@ def sweep(lanes_list: Iterable[int], points: list[tuple[int, int]], max_n: int,
             builds.append({"lanes": lanes, "max_n": mn, "error": str(exc)})
             log(f"LANES={lanes} MAX_N={mn}: could not start: {exc}")
             continue
-        builds.append({"lanes": lanes, "max_n": mn, "max_state": limits.max_state_dim,
+        builds.append({"lanes": lanes, "max_n": mn, "max_state": limits.max_state,
                        "out_words": out_words,
                        "build_or_lookup_and_start_s": time.perf_counter() - t0})
         log(f"LANES={lanes} MAX_N={mn}: engine ready in {time.perf_counter() - t0:.1f} s")

@@ -64,7 +64,7 @@ def measure(points: list[tuple[int, int]], lanes: int, cpu_repeats: int, cosim_r
     """Median and spread of each method for each (N, n), interleaved; the
     co-simulation runs on one engine of ``lanes`` lanes, started once (not timed)."""
     t0 = time.perf_counter()
-    cop = Coprocessor(lanes=lanes, limits=Limits(max_features=max(max_n, *(n for _, n in points))),
+    cop = Coprocessor(lanes=lanes, limits=Limits(max_n=max(max_n, *(n for _, n in points))),
                       build_log=lambda m: None, log=lambda m: None).start()
     start_s = time.perf_counter() - t0
     from threadpoolctl import ThreadpoolController

@@ -6,10 +6,11 @@
   to the RTL.
 * ``conventional``: ``fpga_sim.conventional_augment``, Civera's sequential J P J'.
 
-For the two software backends the cycle fields are the lower bound of DESIGN §4,
-not a measurement: ``ceil(multiplications / lanes)`` compute cycles, the inputs
-streamed in first at one 64-bit word per cycle, the output stream (four words per
-beat, as the engine's) overlapping the compute (``ideal_cycles``).
+For the two software backends the cycle fields are the lower bound of
+docs/design.md §4, not a measurement: ``ceil(multiplications / lanes)`` compute cycles,
+the inputs streamed in first at one 64-bit word per cycle, the output stream (four
+words per beat, as the engine's) overlapping the compute
+(``fpga_sim.engine_format.ideal_cycles``).
 
 Every backend serialises its jobs onto the one coprocessor it models (the rtl
 backend may own a pool of simulators); ``compute`` is safe to call from many
@@ -18,7 +19,6 @@ threads at once.
 
 from __future__ import annotations
 
-import math
 import threading
 import time
 from dataclasses import dataclass
@@ -33,6 +33,7 @@ from fpga_sim import (
     conventional_multiplications,
     our_multiplications,
 )
+from fpga_sim.engine_format import ideal_cycles, padd_mode_of
 
 BACKENDS = ("rtl", "golden", "conventional")
 
@@ -50,29 +51,6 @@ class BackendResult:
     lanes: int
     fpga_time_s: float  # total_cycles / clock_hz
     backend_wall_s: float  # wall time of the computation itself
-
-
-IN_WORDS_PER_BEAT = 1  # 64-bit input stream, as the engine's
-OUT_WORDS_PER_BEAT = 4  # 256-bit output stream (the engine's OUT_WORDS = 4)
-
-
-def stream_words(state_dim: int, num_features: int, padd_shared: bool) -> tuple[int, int]:
-    """64-bit words in (Pv, dv, dd, Padd) and out (L, lower triangle of the new block)."""
-    n, N = num_features, state_dim
-    words_in = 13 * N + 78 * n + 18 * n + (9 if padd_shared else 9 * n)
-    words_out = 6 * n * N + (6 * n) * (6 * n + 1) // 2
-    return words_in, words_out
-
-
-def ideal_cycles(multiplications: int, lanes: int, state_dim: int, num_features: int,
-                 padd_shared: bool) -> tuple[int, int]:
-    """(compute, total) cycles of DESIGN §4's lower bound: ceil(mults / lanes) compute
-    cycles; the inputs streamed in first, the output stream overlapping the compute."""
-    words_in, words_out = stream_words(state_dim, num_features, padd_shared)
-    compute = math.ceil(multiplications / lanes)
-    beats_in = math.ceil(words_in / IN_WORDS_PER_BEAT)
-    beats_out = math.ceil(words_out / OUT_WORDS_PER_BEAT)
-    return compute, beats_in + max(compute, beats_out)
 
 
 class Backend:
@@ -121,7 +99,7 @@ class _SoftwareBackend(Backend):
             wall = time.perf_counter() - start
         mults = self._multiplications(job)
         compute_cycles, total = ideal_cycles(mults, self.lanes, job.state_dim,
-                                             job.num_features, job.padd_shared)
+                                             job.num_features, padd_mode_of(job.padd))
         return BackendResult(covariance=covariance, compute_cycles=compute_cycles,
                              total_cycles=total, multiplications=mults, lanes=self.lanes,
                              fpga_time_s=total / self.clock_hz, backend_wall_s=wall)
@@ -147,8 +125,9 @@ class ConventionalBackend(_SoftwareBackend):
         return conventional_multiplications(job.num_features, job.state_dim)
 
 
-def coprocessor_available() -> bool:
-    """True when ``fpga_sim.Coprocessor`` (the rtl backend) can be imported."""
+def rtl_available() -> bool:
+    """True when ``fpga_sim.Coprocessor`` (the rtl backend) can be imported: the one
+    check behind every 'auto' backend choice."""
     try:
         from fpga_sim import Coprocessor  # noqa: F401
     except ImportError:
@@ -187,7 +166,7 @@ class RtlBackend(Backend):
     def compute(self, job: Job) -> BackendResult:
         start = time.perf_counter()
         try:
-            result = self._cop.compute(job.P, job.dydxv, job.dydhd, job.padd)
+            result = self._cop.compute_job(job)  # validated once, by the handler
         except self._error_type as exc:
             raise BackendError(str(exc)) from exc
         wall = getattr(result, "wall_s", None)

@@ -1,8 +1,11 @@
-"""A small synchronous rclpy client of ``/cov_accel/compute_covariance``, shared by
-the demo client, the latency benchmark and the tests.
+"""The one client of ``/cov_accel/compute_covariance``, used by the demos, the replay,
+the bag maker, the benchmarks and the tests.
 
-Each ``CovAccelClient`` owns its node and a single-threaded executor, so several
-clients can be driven from several threads of one process at once.
+* ``CovAccelClient``: a synchronous rclpy client. Each owns its node and a
+  single-threaded executor, so several clients can be driven from several threads
+  of one process at once (rclpy must be initialised).
+* ``DirectCaller``: the node's request handler and a backend in this process, no
+  ROS transport; it answers ``call_request`` the way the service does.
 """
 
 from __future__ import annotations
@@ -24,7 +27,8 @@ class ServiceTimeout(TimeoutError):
 
 
 class CovAccelClient:
-    def __init__(self, name: str = "cov_accel_client", service: str = SERVICE, context=None):
+    def __init__(self, name: str = "cov_accel_client", service: str = SERVICE, context=None,
+                 timeout_s: float = 120.0):
         self.node = rclpy.create_node(name, context=context)
         # depth 100: many requests may be in flight at once (see service_node.SERVICE_QOS)
         self.client = self.node.create_client(
@@ -32,15 +36,27 @@ class CovAccelClient:
             qos_profile=QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
         self.executor = SingleThreadedExecutor(context=context)
         self.executor.add_node(self.node)
+        self.timeout_s = timeout_s
+        self.description = f"service {service}"
 
     def wait_for_service(self, timeout_s: float = 30.0) -> bool:
         return self.client.wait_for_service(timeout_sec=timeout_s)
 
+    def wait(self, timeout_s: float) -> bool:
+        """``wait_for_service`` in half-second steps (a signal can end it between them)."""
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            if self.client.wait_for_service(timeout_sec=0.5):
+                return True
+        return False
+
     def call_async(self, request):
         return self.client.call_async(request)
 
-    def call(self, request, timeout_s: float = 60.0):
-        """Send ``request``; return ``(response, round_trip_s)``."""
+    def call(self, request, timeout_s: float | None = None):
+        """Send ``request``; return ``(response, round_trip_s)``. ServiceTimeout when no
+        answer comes within ``timeout_s`` (default: the client's)."""
+        timeout_s = self.timeout_s if timeout_s is None else timeout_s
         start = time.perf_counter()
         future = self.client.call_async(request)
         self.executor.spin_until_future_complete(future, timeout_sec=timeout_s)
@@ -50,12 +66,19 @@ class CovAccelClient:
             raise ServiceTimeout(f"no answer from {self.client.srv_name} in {timeout_s:g} s")
         return future.result(), elapsed
 
+    def call_request(self, request):
+        """``call`` with the client's timeout (the interface ``DirectCaller`` shares)."""
+        return self.call(request)
+
     def compute(self, P, dydxv, dydhd, padd, timeout_s: float = 60.0, frame_id: str = ""):
         """Send one job given as numpy arrays; return ``(response, matrix or None, s)``."""
         request = fill_request(ComputeCovariance.Request(), P, dydxv, dydhd, padd, frame_id)
         response, elapsed = self.call(request, timeout_s)
         matrix = response_matrix(response) if response.success else None
         return response, matrix, elapsed
+
+    def spin_once(self, timeout_s: float = 0.0) -> None:
+        self.executor.spin_once(timeout_sec=timeout_s)
 
     def close(self) -> None:
         self.executor.shutdown()
@@ -66,3 +89,30 @@ class CovAccelClient:
 
     def __exit__(self, *exc):
         self.close()
+
+
+class DirectCaller:
+    """The node's request handler and backend in this process, no ROS transport."""
+
+    def __init__(self, backend: str, lanes: int = 36, clock_hz: float = 125e6):
+        from cov_accel_node.backends import make_backend
+        from cov_accel_node.handler import RequestHandler
+        from fpga_sim import Limits
+
+        self.backend = make_backend(backend, lanes=lanes, clock_hz=clock_hz)
+        self.backend.start()
+        self.handler = RequestHandler(self.backend, Limits())
+        self._ids = 0
+        self.description = f"direct ({backend} backend in this process)"
+
+    def call_request(self, request):
+        self._ids += 1
+        response = ComputeCovariance.Response()
+        start = time.perf_counter()
+        timing = self.handler.handle(request, response, self._ids)
+        latency = time.perf_counter() - start
+        response.timing = timing
+        return response, latency
+
+    def close(self):
+        self.backend.close()

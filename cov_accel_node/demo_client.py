@@ -21,8 +21,8 @@ import rclpy
 from rcl_interfaces.srv import GetParameters
 
 from cov_accel_node.client import CovAccelClient
-from cov_accel_node.scenarios import random_scenario
 from fpga_sim import block_augment, conventional_augment
+from fpga_sim.scenarios import random_scenario
 
 DEFAULT_JOBS = "0:1,0:3,5:4,0:8,5:16,0:64"
 REL_TOL = 1e-12

@@ -47,6 +47,7 @@ from cov_accel_node.handler import RequestHandler
 from cov_accel_node.proctree import descendants, end_descendants
 from cov_accel_node.timing_log import TimingLog, default_log_path
 from fpga_sim import Limits
+from fpga_sim.shapes import CAMERA_STATE
 
 NODE_NAME = "cov_accel"
 INTROSPECTION = {
@@ -87,10 +88,12 @@ PARAMETERS = {
               "Parallel binary64 multiply-accumulate lanes of the coprocessor (1, 6, 36, ...)."),
     "clock_hz": (125e6, ParameterType.PARAMETER_DOUBLE,
                  "Coprocessor clock in Hz; fpga_time_s = total_cycles / clock_hz."),
-    "max_features": (_LIMITS.max_features, ParameterType.PARAMETER_INTEGER,
-                     "Largest number n of new features accepted in one request."),
-    "max_state_dim": (_LIMITS.max_state_dim, ParameterType.PARAMETER_INTEGER,
-                      "Largest prior state dimension N (13 + 6 m) accepted."),
+    "max_n": (_LIMITS.max_n, ParameterType.PARAMETER_INTEGER,
+              "Largest number n of new features accepted in one request (the engine's "
+              "MAX_N)."),
+    "max_state": (_LIMITS.max_state, ParameterType.PARAMETER_INTEGER,
+                  "Largest prior state dimension N (13 + 6 m) accepted (the engine's "
+                  "MAX_STATE)."),
     "request_timeout_s": (10.0, ParameterType.PARAMETER_DOUBLE,
                           "Base reply timeout of a coprocessor job in seconds (rtl only), to "
                           "which the coprocessor adds an allowance per word moved and per "
@@ -146,11 +149,12 @@ class CovAccelNode(Node):
             raise ConfigurationError(
                 f"introspection is {values['introspection']!r}; expected one of "
                 f"{', '.join(INTROSPECTION)}.")
-        for name in ("lanes", "max_features", "max_state_dim", "pool_size"):
+        for name in ("lanes", "max_n", "max_state", "pool_size"):
             if values[name] < 1:
                 raise ConfigurationError(f"{name} is {values[name]}; it must be at least 1.")
-        if values["max_state_dim"] < 13:
-            raise ConfigurationError("max_state_dim must be at least 13 (the camera state).")
+        if values["max_state"] < CAMERA_STATE:
+            raise ConfigurationError(
+                f"max_state must be at least {CAMERA_STATE} (the camera state).")
         for name in ("clock_hz", "request_timeout_s"):
             if not (values[name] > 0 and math.isfinite(values[name])):
                 raise ConfigurationError(f"{name} is {values[name]}; it must be positive.")
@@ -160,8 +164,7 @@ class CovAccelNode(Node):
 
     @property
     def limits(self) -> Limits:
-        return Limits(max_features=self.config["max_features"],
-                      max_state_dim=self.config["max_state_dim"])
+        return Limits(max_n=self.config["max_n"], max_state=self.config["max_state"])
 
     # -- start-up ------------------------------------------------------------------
     def start_backend(self) -> None:

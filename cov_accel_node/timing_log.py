@@ -4,11 +4,11 @@ What `ros2 bag info`, `ros2 bag play`, Foxglove and `rosbags` expect, and what
 this writer produces:
 
 * profile ``ros2``; one schema ``cov_accel_msgs/msg/AccelTiming`` with encoding
-  ``ros2msg`` whose text is the .msg file followed by every message it depends
-  on, each after a line of 80 ``=`` and a ``MSG: pkg/Type`` line (the form
-  rosbag2's message-definition cache writes);
+  ``ros2msg`` (``cov_accel_node.interfaces``: the .msg text followed by every message
+  it depends on, the form rosbag2's message-definition cache writes);
 * one channel ``/cov_accel/timing`` with message encoding ``cdr`` and the type hash
-  in its ``topic_type_hash`` metadata (as rosbag2 Jazzy records it);
+  in its ``topic_type_hash`` metadata (as rosbag2 Jazzy records it), and one channel
+  per extra topic the caller names (the replay adds its round-trip times);
 * each record is the CDR serialisation rclpy itself produces
   (``rclpy.serialization.serialize_message``), log time = publish time = the
   node's stamp of the record.
@@ -28,95 +28,20 @@ from __future__ import annotations
 
 import argparse
 import os
-import re
 import sys
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
 from pathlib import Path
 
 from mcap.records import Channel, Message, Schema
 from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, IndexType, Writer
 
+from cov_accel_node.interfaces import ros2msg_definition, type_hash
+
 TIMING_TYPE = "cov_accel_msgs/msg/AccelTiming"
 DEFAULT_TOPIC = "/cov_accel/timing"
-SEPARATOR = "=" * 80
-PRIMITIVE_TYPES = frozenset({
-    "bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16",
-    "int32", "uint32", "int64", "uint64", "string", "wstring"})
-
-
-def _share_dirs() -> list[Path]:
-    prefixes = os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep)
-    prefixes.append(sys.prefix)
-    return [Path(p) / "share" for p in prefixes if p]
-
-
-def _msg_file(package: str, name: str) -> Path:
-    for share in _share_dirs():
-        path = share / package / "msg" / f"{name}.msg"
-        if path.is_file():
-            return path
-    raise FileNotFoundError(
-        f"no {package}/msg/{name}.msg under AMENT_PREFIX_PATH; source scripts/env.sh")
-
-
-def _field_types(text: str, package: str) -> list[str]:
-    """The non-primitive field types of a .msg text, as pkg/Type, in order."""
-    found = []
-    for line in text.splitlines():
-        line = line.split("#", 1)[0].strip()
-        if not line:
-            continue
-        base = re.sub(r"\[.*\]$", "", line.split()[0])  # float64[], T[3], T[<=5]
-        base = re.sub(r"<=\d+$", "", base)  # string<=10
-        if base in PRIMITIVE_TYPES:  # constants are always primitive
-            continue
-        if base == "Header":
-            found.append("std_msgs/Header")
-        elif "/" in base:
-            pkg, _, name = base.partition("/")
-            found.append(f"{pkg}/{name.rpartition('/')[2]}")  # pkg/msg/T or pkg/T
-        else:
-            found.append(f"{package}/{base}")
-    return found
-
-
-def ros2msg_definition(type_name: str) -> str:
-    """The rosbag2 ``ros2msg`` schema text of ``pkg/msg/Type`` (or ``pkg/Type``):
-    its .msg text, then each dependency, depth first, once."""
-    package, _, name = type_name.replace("/msg/", "/").partition("/")
-    text = _msg_file(package, name).read_text()
-    parts = [text.rstrip("\n") + "\n"]
-    seen: set[str] = set()
-
-    def visit(msg_text: str, msg_package: str) -> None:
-        for dep in _field_types(msg_text, msg_package):
-            if dep in seen:
-                continue
-            seen.add(dep)
-            dep_package, _, dep_name = dep.partition("/")
-            dep_text = _msg_file(dep_package, dep_name).read_text()
-            parts.append(f"{SEPARATOR}\nMSG: {dep}\n{dep_text.rstrip(chr(10))}\n")
-            visit(dep_text, dep_package)
-
-    visit(text, package)
-    return "".join(parts)
-
-
-def type_hash(type_name: str) -> str:
-    """The REP-2011 type hash (RIHS01_...) from the interface package, or ''."""
-    import json
-
-    package, _, name = type_name.replace("/msg/", "/").partition("/")
-    for share in _share_dirs():
-        path = share / package / "msg" / f"{name}.json"
-        if path.is_file():
-            for entry in json.loads(path.read_text()).get("type_hashes", []):
-                if entry.get("type_name") == f"{package}/msg/{name}":
-                    return entry.get("hash_string", "")
-    return ""
 
 
 def default_log_path(directory: str | os.PathLike | None = None) -> Path:
@@ -126,9 +51,11 @@ def default_log_path(directory: str | os.PathLike | None = None) -> Path:
 
 
 class TimingLog:
-    """Append-only MCAP log of ``AccelTiming`` records; thread-safe."""
+    """Append-only MCAP log of ``AccelTiming`` records (and of messages on the
+    ``extra_topics``, topic -> type name); thread-safe."""
 
-    def __init__(self, path: str | os.PathLike, topic: str = DEFAULT_TOPIC):
+    def __init__(self, path: str | os.PathLike, topic: str = DEFAULT_TOPIC,
+                 extra_topics: Mapping[str, str] | None = None):
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         # 'x': never overwrite an earlier log
@@ -137,7 +64,7 @@ class TimingLog:
         self._closed = False
         self.records = 0
         try:
-            self._start(topic)
+            self._start({topic: TIMING_TYPE, **(extra_topics or {})})
         except BaseException:  # e.g. a full disk: do not leave the file open
             try:
                 self._stream.close()
@@ -145,7 +72,7 @@ class TimingLog:
                 pass
             raise
 
-    def _start(self, topic: str) -> None:
+    def _start(self, topics: Mapping[str, str]) -> None:
         self._writer = Writer(self._stream, chunk_size=1 << 20,
                               compression=CompressionType.NONE, index_types=IndexType.ALL,
                               enable_crcs=True)
@@ -154,26 +81,35 @@ class TimingLog:
         self._writer.start(profile="ros2",
                            library=f"cov_accel timing_log, mcap-ros2-support "
                                    f"{ros2_support_version}")
-        schema_id = self._writer.register_schema(
-            TIMING_TYPE, "ros2msg", ros2msg_definition(TIMING_TYPE).encode())
-        metadata = {}
-        hash_string = type_hash(TIMING_TYPE)
-        if hash_string:
-            metadata["topic_type_hash"] = hash_string
-        self._channel = self._writer.register_channel(topic, "cdr", schema_id, metadata)
+        self._channels = {}
+        for topic, type_name in topics.items():
+            schema_id = self._writer.register_schema(
+                type_name, "ros2msg", ros2msg_definition(type_name).encode())
+            hash_string = type_hash(type_name)
+            metadata = {"topic_type_hash": hash_string} if hash_string else {}
+            self._channels[topic] = self._writer.register_channel(topic, "cdr", schema_id,
+                                                                  metadata)
+        self._timing_channel = self._channels[next(iter(topics))]
         self._stream.flush()
 
     def write(self, timing, stamp_ns: int | None = None) -> None:
         """Append one ``AccelTiming`` (a message object) and flush it to the OS."""
-        from rclpy.serialization import serialize_message
-
-        data = serialize_message(timing)
         if stamp_ns is None:
             stamp_ns = timing.header.stamp.sec * 1_000_000_000 + timing.header.stamp.nanosec
+        self._append(self._timing_channel, timing, stamp_ns)
+
+    def write_extra(self, topic: str, message, stamp_ns: int) -> None:
+        """Append a message on one of the extra topics."""
+        self._append(self._channels[topic], message, stamp_ns)
+
+    def _append(self, channel: int, message, stamp_ns: int) -> None:
+        from rclpy.serialization import serialize_message
+
+        data = serialize_message(message)
         with self._lock:
             if self._closed:
                 return
-            self._writer.add_message(self._channel, log_time=stamp_ns, data=data,
+            self._writer.add_message(channel, log_time=stamp_ns, data=data,
                                      publish_time=stamp_ns, sequence=self.records)
             self._writer.flush()  # finishes the chunk, writes its index, flushes
             self.records += 1
@@ -252,7 +188,8 @@ def read_timings(path: str | os.PathLike) -> list:
     from rclpy.serialization import deserialize_message
 
     return [deserialize_message(message.data, AccelTiming)
-            for _, _, message in iter_records(path)]
+            for schema, _, message in iter_records(path)
+            if schema is not None and schema.name == TIMING_TYPE]
 
 
 def _print_table(path: str) -> None:

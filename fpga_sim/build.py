@@ -38,9 +38,30 @@ from collections.abc import Callable, Iterable, Mapping
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-REPO_ROOT = Path(__file__).resolve().parent.parent
-RTL_DIR = REPO_ROOT / "rtl"
-HARNESS_DIR = Path(__file__).resolve().parent / "hdl"
+from fpga_sim.build_log import follow_build_log
+
+PACKAGE_DIR = Path(__file__).resolve().parent
+SHARE_NAME = "cov_accel"  # setup.py installs rtl/ and hdl/ into share/cov_accel/
+
+
+def _hdl_dir(checkout: Path, installed: str) -> Path:
+    """``checkout`` when it exists (a clone, an editable install), else the installed
+    share/cov_accel/<installed> of the prefix this package lives in (a colcon or pip
+    install: <prefix>/lib/pythonX.Y/site-packages/fpga_sim) or of AMENT_PREFIX_PATH."""
+    if checkout.is_dir():
+        return checkout
+    prefixes = [PACKAGE_DIR.parents[3]] if len(PACKAGE_DIR.parents) > 3 else []
+    prefixes += [Path(p) for p in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p]
+    prefixes.append(Path(sys.prefix))
+    for prefix in prefixes:
+        candidate = prefix / "share" / SHARE_NAME / installed
+        if candidate.is_dir():
+            return candidate
+    return checkout  # reported as missing by engine_spec
+
+
+RTL_DIR = _hdl_dir(PACKAGE_DIR.parent / "rtl", "rtl")
+HARNESS_DIR = _hdl_dir(PACKAGE_DIR / "hdl", "hdl")
 ENGINE_TOP = "cov_engine"
 # Only the ports are made visible to VPI: a public signal inside a module stops Verilator
 # from optimising around it (the whole top module public costs ~60 % more per cycle).
@@ -344,7 +365,7 @@ def _run_build(spec: BuildSpec, directory: Path, log: Log) -> None:
 
     thread = threading.Thread(target=work, name="verilator-build", daemon=True)
     thread.start()
-    _follow(log_file, thread, log)
+    follow_build_log(log_file, thread, log)
     thread.join()
     if error:
         tail = "\n".join(log_file.read_text(errors="replace").splitlines()[-30:])
@@ -352,93 +373,11 @@ def _run_build(spec: BuildSpec, directory: Path, log: Log) -> None:
                            f"last lines of {log_file}:\n{tail}")
 
 
-def _follow(log_file: Path, thread: threading.Thread, log: Log) -> None:
-    """Print condensed progress from the build log while the build runs."""
-    start = time.monotonic()
-    last_beat = start
-    phase = "verilator"
-    with open(log_file, errors="replace") as f:
-        while True:
-            line = f.readline()
-            if not line:
-                if not thread.is_alive():
-                    rest = f.read()
-                    if not rest:
-                        break
-                    line = rest
-                else:
-                    time.sleep(0.2)
-                    now = time.monotonic()
-                    if now - last_beat >= 10:
-                        log(f"[build] ... {phase} still running ({now - start:.0f} s)")
-                        last_beat = now
-                    continue
-            for text in line.splitlines():
-                summary = _summarise(text)
-                if summary is None:
-                    continue
-                if summary.startswith("c++"):
-                    phase = "c++ compiler"
-                log(f"[build] {summary} ({time.monotonic() - start:.0f} s)")
-                last_beat = time.monotonic()
-
-
-def _summarise(line: str) -> str | None:
-    text = line.strip()
-    if text.startswith(("%Error", "%Warning")):
-        return text[:200]
-    if text.startswith("- V e r i l a t i o n"):
-        return "verilator done, compiling C++"
-    if text.startswith("- Verilator: Built"):
-        return "verilator: " + text[2:120]
-    if text.startswith(("g++", "c++", "ccache")):
-        if " -o " in text and ".o " not in text.split(" -o ", 1)[1][:200] and "-c" not in text:
-            return "c++ linking"
-        parts = [p for p in text.split() if p.endswith((".cpp", ".cc"))]
-        if parts:
-            names = [Path(p).name for p in parts]
-            return "c++ " + ", ".join(names[:3]) + (" ..." if len(names) > 3 else "")
-        return None
-    if "error" in text.lower() and ("make" in text or "ld" in text):
-        return text[:200]
-    return None
-
-
 def build_engine(config: EngineConfig = EngineConfig(), *, harness: bool = False,
                  cache: Path | None = None, force: bool = False,
                  log: Log | None = None) -> BuiltModel:
     """Build (or find in the cache) the engine model for ``config``."""
     return build(engine_spec(config, harness=harness), cache=cache, force=force, log=log)
-
-
-def simulator_env(model: BuiltModel, test_module: str, extra: Mapping[str, str] | None = None,
-                  base: Mapping[str, str] | None = None) -> dict[str, str]:
-    """The environment cocotb needs to run ``model`` with ``test_module``
-    (what ``Runner.test`` sets, without running the simulator through it)."""
-    import cocotb_tools.config
-    import find_libpython
-
-    env = dict(os.environ if base is None else base)
-    # The ROS wheels' .pth re-executes every Python it finds without this guard;
-    # the simulator's embedded Python must not (DESIGN §6).
-    env.setdefault("_ROS_WHEELS_BOOTSTRAP_COMPLETE", "1")
-    libpython = env.get("LIBPYTHON_LOC") or find_libpython.find_libpython()
-    if libpython is None:
-        raise RuntimeError("cannot find libpython for the simulator's embedded Python")
-    libs = str(cocotb_tools.config.libs_dir)
-    env["PATH"] = env.get("PATH", "") + os.pathsep + libs
-    env["PYTHONPATH"] = os.pathsep.join([str(REPO_ROOT)] + [p for p in sys.path if p])
-    env["PYGPI_PYTHON_BIN"] = sys.executable
-    env["GPI_USERS"] = ";".join([libpython, cocotb_tools.config.pygpi_entry_point()])
-    env["COCOTB_TOPLEVEL"] = model.toplevel
-    env["COCOTB_TEST_MODULES"] = test_module
-    env["TOPLEVEL_LANG"] = "verilog"
-    env["COCOTB_TRUST_INERTIAL_WRITES"] = "1"
-    env.setdefault("COCOTB_RESULTS_FILE", os.devnull)
-    env.pop("PYTEST_CURRENT_TEST", None)
-    if extra:
-        env.update(extra)
-    return env
 
 
 def clear_cache(cache: Path | None = None, pattern: str = "*") -> int:

@@ -1,4 +1,5 @@
-"""Lean cocotb drivers for ``cov_engine`` (rtl/README.md), used by the sim server.
+"""Lean cocotb drivers for ``cov_engine`` (register map: ``fpga_sim.engine_format``),
+used by the sim server.
 
 Everything here runs inside the simulator. The clock is cocotb's C++ (GPI) clock;
 Python is woken only when it has something to do:
@@ -21,30 +22,39 @@ samples, and a write takes effect after the edge (inertial writes).
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from cocotb.triggers import First, Timer
 from cocotb.utils import get_sim_time
 
-# Register map (byte offsets)
-CTRL, STATUS, ERR_CODE = 0x000, 0x004, 0x008
-N_FEAT, N_STATE, PADD_MODE = 0x010, 0x014, 0x018
-CYCLES_LO, CYCLES_HI = 0x020, 0x024
-COMPUTE_LO, COMPUTE_HI = 0x028, 0x02C
-MULS_LO, MULS_HI = 0x030, 0x034
-IN_COUNT, OUT_COUNT = 0x038, 0x03C
-EXPECT_IN, EXPECT_OUT = 0x040, 0x044
-MAGIC, VERSION, LANES, MAX_N, MAX_STATE = 0x080, 0x084, 0x088, 0x08C, 0x090
-FLOAT_FORMAT, OUT_WORDS, FP_LATENCY, GEOMETRY = 0x094, 0x098, 0x09C, 0x0A0
-
-CTRL_START, CTRL_SOFT_RESET, CTRL_CLEAR = 1, 2, 4
-STATUS_BUSY, STATUS_DONE, STATUS_ERROR = 1, 2, 4
-ENGINE_MAGIC = 0x434F5645
-ERR_START_BUSY = 6
-
-ERROR_NAMES = {1: "N_FEAT_ZERO", 2: "N_FEAT_RANGE", 3: "N_STATE_RANGE", 4: "INPUT_SHORT",
-               5: "INPUT_LONG", 6: "START_BUSY"}
+from fpga_sim.engine_format import (
+    COMPUTE_LO,
+    CTRL,
+    CTRL_SOFT_RESET,
+    CTRL_START,
+    CYCLES_LO,
+    E_BUSY,
+    E_OK,
+    ENGINE_MAGIC,
+    ERROR_NAMES,
+    FP_LATENCY,
+    GEOMETRY,
+    IN_COUNT,
+    LANES,
+    MAGIC,
+    MAX_N,
+    MAX_STATE,
+    MULS_LO,
+    N_FEAT,
+    N_STATE,
+    OUT_COUNT,
+    OUT_WORDS,
+    PADD_MODE,
+    STATUS,
+    STATUS_DONE,
+    VERSION,
+    cycle_budget,
+    out_beats,
+)
 
 
 class EngineError(RuntimeError):
@@ -208,25 +218,22 @@ class EngineDriver:
             code = (status >> 8) & 0xFF
             raise EngineError(f"the engine rejected the job: error {code} "
                               f"({ERROR_NAMES.get(code, '?')})")
-        out_beats = math.ceil(out_count / self.caps["out_words"])
-        lanes = max(self.caps["lanes"], 1)
-        # cycles any one wait may take before the job is declared stuck (a backstop:
-        # the client's own timeout normally fires first)
-        muls = 78 * N * n + 234 * n * (n - 1) + 390 * n
-        budget = 4 * (len(words) + out_beats + muls // lanes) + 20_000
+        beats = out_beats(N, n, self.caps["out_words"])
+        # a backstop: the client's own timeout normally fires first
+        budget = cycle_budget(N, n, padd_mode, self.caps["lanes"], self.caps["out_words"])
         if self.harness:
             await self._send_harness(chunks, budget)
-            out = await self._collect_harness(out_beats, budget)
+            out = await self._collect_harness(beats, budget)
         else:
             await self._send_direct(words, budget)
-            out = await self._collect_direct(out_beats, budget)
+            out = await self._collect_direct(beats, budget)
         if not int(self.irq.value):
             fired = await First(self.irq.rising_edge, Timer(1000 * self.period_ps, unit="ps"))
             if fired is not self.irq.rising_edge and not int(self.irq.value):
                 raise EngineError("the engine did not raise irq after its last output beat")
         status = await self.read(STATUS)
         code = (status >> 8) & 0xFF
-        if code not in (0, ERR_START_BUSY):
+        if code not in (E_OK, E_BUSY):
             raise EngineError(f"the engine finished with error {code} "
                               f"({ERROR_NAMES.get(code, '?')})")
         counters = {

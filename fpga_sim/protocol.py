@@ -19,7 +19,7 @@ All integers and floats are little-endian; arrays are raw IEEE-754 binary64
   FP_LATENCY, GEOMETRY, server pid, harness (1 if the wide sim harness is used).
   Then ``u32 clock period in ps``.
 * JOB (client -> server): ``u32 N, u32 n, u32 padd_mode, u32 0, u64 count`` then
-  ``count`` float64: the engine's input stream, in its order (rtl/README.md).
+  ``count`` float64: the engine's input stream (``fpga_sim.engine_format``).
 * RESULT (server -> client): ``u64 cycles, compute, muls, in_count, out_count,
   sim_cycles, f64 sim_wall_s, f64 sim_cpu_s, u64 count`` then ``count`` float64: the output
   stream words in stream order.
@@ -294,25 +294,3 @@ def send_frame(sock: socket.socket, data: bytes, deadline: float | None = None) 
     else:
         sock.settimeout(None)
     sock.sendall(data)
-
-
-# ------------------------------------------------------- engine word layout
-
-CAMERA = 13
-
-
-def expected_in_words(N: int, n: int, padd_mode: int) -> int:
-    return 13 * N + (105 * n if padd_mode else 96 * n + 9)
-
-
-def expected_out_words(N: int, n: int) -> int:
-    return 6 * n * N + 18 * n * (n - 1) + 21 * n
-
-
-def input_words(P: np.ndarray, dydxv: np.ndarray, dydhd: np.ndarray,
-                padd: np.ndarray) -> np.ndarray:
-    """The engine's input stream for a job (rtl/README.md, Input stream)."""
-    n = dydxv.shape[0]
-    features = np.concatenate([dydxv.reshape(n, 78), dydhd.reshape(n, 18)], axis=1)
-    return np.concatenate([P[:CAMERA].ravel(), features.ravel(), padd.ravel()]).astype(
-        np.float64, copy=False)

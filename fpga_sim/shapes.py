@@ -1,12 +1,31 @@
-"""Array shapes shared by the models, the bridge and the node."""
+"""Array shapes and job limits shared by the models, the bridge, the node and the RTL build.
+
+The one home of the camera-state size and of the limits: ``Limits.max_n`` and
+``Limits.max_state`` carry the names of the engine's ``MAX_N`` and ``MAX_STATE``
+parameters, and the node's ``max_n`` / ``max_state`` parameters set them.
+"""
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 
 CAMERA_STATE = 13  # r_wc 3, q_wc 4, v_w 3, w_c 3
 FEATURE_DIM = 6  # inverse-depth feature (x, y, z, theta, phi, rho)
 MEASUREMENT_DIM = 3  # (u, v, rho): the columns of dydhd and the size of Padd
+
+DEFAULT_MAX_N = 64  # new features in one job
+DEFAULT_MAX_STATE = 613  # prior state dimension N: the camera and a 100-feature map
+
+
+@dataclass(frozen=True)
+class Limits:
+    """What one job may hold; the engine is built with MAX_N = max_n, MAX_STATE = max_state."""
+
+    max_n: int = DEFAULT_MAX_N  # n, new features
+    max_state: int = DEFAULT_MAX_STATE  # N, prior state dimension
+    symmetry_rtol: float = 1e-9  # |P - P'| allowed, relative to max |P|
 
 
 def as_job_arrays(P, dydxv, dydhd, padd):

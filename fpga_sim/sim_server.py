@@ -21,8 +21,10 @@ import time
 import cocotb
 from cocotb.clock import Clock
 
+from fpga_sim import engine_format as fmt
 from fpga_sim import protocol as wire
 from fpga_sim.engine_driver import EngineDriver, EngineError
+from fpga_sim.shapes import CAMERA_STATE
 
 SOCKET_ENV = wire.SOCKET_ENV
 PERIOD_ENV = wire.PERIOD_ENV
@@ -106,11 +108,11 @@ def _check_job(job: wire.JobRequest, hello: wire.Hello) -> str | None:
     N, n = job.state_dim, job.num_features
     if not 1 <= n <= hello.max_n:
         return f"n = {n} is outside 1..{hello.max_n} (this engine's MAX_N)"
-    if not 13 <= N <= hello.max_state:
-        return f"N = {N} is outside 13..{hello.max_state} (this engine's MAX_STATE)"
-    if job.padd_mode not in (0, 1):
+    if not CAMERA_STATE <= N <= hello.max_state:
+        return f"N = {N} is outside {CAMERA_STATE}..{hello.max_state} (this engine's MAX_STATE)"
+    if job.padd_mode not in (fmt.PADD_SHARED, fmt.PADD_PER_FEATURE):
         return f"padd_mode {job.padd_mode} is not 0 (shared) or 1 (per feature)"
-    expected = wire.expected_in_words(N, n, job.padd_mode)
+    expected = fmt.in_words(N, n, job.padd_mode)
     if len(job.words) != expected:
         return f"the job carries {len(job.words)} input words; N = {N}, n = {n} need {expected}"
     return None
@@ -126,7 +128,7 @@ async def _job(frame: wire.Frame, driver: EngineDriver, hello: wire.Hello, dut) 
     problem = _check_job(job, hello)
     if problem:
         return wire.encode_error(frame.seq, wire.ErrorCode.BAD_JOB, problem)
-    out_count = wire.expected_out_words(job.state_dim, job.num_features)
+    out_count = fmt.out_words(job.state_dim, job.num_features)
     try:
         words, counters = await driver.run_job(job.state_dim, job.num_features, job.padd_mode,
                                                job.words, out_count)

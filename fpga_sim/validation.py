@@ -16,22 +16,18 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fpga_sim.shapes import CAMERA_STATE, FEATURE_DIM, MEASUREMENT_DIM
+from fpga_sim.shapes import CAMERA_STATE, FEATURE_DIM, MEASUREMENT_DIM, Limits
 
 DV_WORDS = FEATURE_DIM * CAMERA_STATE  # 78 values per dydxv block
 DD_WORDS = FEATURE_DIM * MEASUREMENT_DIM  # 18 values per dydhd block
 PADD_WORDS = MEASUREMENT_DIM * MEASUREMENT_DIM  # 9 values per Padd
 
 
+DEFAULT_LIMITS = Limits()
+
+
 class ValidationError(ValueError):
     """A request that cannot be computed; the message is meant for the caller."""
-
-
-@dataclass(frozen=True)
-class Limits:
-    max_features: int = 64  # n
-    max_state_dim: int = 613  # N: the camera and a 100-feature map
-    symmetry_rtol: float = 1e-9  # |P - P'| allowed, relative to max |P|
 
 
 @dataclass(frozen=True)
@@ -65,13 +61,13 @@ def _check_dimensions(state_dim, num_features, limits: Limits) -> tuple[int, int
         if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
             raise ValidationError(f"{name} must be an integer, got {type(value).__name__}.")
     N, n = int(state_dim), int(num_features)
-    if n < 1 or n > limits.max_features:
+    if n < 1 or n > limits.max_n:
         raise ValidationError(
-            f"num_features is {n}; it must be between 1 and {limits.max_features}.")
-    if N < CAMERA_STATE or N > limits.max_state_dim:
+            f"num_features is {n}; it must be between 1 and {limits.max_n}.")
+    if N < CAMERA_STATE or N > limits.max_state:
         raise ValidationError(
             f"state_dim is {N}; it must be between {CAMERA_STATE} (the camera state) "
-            f"and {limits.max_state_dim}.")
+            f"and {limits.max_state}.")
     return N, n
 
 
@@ -123,7 +119,7 @@ def _check_values(job: Job, limits: Limits) -> Job:
 
 
 def validate_request(state_dim, p, num_features, dydxv, dydhd, padd,
-                     limits: Limits = Limits()) -> Job:
+                     limits: Limits = DEFAULT_LIMITS) -> Job:
     """Validate the flat fields of a ComputeCovariance request (any sequences of
     numbers: array.array, numpy arrays, lists) and return the shaped job."""
     N, n = _check_dimensions(state_dim, num_features, limits)
@@ -141,7 +137,7 @@ def validate_request(state_dim, p, num_features, dydxv, dydhd, padd,
     return _check_values(job, limits)
 
 
-def validate_job(P, dydxv, dydhd, padd, limits: Limits = Limits()) -> Job:
+def validate_job(P, dydxv, dydhd, padd, limits: Limits = DEFAULT_LIMITS) -> Job:
     """Validate arrays in the shapes of ``block_augment`` (P (N, N), dydxv (n, 6, 13),
     dydhd (n, 6, 3), padd (3, 3) / (n, 3, 3) or 9 / 9n flat values)."""
     p_shape, dv_shape, dd_shape = np.shape(P), np.shape(dydxv), np.shape(dydhd)

@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# The test command: set-up (idempotent), linters, then the test suite.
+# The test command: set-up (idempotent), linters (ruff, lint-imports, verilator), then
+# the test suite.
 #   bash scripts/test.sh           what CI runs (no slow tests)
 #   bash scripts/test.sh --slow    the slow runs only (soak, n = 64 RTL jobs, ...)
 # Extra arguments after the flag go to pytest.
@@ -22,6 +23,8 @@ fi
 
 echo "== ruff"
 ruff check .
+echo "== lint-imports (the import rules in .importlinter)"
+lint-imports
 echo "== verilator --lint-only -Wall"
 bash scripts/lint_rtl.sh
 echo "== pytest -m \"$marker\""

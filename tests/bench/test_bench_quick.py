@@ -21,14 +21,14 @@ ROOT = Path(__file__).resolve().parents[2]
 @pytest.fixture(scope="module")
 def quick_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("bench-quick")
-    proc = subprocess.run([sys.executable, "-m", "fpga_sim.bench", "--quick", "--out", str(out)],
+    proc = subprocess.run([sys.executable, "-m", "bench.main", "--quick", "--out", str(out)],
                           cwd=ROOT, capture_output=True, text=True, timeout=900, check=False)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     return out, proc.stdout
 
 
 def test_result_file_has_every_section(quick_run):
-    from fpga_sim.bench import RESULT_SECTIONS
+    from bench.main import RESULT_SECTIONS
 
     out, _ = quick_run
     res = json.loads((out / "results.json").read_text())

@@ -5,24 +5,13 @@ from __future__ import annotations
 import numpy as np
 
 from fpga_sim import Limits, block_augment
+from fpga_sim.scenarios import bridge_job
 
-SMALL_LIMITS = Limits(max_features=16, max_state_dim=133)
+SMALL_LIMITS = Limits(max_n=16, max_state=133)
 
 
 def random_job(rng: np.random.Generator, m: int, n: int, per_feature_padd: bool = False):
-    N = 13 + 6 * m
-    a = rng.standard_normal((N, N))
-    P = a @ a.T / N + 0.1 * np.eye(N)
-    P = (P + P.T) / 2
-    dydxv = rng.standard_normal((n, 6, 13))
-    dydxv[:, :, 7:] = 0.0
-    dydhd = rng.standard_normal((n, 6, 3))
-    if per_feature_padd:
-        d = rng.uniform(0.5, 2.0, size=(n, 3))
-        padd = np.stack([np.diag(v) for v in d])
-    else:
-        padd = np.diag([1.0, 1.0, 0.25])
-    return P, dydxv, dydhd, padd
+    return bridge_job(rng, 13 + 6 * m, n, per_feature_padd)
 
 
 def assert_bit_identical(result_cov: np.ndarray, job) -> None:

@@ -10,8 +10,9 @@ import pytest
 from bridge_jobs import random_job
 
 from fpga_sim import block_augment
+from fpga_sim import engine_format as fmt
 from fpga_sim import protocol as wire
-from fpga_sim.coprocessor import assemble
+from fpga_sim.engine_format import assemble
 
 
 def _roundtrip(data: bytes) -> wire.Frame:
@@ -104,7 +105,7 @@ def test_assemble_matches_golden(m, n):
     golden = block_augment(*job)
     N = job[0].shape[0]
     w = _stream_words(golden, N, n)
-    assert len(w) == wire.expected_out_words(N, n)
+    assert len(w) == fmt.out_words(N, n)
     ours = assemble(job[0], n, w)
     assert np.array_equal(ours.view(np.uint64), golden.view(np.uint64))
 
@@ -112,8 +113,8 @@ def test_assemble_matches_golden(m, n):
 def test_input_words_order():
     rng = np.random.default_rng(5)
     P, dv, dd, padd = random_job(rng, 1, 2)
-    w = wire.input_words(P, dv, dd, padd)
-    assert len(w) == wire.expected_in_words(19, 2, 0)
+    w = fmt.input_words(P, dv, dd, padd)
+    assert len(w) == fmt.in_words(19, 2, 0)
     ref = np.concatenate([P[:13].ravel(), np.concatenate(
         [np.concatenate([dv[k].ravel(), dd[k].ravel()]) for k in range(2)]), padd.ravel()])
     assert np.array_equal(w, ref)

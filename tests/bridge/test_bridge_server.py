@@ -12,10 +12,12 @@ import pytest
 from bridge_jobs import random_job
 
 from fpga_sim import block_augment
+from fpga_sim import engine_format as fmt
 from fpga_sim import protocol as wire
-from fpga_sim.build import EngineConfig, build_engine, simulator_env
-from fpga_sim.coprocessor import assemble
+from fpga_sim.build import EngineConfig, build_engine
+from fpga_sim.engine_format import assemble
 from fpga_sim.protocol import SOCKET_ENV
+from fpga_sim.simulator import simulator_env
 
 
 @pytest.fixture
@@ -52,7 +54,7 @@ def _ask(conn, data, timeout=30.0) -> wire.Frame:
 
 def _job_frame(seq, job):
     P, dv, dd, padd = job
-    words = wire.input_words(P, dv, dd, padd)
+    words = fmt.input_words(P, dv, dd, padd)
     return wire.encode_job(seq, wire.JobRequest(P.shape[0], dv.shape[0], 0, words))
 
 
@@ -87,7 +89,7 @@ def test_malformed_frame_gets_error_and_server_keeps_serving(server, data, text)
 
 def test_bad_jobs_are_refused(server):
     _, _, conn, _ = server
-    too_many = wire.JobRequest(13, 17, 0, np.zeros(wire.expected_in_words(13, 17, 0)))
+    too_many = wire.JobRequest(13, 17, 0, np.zeros(fmt.in_words(13, 17, 0)))
     err = wire.decode_error(_ask(conn, wire.encode_job(1, too_many)))
     assert "MAX_N" in err.message
     short = wire.JobRequest(13, 1, 0, np.zeros(10))

@@ -104,9 +104,9 @@ def test_limits_are_checked_before_any_array_is_touched():
 def test_limits_are_configurable():
     fields = good_fields(n=3)
     with pytest.raises(ValidationError, match="between 1 and 2"):
-        validate_request(**fields, limits=Limits(max_features=2))
+        validate_request(**fields, limits=Limits(max_n=2))
     with pytest.raises(ValidationError, match="and 18"):
-        validate_request(**fields, limits=Limits(max_state_dim=18))
+        validate_request(**fields, limits=Limits(max_state=18))
 
 
 def test_state_dim_not_of_the_form_13_plus_6m_is_allowed():

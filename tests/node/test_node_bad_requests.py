@@ -11,8 +11,8 @@ from cov_accel_msgs.srv import ComputeCovariance
 from node_harness import bits_equal, connect
 
 from cov_accel_node.conversions import fill_request, to_float64_array
-from cov_accel_node.scenarios import random_scenario
 from fpga_sim import block_augment
+from fpga_sim.scenarios import random_scenario
 
 DOMAIN_ID = 61
 

@@ -16,8 +16,8 @@ from node_harness import alive, bits_equal, connect, descendants
 
 from cov_accel_node.client import CovAccelClient
 from cov_accel_node.conversions import fill_request, response_matrix
-from cov_accel_node.scenarios import random_scenario
 from fpga_sim import block_augment
+from fpga_sim.scenarios import random_scenario
 
 DOMAIN_ID = 62
 CLIENTS = 4

@@ -9,8 +9,8 @@ import time
 import numpy as np
 from node_harness import connect
 
-from cov_accel_node.scenarios import random_scenario
 from cov_accel_node.timing_log import read_timings, recover
+from fpga_sim.scenarios import random_scenario
 
 DOMAIN_ID = 63
 

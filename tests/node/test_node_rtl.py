@@ -16,9 +16,9 @@ import numpy as np
 import pytest
 from node_harness import alive, bits_equal, connect, descendants
 
-from cov_accel_node.scenarios import random_scenario
 from cov_accel_node.timing_log import read_timings
 from fpga_sim import block_augment, conventional_augment
+from fpga_sim.scenarios import random_scenario
 
 DOMAIN_ID = 64
 

@@ -16,9 +16,9 @@ from node_harness import bits_equal, connect, rel_error
 from rcl_interfaces.srv import DescribeParameters, GetParameters
 from service_msgs.msg import ServiceEventInfo
 
-from cov_accel_node.scenarios import random_scenario
 from cov_accel_node.service_node import PARAMETERS
 from fpga_sim import block_augment, conventional_augment
+from fpga_sim.scenarios import random_scenario
 
 DOMAIN_ID = 60
 CASES = [(m, n) for m in (0, 5) for n in (1, 4, 16)]
@@ -169,8 +169,8 @@ def test_parameters_described(golden):
     assert by_name["introspection"].string_value == "contents"
     assert by_name["timing_log"].string_value == str(node.timing_log)
     assert by_name["publish_timing"].bool_value is True
-    assert by_name["max_features"].integer_value == 64
-    assert by_name["max_state_dim"].integer_value == 613
+    assert by_name["max_n"].integer_value == 64
+    assert by_name["max_state"].integer_value == 613
 
 
 def test_default_parameters(start_node, ros_context):

@@ -16,11 +16,9 @@ from cov_accel_msgs.srv import ComputeCovariance
 from node_harness import bits_equal
 
 import fpga_sim
-from cov_accel_node import backends
 from cov_accel_node.backends import BackendError, BackendResult, GoldenBackend, make_backend
 from cov_accel_node.conversions import fill_request, response_matrix
 from cov_accel_node.handler import RequestHandler
-from cov_accel_node.scenarios import random_scenario
 from cov_accel_node.timing_log import (
     TimingLog,
     iter_records,
@@ -29,6 +27,8 @@ from cov_accel_node.timing_log import (
     ros2msg_definition,
 )
 from fpga_sim import Limits, ValidationError, block_augment
+from fpga_sim import engine_format as fmt
+from fpga_sim.scenarios import random_scenario
 
 
 def _request(n=2, m=1, seed=0):
@@ -97,7 +97,7 @@ def test_non_finite_and_misshapen_results_refused():
 
 
 def test_limits_and_validate():
-    handler = RequestHandler(GoldenBackend(36, 125e6), Limits(max_features=1), validate=True)
+    handler = RequestHandler(GoldenBackend(36, 125e6), Limits(max_n=1), validate=True)
     response, _ = _handle(handler, _request(n=2)[0])
     assert not response.success
     assert "num_features is 2; it must be between 1 and 1." in response.message
@@ -115,7 +115,7 @@ def test_timing_fields_of_golden():
     assert (t.request_id, t.backend, t.num_features, t.state_dim_in, t.lanes) == \
         (9, "golden", 3, 13, 6)
     assert t.multiplications == mults and t.compute_cycles == -(-mults // 6)
-    words_in, words_out = backends.stream_words(13, 3, True)
+    words_in, words_out = fmt.in_words(13, 3, fmt.PADD_SHARED), fmt.out_words(13, 3)
     assert (words_in, words_out) == (13 * 13 + 96 * 3 + 9, 6 * 3 * 13 + 18 * 19 // 2)
     assert t.total_cycles == words_in + max(t.compute_cycles, -(-words_out // 4))
     assert t.fpga_time_s == pytest.approx(t.total_cycles / 100e6)
@@ -140,13 +140,13 @@ class FakeCoprocessor:
     def close(self):
         self.closed = True
 
-    def compute(self, P, dydxv, dydhd, padd):
+    def compute_job(self, job):  # the backend hands over the handler's validated job
         self.calls += 1
         if self.calls == 1:
             raise FakeCoprocessorError("the simulator (pid 7) hung for 30 s; restarted it.")
 
         class R:
-            covariance = block_augment(P, dydxv, dydhd, padd)
+            covariance = block_augment(job.P, job.dydxv, job.dydhd, job.padd)
             compute_cycles, total_cycles, multiplications, lanes = 100, 250, 3000, 36
             fpga_time_s, sim_wall_s, wall_s = 2e-6, 0.01, 0.02
         return R()

@@ -13,7 +13,7 @@ import time
 from pathlib import Path
 
 # the small engine configuration the bridge tests also build (shared build cache)
-SMALL_RTL = {"lanes": 6, "max_features": 16, "max_state_dim": 133}
+SMALL_RTL = {"lanes": 6, "max_n": 16, "max_state": 133}
 
 
 # ----------------------------------------------------------------- /proc sampling
@@ -87,7 +87,8 @@ class SimServer:
 
     def __init__(self, workdir: Path, lanes: int = 6, max_n: int = 16, max_state: int = 133):
         from fpga_sim import protocol as wire
-        from fpga_sim.build import EngineConfig, build_engine, simulator_env
+        from fpga_sim.build import EngineConfig, build_engine
+        from fpga_sim.simulator import simulator_env
 
         self.wire = wire
         model = build_engine(EngineConfig(lanes=lanes, max_n=max_n, max_state=max_state),

@@ -33,11 +33,11 @@ from rel_helpers import proc_stat, report
 from cov_accel_node.backends import GoldenBackend
 from cov_accel_node.conversions import response_matrix, to_float64_array
 from cov_accel_node.handler import RequestHandler
-from cov_accel_node.scenarios import civera_jacobians, spd_prior
 from fpga_sim import Limits, ValidationError, block_augment, validate_job, validate_request
+from fpga_sim.scenarios import civera_jacobians, spd_prior
 
 DOMAIN_ID = 80
-LIMITS = Limits(max_features=8, max_state_dim=61)
+LIMITS = Limits(max_n=8, max_state=61)
 CI_EXAMPLES = 200
 SLOW_EXAMPLES = 2000
 
@@ -83,8 +83,8 @@ def _resize(flat: np.ndarray, how: str, rng: np.random.Generator, other: int) ->
 @st.composite
 def cases(draw, limits: Limits = LIMITS) -> Case:
     rng = np.random.default_rng(draw(st.integers(0, 2**32 - 1)))
-    n = draw(st.integers(1, limits.max_features))
-    N = draw(st.integers(13, limits.max_state_dim))  # any N >= 13, not only 13 + 6m
+    n = draw(st.integers(1, limits.max_n))
+    N = draw(st.integers(13, limits.max_state))  # any N >= 13, not only 13 + 6m
     # clean: only finite values, right sizes (must succeed unless it overflows);
     # one: a single kind of defect; many: any mix
     mode = draw(st.sampled_from(("clean", "clean", "one", "many")))
@@ -149,11 +149,11 @@ def cases(draw, limits: Limits = LIMITS) -> Case:
     # declared sizes
     state_dim, num_features = N, n
     if "dims" in kinds and draw(st.integers(0, 2)) == 0:
-        state_dim = draw(st.sampled_from(BAD_DIMS + (limits.max_state_dim + 1,)))
+        state_dim = draw(st.sampled_from(BAD_DIMS + (limits.max_state + 1,)))
         what.append(f"state_dim {state_dim}")
     if "dims" in kinds and draw(st.integers(0, 2)) == 0:
         num_features = draw(st.sampled_from(BAD_DIMS[:1] + BAD_DIMS[3:]
-                                            + (limits.max_features + 1,)))
+                                            + (limits.max_n + 1,)))
         what.append(f"num_features {num_features}")
     return Case(state_dim, num_features, fields["p"], fields["dydxv"], fields["dydhd"],
                 fields["padd"], "; ".join(what))
@@ -167,9 +167,9 @@ def expected(case: Case, limits: Limits = LIMITS):
     overflow), or (None, golden result) when the request must succeed."""
     N, n = case.state_dim, case.num_features
     dims = []
-    if not 1 <= n <= limits.max_features:
+    if not 1 <= n <= limits.max_n:
         dims.append(r"^num_features is \d+; it must be between 1 and")
-    if not 13 <= N <= limits.max_state_dim:
+    if not 13 <= N <= limits.max_state:
         dims.append(r"^state_dim is \d+; it must be between 13")
     if dims:
         return dims, None
@@ -301,7 +301,7 @@ def test_validate_job_refuses_or_shapes(args):
         assert str(exc).endswith(".") and len(str(exc)) < 400
         return
     N, n = job.state_dim, job.num_features
-    assert job.P.shape == (N, N) and 13 <= N <= LIMITS.max_state_dim
+    assert job.P.shape == (N, N) and 13 <= N <= LIMITS.max_state
     assert job.dydxv.shape == (n, 6, 13) and job.dydhd.shape == (n, 6, 3)
     assert job.padd.shape in ((3, 3), (n, 3, 3))
 
@@ -338,8 +338,8 @@ def test_huge_claims_refused_before_allocation(fields, text):
 
 @pytest.fixture(scope="module")
 def node(start_node, ros_context):
-    node = start_node("golden", max_features=LIMITS.max_features,
-                      max_state_dim=LIMITS.max_state_dim)
+    node = start_node("golden", max_n=LIMITS.max_n,
+                      max_state=LIMITS.max_state)
     client = connect(node, ros_context, "fuzz_client")
     yield node, client
     client.close()

@@ -21,8 +21,8 @@ from node_harness import connect
 from rel_helpers import report
 
 from cov_accel_node.conversions import fill_request
-from cov_accel_node.scenarios import random_scenario
 from cov_accel_node.timing_log import read_timings, recover
+from fpga_sim.scenarios import random_scenario
 
 DOMAIN_ID = 83
 ROOT = Path(__file__).resolve().parents[2]
@@ -105,7 +105,7 @@ def test_node_restarted_mid_replay(start_node, ros_context, tmp_path, domain_id)
     summary_path = tmp_path / "replay.json"
     out = open(summary_path, "w")  # noqa: SIM115
     replay = subprocess.Popen(
-        [sys.executable, "-m", "cov_accel_node.replay", str(BAG), "--json", "--quiet",
+        [sys.executable, "-m", "cov_accel_node.bags.replay", str(BAG), "--json", "--quiet",
          "--timeout", "4", "--wait", "30", "--service", first.service,
          "--timing-log", str(tmp_path / "replay.mcap")],
         stdout=out, stderr=subprocess.PIPE, text=True, cwd=ROOT)

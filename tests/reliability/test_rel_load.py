@@ -19,9 +19,9 @@ from node_harness import bits_equal, connect
 from rel_helpers import SMALL_RTL, report
 
 from cov_accel_node.conversions import fill_request, response_matrix
-from cov_accel_node.scenarios import random_scenario
 from cov_accel_node.timing_log import read_timings
 from fpga_sim import block_augment
+from fpga_sim.scenarios import random_scenario
 
 DOMAIN_ID = 82
 CLIENTS = 8

@@ -23,9 +23,9 @@ import pytest
 from node_harness import bits_equal, connect, node_command
 from rel_helpers import report
 
-from cov_accel_node.scenarios import random_scenario
 from cov_accel_node.timing_log import read_timings, recover
 from fpga_sim import block_augment
+from fpga_sim.scenarios import random_scenario
 
 DOMAIN_ID = 86
 

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import pytest
 
-from cov_accel_node.replay import main as replay_main
+from cov_accel_node.bags.replay import main as replay_main
 
 ROOT = Path(__file__).resolve().parents[2]
 SOURCES = sorted(p for d in ("fpga_sim", "cov_accel_node") for p in (ROOT / d).rglob("*.py"))

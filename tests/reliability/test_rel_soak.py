@@ -21,7 +21,9 @@ import rclpy
 from node_harness import alive, descendants
 from rel_helpers import SMALL_RTL, proc_stat, report, simulator_pids
 
-from cov_accel_node.slam_demo import ServiceCaller, SlamConfig, run_slam
+from cov_accel_node.client import CovAccelClient
+from cov_accel_node.slam.ekf import SlamConfig
+from cov_accel_node.slam.run import run_slam
 
 DOMAIN_ID = 85
 MINUTES = float(os.environ.get("COV_ACCEL_SOAK_MINUTES", "30"))
@@ -39,7 +41,7 @@ def test_soak(start_node, domain_id):
     samples: list[dict] = []
     stop = threading.Event()
     try:
-        caller = ServiceCaller(node.service, node_name="soak_slam_client", timeout_s=120)
+        caller = CovAccelClient("soak_slam_client", node.service, timeout_s=120)
         assert caller.wait(600), node.output()
         (sim,) = simulator_pids(node.pid)
         period = max(2.0, MINUTES * 60 / 120)
@@ -59,7 +61,7 @@ def test_soak(start_node, domain_id):
         runs, requests, frames, latencies = 0, 0, 0, []
         while time.monotonic() - t0 < MINUTES * 60:
             config = SlamConfig(frames=300, features_per_frame=4, first_frame_features=16,
-                                max_state=SMALL_RTL["max_state_dim"], seed=runs)
+                                max_state=SMALL_RTL["max_state"], seed=runs)
             stats = run_slam(config, caller, rate_hz=30.0, check_golden=True)
             assert stats["ok"], stats["failures"]
             assert stats["golden_mismatches"] == 0

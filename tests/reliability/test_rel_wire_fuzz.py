@@ -24,8 +24,9 @@ from hypothesis import strategies as st
 from rel_helpers import SimServer, report
 
 from fpga_sim import block_augment
+from fpga_sim import engine_format as fmt
 from fpga_sim import protocol as wire
-from fpga_sim.coprocessor import assemble
+from fpga_sim.engine_format import assemble
 
 CI = settings(max_examples=200, deadline=None, derandomize=True, database=None,
               suppress_health_check=list(HealthCheck), print_blob=True)
@@ -93,7 +94,7 @@ def real_job(sim: SimServer, seed: int) -> None:
     rng = np.random.default_rng(seed)
     job = random_job(rng, int(rng.integers(0, 4)), int(rng.integers(1, 5)))
     P, dv, dd, padd = job
-    words = wire.input_words(P, dv, dd, padd)
+    words = fmt.input_words(P, dv, dd, padd)
     seq = 1_000_000 + seed
     sim.conn.sendall(wire.encode_job(seq, wire.JobRequest(P.shape[0], dv.shape[0], 0, words)))
     frame = wire.recv_frame(sim.conn, time.monotonic() + 60)
@@ -105,7 +106,7 @@ def real_job(sim: SimServer, seed: int) -> None:
 
 
 def _job_payload(rng, N: int, n: int, padd_mode: int, count: int | None = None) -> bytes:
-    expected = wire.expected_in_words(N, n, padd_mode) if N * n < 10**5 else 16
+    expected = fmt.in_words(N, n, padd_mode) if N * n < 10**5 else 16
     words = rng.standard_normal(expected if count is None else count)
     return struct.pack("<IIIIQ", N, n, padd_mode, 0, len(words)) + words.astype("<f8").tobytes()
 
@@ -143,7 +144,7 @@ def bad_frames(draw) -> tuple[str, bytes]:
         n = draw(st.sampled_from((0, 17, 10**6, 1, 3)))
         mode = draw(st.sampled_from((0, 1, 2, 2**31)))
         if 13 <= N <= 133 and 1 <= n <= 16 and mode in (0, 1):
-            count = wire.expected_in_words(N, n, mode) + draw(st.sampled_from((-1, 1, 100)))
+            count = fmt.in_words(N, n, mode) + draw(st.sampled_from((-1, 1, 100)))
         else:
             count = draw(st.integers(0, 50))
         return f"{kind} N{N} n{n} mode{mode}", wire.encode(

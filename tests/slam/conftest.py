@@ -40,7 +40,7 @@ class Node:
     """cov_accel_node in its own domain; ``wait`` until its service is offered."""
 
     def __init__(self, backend: str, domain: int, tmp: Path):
-        from cov_accel_node.slam_demo import NodeProcess
+        from cov_accel_node.node_process import NodeProcess
 
         self.domain = domain
         self.backend = backend

@@ -8,8 +8,8 @@ import pytest
 import yaml
 from conftest import BAGS, MAX_BAG_BYTES
 
-from cov_accel_node import bag_io
-from cov_accel_node.replay import main as replay_main
+from cov_accel_node.bags import bag_io
+from cov_accel_node.bags.replay import main as replay_main
 from fpga_sim import Coprocessor, block_augment, validate_request
 
 EVENT_TOPIC = "/cov_accel/compute_covariance/_service_event"
@@ -172,7 +172,7 @@ def test_replay_reads_plain_requests_and_a_corrupt_message_is_an_error(tmp_path,
     from mcap.writer import Writer
     from rclpy.serialization import serialize_message
 
-    from cov_accel_node.slam_demo import make_request
+    from cov_accel_node.slam.run import make_request
 
     rng = np.random.default_rng(5)
     a = rng.standard_normal((19, 19))

@@ -4,8 +4,8 @@ model (undistortion Jacobian, distortion as its inverse) and Civera's formulas."
 import numpy as np
 import pytest
 
-from cov_accel_node.camera import Camera
-from cov_accel_node.inverse_depth import (
+from cov_accel_node.slam.camera import Camera
+from cov_accel_node.slam.inverse_depth import (
     feature_points,
     inverse_depth_features,
     q2r,

@@ -2,7 +2,9 @@
 
 import numpy as np
 
-from cov_accel_node.slam_demo import DirectCaller, SlamConfig, own_jpj, run_slam
+from cov_accel_node.client import DirectCaller
+from cov_accel_node.slam.ekf import SlamConfig
+from cov_accel_node.slam.run import own_jpj, run_slam
 from fpga_sim import conventional_augment
 
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from conftest import BAGS, json_of, run_module
 
-from cov_accel_node import bag_io
+from cov_accel_node.bags import bag_io
 
 SHORT_RUN = ["--frames", "12", "--features", "6", "--first-features", "12", "--max-state",
              "157", "--rate", "0", "--json", "--node", "connect", "--timeout", "60"]
@@ -23,13 +23,13 @@ def _check_slam(stats: dict, backend: str) -> None:
 
 
 def test_slam_through_the_golden_node(golden_node):
-    proc = run_module("cov_accel_node.slam_demo", *SHORT_RUN, domain=golden_node.domain)
+    proc = run_module("cov_accel_node.slam.demo", *SHORT_RUN, domain=golden_node.domain)
     assert proc.returncode == 0, proc.stdout + proc.stderr[-3000:]
     _check_slam(json_of(proc), "golden")
 
 
 def test_slam_through_the_rtl_node(rtl_node):
-    proc = run_module("cov_accel_node.slam_demo", *SHORT_RUN, domain=rtl_node.domain,
+    proc = run_module("cov_accel_node.slam.demo", *SHORT_RUN, domain=rtl_node.domain,
                       timeout=600)
     assert proc.returncode == 0, proc.stdout + proc.stderr[-3000:]
     stats = json_of(proc)
@@ -40,7 +40,7 @@ def test_slam_through_the_rtl_node(rtl_node):
 @pytest.mark.parametrize("bag", BAGS, ids=lambda p: p.name)
 def test_replay_bag_through_the_golden_node(golden_node, bag, tmp_path):
     log = tmp_path / "replay.mcap"
-    proc = run_module("cov_accel_node.replay", bag, "--json", "--quiet", "--wait", "60",
+    proc = run_module("cov_accel_node.bags.replay", bag, "--json", "--quiet", "--wait", "60",
                       "--timing-log", log, domain=golden_node.domain)
     summary = json_of(proc)
     assert proc.returncode == 0, summary["problems"]
@@ -53,7 +53,7 @@ def test_replay_bag_through_the_golden_node(golden_node, bag, tmp_path):
 
 @pytest.mark.parametrize("bag", BAGS, ids=lambda p: p.name)
 def test_replay_bag_through_the_rtl_node(rtl_node, bag):
-    proc = run_module("cov_accel_node.replay", bag, "--json", "--quiet", "--wait", "60",
+    proc = run_module("cov_accel_node.bags.replay", bag, "--json", "--quiet", "--wait", "60",
                       "--timing-log", "none", domain=rtl_node.domain, timeout=900)
     summary = json_of(proc)
     assert proc.returncode == 0, summary["problems"]
@@ -64,7 +64,7 @@ def test_make_bags_remakes_the_growing_bag(tmp_path):
     """The committed bag can be remade: same calls, same requests."""
     (committed,) = [b for b in BAGS if b.name.startswith("slam_growing_")]
     backend = committed.name.rsplit("_", 1)[1]
-    proc = run_module("cov_accel_node.make_bags", "--backend", backend, "--only", "growing",
+    proc = run_module("cov_accel_node.bags.make_bags", "--backend", backend, "--only", "growing",
                       "--out", tmp_path, "--domain", 37, domain=37, timeout=900)
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-3000:]
     fresh = tmp_path / committed.name

@@ -8,7 +8,7 @@ BAG is a rosbag2 folder (metadata.yaml + .mcap) or a single .mcap file holding s
 events ``cov_accel_msgs/srv/ComputeCovariance_Event`` (as service introspection
 publishes them and ``ros2 bag record --services`` records them) or plain
 ``cov_accel_msgs/srv/ComputeCovariance_Request`` messages. Everything read is checked
-(``bag_io``: MCAP magic, known schemas with the installed field layout, CDR decoded by
+(``bags.bag_io``: MCAP magic, known schemas with the installed field layout, CDR decoded by
 rclpy; ``fpga_sim.validation``: every request, and the shape of every recorded response)
 before it is sent.
 
@@ -40,20 +40,22 @@ from pathlib import Path
 
 import numpy as np
 
-from cov_accel_node.bag_io import BagError, read_service_records, ros2msg_definition, type_hash
-from cov_accel_node.slam_demo import SERVICE, DirectCaller, ServiceCaller, percentile
+from cov_accel_node.bags.bag_io import BagError, read_service_records
+from cov_accel_node.client import SERVICE, CovAccelClient, DirectCaller
+from cov_accel_node.conversions import as_numpy
+from cov_accel_node.timing_log import DEFAULT_TOPIC as TIMING_TOPIC
+from cov_accel_node.timing_log import TimingLog
 from fpga_sim import ValidationError, block_augment, validate_request
 
 BIT_EXACT = frozenset({"rtl", "golden"})
 DEFAULT_TOLERANCE = 1e-12
-TIMING_TOPIC = "/cov_accel/timing"
 ROUND_TRIP_TOPIC = "/cov_accel_replay/round_trip"
 FLOAT64_TYPE = "std_msgs/msg/Float64"
-TIMING_TYPE = "cov_accel_msgs/msg/AccelTiming"
+_array = as_numpy
 
 
-def _array(values) -> np.ndarray:
-    return np.frombuffer(values, dtype=np.float64) if len(values) else np.empty(0)
+def percentile(values, q) -> float:
+    return float(np.percentile(values, q)) if len(values) else float("nan")
 
 
 def validate_record(record) -> str:
@@ -107,41 +109,21 @@ def compare(new, recorded, request, new_backend: str, tolerance: float) -> tuple
     return diff <= tolerance * scale, f"{how}, within {tolerance:g} x max|P|", diff
 
 
-class TimingWriter:
-    """The replay's own timing MCAP: AccelTiming per answer and the client round trip."""
-
-    def __init__(self, path: Path):
-        from mcap.writer import CompressionType, Writer
-
-        self.path = path
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._stream = open(path, "xb")  # noqa: SIM115 - closed in close()
-        self._writer = Writer(self._stream, compression=CompressionType.ZSTD)
-        self._writer.start(profile="ros2", library="cov_accel_replay")
-        self._channels = {}
-        for topic, type_name in ((TIMING_TOPIC, TIMING_TYPE), (ROUND_TRIP_TOPIC, FLOAT64_TYPE)):
-            schema = self._writer.register_schema(type_name, "ros2msg",
-                                                  ros2msg_definition(type_name).encode())
-            metadata = {"topic_type_hash": type_hash(type_name)} if type_hash(type_name) else {}
-            self._channels[topic] = self._writer.register_channel(topic, "cdr", schema, metadata)
-        self._seq = 0
-
-    def write(self, timing, round_trip_s: float) -> None:
-        from rclpy.serialization import serialize_message
-        from std_msgs.msg import Float64
-
-        now = time.time_ns()
-        for topic, msg in ((TIMING_TOPIC, timing), (ROUND_TRIP_TOPIC, Float64(data=round_trip_s))):
-            self._writer.add_message(self._channels[topic], log_time=now, publish_time=now,
-                                     data=serialize_message(msg), sequence=self._seq)
-        self._seq += 1
-
-    def close(self) -> None:
-        self._writer.finish()
-        self._stream.close()
+def open_timing_log(path: Path) -> TimingLog:
+    """The replay's own timing MCAP: the node's AccelTiming of each answer and the
+    client round trip (std_msgs/Float64) on ROUND_TRIP_TOPIC."""
+    return TimingLog(path, TIMING_TOPIC, extra_topics={ROUND_TRIP_TOPIC: FLOAT64_TYPE})
 
 
-def replay(records, caller, tolerance: float = DEFAULT_TOLERANCE, timing: TimingWriter = None,
+def log_answer(log: TimingLog, timing, round_trip_s: float) -> None:
+    from std_msgs.msg import Float64
+
+    now = time.time_ns()
+    log.write(timing, now)
+    log.write_extra(ROUND_TRIP_TOPIC, Float64(data=round_trip_s), now)
+
+
+def replay(records, caller, tolerance: float = DEFAULT_TOLERANCE, timing: TimingLog = None,
            progress=None) -> dict:
     """Send every record through ``caller``; returns the summary."""
     summary = {"records": len(records), "requests": 0, "answered": 0, "failed": 0,
@@ -176,7 +158,7 @@ def replay(records, caller, tolerance: float = DEFAULT_TOLERANCE, timing: Timing
         t = response.timing
         backend = str(t.backend)
         if timing is not None:
-            timing.write(t, latency)
+            log_answer(timing, t, latency)
         if response.success:
             summary["answered"] += 1
             summary["backends"].add(backend)
@@ -277,7 +259,7 @@ def main(argv=None) -> int:
         path = Path(args.timing_log) if args.timing_log else Path.cwd() / (
             f"cov_accel_replay_{Path(args.bag).resolve().name}_"
             f"{time.strftime('%Y%m%d-%H%M%S')}_{os.getpid()}.mcap")
-        timing = TimingWriter(path)
+        timing = open_timing_log(path)
     try:
         if args.direct:
             caller = DirectCaller(args.backend)
@@ -291,7 +273,7 @@ def main(argv=None) -> int:
             rclpy.init()
             caller = None
             try:
-                caller = ServiceCaller(args.service, "cov_accel_replay", args.timeout)
+                caller = CovAccelClient("cov_accel_replay", args.service, timeout_s=args.timeout)
                 if not caller.wait(args.wait):
                     print(f"cov_accel_replay: the service {args.service} is not available "
                           f"(start the node, or use --direct)", file=sys.stderr)

@@ -1,6 +1,8 @@
 """Benchmark of the covariance engine: prints the cycle figures (not a timed test).
 
-    python tests/rtl/bench_cov_engine.py [--lanes 1 6 36] [--jobs 0:64:s,20:16:s]
+    python -m bench.engine_cocotb [--lanes 1 6 36] [--jobs 0:64:s,20:16:s]
+
+Runs from a checkout only: it drives the cocotb testbench of tests/rtl.
 
 For each LANES it builds (once, cached in build/sim/engine_L<l>_N64_S613_O4/) the big
 configuration MAX_N=64, MAX_STATE=613, OUT_WORDS=4, runs the jobs through cocotb
@@ -19,7 +21,7 @@ import tempfile
 import time
 from pathlib import Path
 
-TESTS = Path(__file__).resolve().parent
+TESTS = Path(__file__).resolve().parents[1] / "tests" / "rtl"
 sys.path.insert(0, str(TESTS))
 
 import test_cov_engine as tce  # noqa: E402

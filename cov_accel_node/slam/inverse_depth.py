@@ -21,10 +21,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from cov_accel_node.camera import Camera
-
-CAMERA_STATE = 13
-FEATURE_DIM = 6
+from cov_accel_node.slam.camera import Camera
+from fpga_sim.shapes import CAMERA_STATE, FEATURE_DIM
 
 
 def q2r(q) -> np.ndarray:

@@ -1,7 +1,7 @@
 """End-to-end latency of the running ``cov_accel`` node: p50/p95 of the service
 round trip next to the backend time, per number of new features, for N = 13.
 
-    python -m cov_accel_node.latency_bench [--features 1,8,64] [--repeats 30]
+    python -m bench.latency [--features 1,8,64] [--repeats 30]
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ import numpy as np
 import rclpy
 
 from cov_accel_node.client import CovAccelClient
-from cov_accel_node.scenarios import random_scenario
+from fpga_sim.scenarios import random_scenario
 
 
 def measure(client: CovAccelClient, n: int, repeats: int, map_features: int = 0,

@@ -1,5 +1,5 @@
-"""Realistic random feature-initialisation jobs (DESIGN §1), for the demo
-client, the latency benchmark and the tests.
+"""Realistic random feature-initialisation jobs (docs/design.md §1), for the demo
+client, the benchmarks and the tests.
 
 * the prior P is symmetric positive definite, camera block first, with m
   features already in the map;
@@ -15,8 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-CAMERA_STATE = 13
-FEATURE_DIM = 6
+from fpga_sim.shapes import CAMERA_STATE, FEATURE_DIM, MEASUREMENT_DIM
 
 
 @dataclass(frozen=True)
@@ -48,7 +47,7 @@ def civera_jacobians(rng: np.random.Generator, num_features: int):
     # position rows: identity on r_wc; angles and inverse depth depend on q_wc
     dydxv[:, 0:3, 0:3] = np.eye(3)
     dydxv[:, 3:5, 3:7] = rng.standard_normal((num_features, 2, 4))
-    dydhd = np.zeros((num_features, FEATURE_DIM, 3))
+    dydhd = np.zeros((num_features, FEATURE_DIM, MEASUREMENT_DIM))
     dydhd[:, 3:5, 0:2] = rng.standard_normal((num_features, 2, 2)) * 1e-3  # rad per pixel
     dydhd[:, 5, 2] = 1.0  # rho is the initial inverse depth itself
     return dydxv, dydhd
@@ -65,7 +64,7 @@ def random_scenario(rng: np.random.Generator, map_features: int, num_features: i
     P = spd_prior(rng, state_dim)
     if dense:
         dydxv = rng.standard_normal((num_features, FEATURE_DIM, CAMERA_STATE))
-        dydhd = rng.standard_normal((num_features, FEATURE_DIM, 3))
+        dydhd = rng.standard_normal((num_features, FEATURE_DIM, MEASUREMENT_DIM))
     else:
         dydxv, dydhd = civera_jacobians(rng, num_features)
     if per_feature_padd:
@@ -75,3 +74,22 @@ def random_scenario(rng: np.random.Generator, map_features: int, num_features: i
     else:
         padd = np.eye(3)
     return Scenario(P, dydxv, dydhd, padd)
+
+
+def bridge_job(rng: np.random.Generator, state_dim: int, num_features: int,
+               per_feature_padd: bool = False):
+    """(P, dydxv, dydhd, padd) for the bridge benchmark and tests: an SPD prior, dense
+    Jacobians with Civera's zero dv columns 7..12, Padd diag(1, 1, 0.25) or per feature."""
+    N, n = state_dim, num_features
+    a = rng.standard_normal((N, N))
+    P = a @ a.T / N + 0.1 * np.eye(N)
+    P = (P + P.T) / 2
+    dydxv = rng.standard_normal((n, FEATURE_DIM, CAMERA_STATE))
+    dydxv[:, :, 7:] = 0.0
+    dydhd = rng.standard_normal((n, FEATURE_DIM, MEASUREMENT_DIM))
+    if per_feature_padd:
+        d = rng.uniform(0.5, 2.0, size=(n, MEASUREMENT_DIM))
+        padd = np.stack([np.diag(v) for v in d])
+    else:
+        padd = np.diag([1.0, 1.0, 0.25])
+    return P, dydxv, dydhd, padd

@@ -22,13 +22,21 @@ decoded by rclpy's C deserializer into the generated classes (never pickle or ev
 
 from __future__ import annotations
 
-import json
 import os
 import re
-import sys
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
+
+from cov_accel_node.interfaces import (
+    SEPARATOR,
+    base_type,
+    field_lines,
+    normalize_type,
+    ros2msg_definition,
+    short_name,
+    type_hash,
+)
 
 SERVICE_TYPE = "cov_accel_msgs/srv/ComputeCovariance"
 EVENT_TYPE = SERVICE_TYPE + "_Event"
@@ -36,13 +44,9 @@ REQUEST_TYPE = SERVICE_TYPE + "_Request"
 RESPONSE_TYPE = SERVICE_TYPE + "_Response"
 TIMING_TYPE = "cov_accel_msgs/msg/AccelTiming"
 EVENT_TOPIC = "/cov_accel/compute_covariance/_service_event"
-SEPARATOR = "=" * 80
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 # the largest message a valid request or response can be: P of (613 + 6 * 64)^2 doubles
 MAX_MESSAGE_BYTES = 8 * (613 + 6 * 64) ** 2 + 1_000_000
-PRIMITIVES = frozenset({
-    "bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16",
-    "int32", "uint32", "int64", "uint64", "string", "wstring"})
 
 # ServiceEventInfo.event_type
 REQUEST_SENT, REQUEST_RECEIVED, RESPONSE_SENT, RESPONSE_RECEIVED = 0, 1, 2, 3
@@ -50,171 +54,6 @@ REQUEST_SENT, REQUEST_RECEIVED, RESPONSE_SENT, RESPONSE_RECEIVED = 0, 1, 2, 3
 
 class BagError(ValueError):
     """A file that is not a bag this tool can read; the message says why."""
-
-
-# -- interface definitions ----------------------------------------------------------------
-
-def _share_dirs() -> list[Path]:
-    prefixes = [p for p in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p]
-    prefixes.append(sys.prefix)
-    return [Path(p) / "share" for p in prefixes]
-
-
-def _interface_file(package: str, kind: str, name: str, ext: str) -> Path:
-    for share in _share_dirs():
-        path = share / package / kind / f"{name}.{ext}"
-        if path.is_file():
-            return path
-    raise FileNotFoundError(f"{package}/{kind}/{name}.{ext} is not installed under "
-                            f"AMENT_PREFIX_PATH (source scripts/env.sh)")
-
-
-def _split_type(type_name: str) -> tuple[str, str, str]:
-    """'pkg/msg/T', 'pkg/T', 'pkg/srv/T_Request', 'pkg/srv/msg/T' -> (pkg, kind, T)."""
-    parts = type_name.split("/")
-    if len(parts) == 2:
-        return parts[0], "msg", parts[1]
-    if len(parts) == 3:
-        return parts[0], parts[1], parts[2]
-    if len(parts) == 4 and parts[1] == "srv" and parts[2] == "msg":  # rosbags' naming
-        return parts[0], "srv", parts[3]
-    raise ValueError(f"not an interface type name: {type_name!r}")
-
-
-def normalize_type(type_name: str) -> str:
-    """The canonical 'pkg/kind/T' form of a type name."""
-    pkg, kind, name = _split_type(type_name)
-    return f"{pkg}/{kind}/{name}"
-
-
-def _message_text(type_name: str) -> str:
-    """The .msg text of a message type; for pkg/srv/X_Request|_Response the part of X.srv."""
-    pkg, kind, name = _split_type(type_name)
-    if kind == "msg":
-        return _interface_file(pkg, "msg", name, "msg").read_text()
-    if kind == "srv":
-        for suffix, part in (("_Request", 0), ("_Response", 1)):
-            if name.endswith(suffix):
-                srv = _interface_file(pkg, "srv", name[: -len(suffix)], "srv").read_text()
-                return re.split(r"^---\s*$", srv, flags=re.MULTILINE)[part].strip("\n") + "\n"
-        if name.endswith("_Event"):
-            base = name[: -len("_Event")]
-            return (f"service_msgs/ServiceEventInfo info\n"
-                    f"{pkg}/{base}_Request[<=1] request\n"
-                    f"{pkg}/{base}_Response[<=1] response\n")
-    raise ValueError(f"no definition for {type_name!r}")
-
-
-def _field_lines(text: str) -> list[tuple[str, str]]:
-    """(type, name) of each field of a .msg text; constants and comments dropped."""
-    fields = []
-    for line in text.splitlines():
-        line = line.split("#", 1)[0].strip()
-        if not line:
-            continue
-        words = line.split()
-        if len(words) < 2 or "=" in words[1] or (len(words) > 2 and words[2].startswith("=")):
-            continue  # a constant (type NAME=value or type NAME = value)
-        fields.append((words[0], words[1]))
-    return fields
-
-
-def _resolve(package: str, name: str) -> str:
-    """'pkg/kind/T' of a type named pkg/T in a field: a message, or the request or response
-    part of a service when the package has no such message but has the .srv."""
-    for suffix in ("_Request", "_Response", "_Event"):
-        if name.endswith(suffix):
-            try:
-                _interface_file(package, "msg", name, "msg")
-            except FileNotFoundError:
-                return f"{package}/srv/{name}"
-    return f"{package}/msg/{name}"
-
-
-def _base_type(field_type: str, package: str) -> str | None:
-    """The complex type a field refers to, as 'pkg/kind/T', or None for a primitive."""
-    base = re.sub(r"\[.*\]$", "", field_type)
-    base = re.sub(r"<=\d+$", "", base)
-    if base in PRIMITIVES:
-        return None
-    if base == "Header":
-        return "std_msgs/msg/Header"
-    if "/" in base:
-        pkg, kind, name = _split_type(base)
-        return _resolve(pkg, name) if base.count("/") == 1 else f"{pkg}/{kind}/{name}"
-    # a bare name in a .srv file means a message of the same package
-    return f"{package}/msg/{base}"
-
-
-def _short(type_name: str) -> str:
-    """'pkg/T' of a type name (the form field types take in .msg files)."""
-    pkg, _, name = _split_type(type_name)
-    return f"{pkg}/{name}"
-
-
-def _qualified(text: str, package: str) -> str:
-    """``text`` with every complex field type written as ``pkg/T``: bare names (a type
-    used inside a .srv, or ``Header``) get their package; ``pkg/msg/T`` loses ``msg``."""
-    out = []
-    for line in text.splitlines():
-        stripped = line.split("#", 1)[0].strip()
-        words = stripped.split()
-        if len(words) >= 2 and "=" not in stripped:
-            base = re.sub(r"(\[.*\])$", "", words[0])
-            suffix = words[0][len(base):]
-            if base not in PRIMITIVES and not base.startswith(("string<=", "wstring<=")):
-                if base == "Header":
-                    full = "std_msgs/Header"
-                elif "/" in base:
-                    full = _short(base)
-                else:
-                    full = f"{package}/{base}"
-                line = line.replace(words[0], full + suffix, 1)
-        out.append(line)
-    return "\n".join(out).rstrip("\n") + "\n"
-
-
-def ros2msg_definition(type_name: str) -> str:
-    """The complete ``ros2msg`` definition of a type: its fields, then each dependency once
-    (depth first) after ``====...`` and ``MSG: pkg/kind/T`` lines."""
-    root = normalize_type(type_name)
-    seen = {root}
-    parts = []
-
-    def visit(name: str, header: bool) -> None:
-        pkg, kind, _ = _split_type(name)
-        text = _message_text(name)
-        if header:
-            # pkg/msg/T for messages; the request and response of a service as pkg/T: the
-            # one spelling both mcap_ros2 (which resolves field types by pkg/T) and rosbags
-            # (which files pkg/srv/T under pkg/srv/msg/T, but field types pkg/T under
-            # pkg/msg/T) resolve
-            shown = name if kind == "msg" else _short(name)
-            parts.append(f"{SEPARATOR}\nMSG: {shown}\n")
-        parts.append(_qualified(text, pkg))
-        for field_type, _ in _field_lines(text):
-            dep = _base_type(field_type, pkg)
-            if dep is not None and dep not in seen:
-                seen.add(dep)
-                visit(dep, True)
-
-    visit(root, False)
-    return "".join(parts)
-
-
-def type_hash(type_name: str) -> str:
-    """The RIHS01 type hash of a type from the interface package's .json, or ''."""
-    pkg, kind, name = _split_type(type_name)
-    base = re.sub(r"_(Request|Response|Event)$", "", name) if kind == "srv" else name
-    try:
-        path = _interface_file(pkg, kind, base, "json")
-    except FileNotFoundError:
-        return ""
-    full = f"{pkg}/{kind}/{name}"
-    for entry in json.loads(path.read_text()).get("type_hashes", []):
-        if entry.get("type_name") == full:
-            return str(entry.get("hash_string", ""))
-    return ""
 
 
 # -- schema checking -----------------------------------------------------------------------
@@ -226,21 +65,21 @@ def _definition_blocks(text: str, root: str) -> dict[str, list[tuple[str, str]]]
     pieces = re.split(rf"^{SEPARATOR}\s*\n(MSG|SRV|IDL): *(\S+) *\n", text, flags=re.MULTILINE)
     head, rest = pieces[0], pieces[1:]
     if head.strip():
-        blocks[_short(root)] = _field_lines(head)
+        blocks[short_name(root)] = field_lines(head)
     for i in range(0, len(rest), 3):
         kind, name, body = rest[i], rest[i + 1], rest[i + 2]
         if kind == "IDL":
             raise BagError(f"schema of {root} is in IDL form; only ros2msg is supported")
         try:
-            short = _short(name)
+            short = short_name(name)
         except ValueError:
             raise BagError(f"schema of {root} names an invalid type {name!r}") from None
         if kind == "SRV":
             halves = re.split(r"^---\s*$", body, maxsplit=1, flags=re.MULTILINE)
-            blocks[short + "_Request"] = _field_lines(halves[0])
-            blocks[short + "_Response"] = _field_lines(halves[1] if len(halves) > 1 else "")
+            blocks[short + "_Request"] = field_lines(halves[0])
+            blocks[short + "_Response"] = field_lines(halves[1] if len(halves) > 1 else "")
         else:
-            blocks[short] = _field_lines(body)
+            blocks[short] = field_lines(body)
     return blocks
 
 
@@ -248,9 +87,9 @@ def _signature(fields: list[tuple[str, str]], package: str) -> list[tuple[str, s
     """Fields with every type spelled the same way (complex types as pkg/T)."""
     out = []
     for field_type, name in fields:
-        dep = _base_type(field_type, package)
+        dep = base_type(field_type, package)
         array = re.search(r"(\[.*\])$", field_type)
-        shown = _short(dep) if dep is not None else re.sub(r"(\[.*\])$", "", field_type)
+        shown = short_name(dep) if dep is not None else re.sub(r"(\[.*\])$", "", field_type)
         out.append((shown + (array.group(1) if array else ""), name))
     return out
 
@@ -273,13 +112,13 @@ def check_schema(schema_name: str, encoding: str, data: bytes) -> None:
         raise BagError(f"schema {schema_name!r} is not UTF-8 text") from None
     found = _definition_blocks(text, name)
     expected = _definition_blocks(ros2msg_definition(name), name)
-    if _short(name) not in found and name == EVENT_TYPE:  # rosbag2 Jazzy: only the SRV: block
-        found[_short(name)] = expected[_short(name)]
-    required = {_short(name)}
+    if short_name(name) not in found and name == EVENT_TYPE:  # rosbag2 Jazzy: only the SRV: block
+        found[short_name(name)] = expected[short_name(name)]
+    required = {short_name(name)}
     if name in (EVENT_TYPE, REQUEST_TYPE):
-        required.add(_short(REQUEST_TYPE))
+        required.add(short_name(REQUEST_TYPE))
     if name in (EVENT_TYPE, RESPONSE_TYPE):
-        required.add(_short(RESPONSE_TYPE))
+        required.add(short_name(RESPONSE_TYPE))
     for type_name, fields in expected.items():
         if type_name not in found:
             if type_name in required:

@@ -1,8 +1,8 @@
 """Benchmark of the simulated coprocessor's round trip against the numpy models.
 
-    python -m fpga_sim.bench_bridge                  # LANES=36, n = 8 and 64, N = 13
-    python -m fpga_sim.bench_bridge --direct         # per-beat stream drivers, no harness
-    python -m fpga_sim.bench_bridge --cases 8:13,64:13,16:133 --repeats 7
+    python -m bench.bridge                  # LANES=36, n = 8 and 64, N = 13
+    python -m bench.bridge --direct         # per-beat stream drivers, no harness
+    python -m bench.bridge --cases 8:13,64:13,16:133 --repeats 7
 
 For each case, in the same run and on the same inputs: ``conventional_augment``
 (Civera's J P J', BLAS), ``block_augment`` (the bit-exact golden model) and
@@ -24,18 +24,8 @@ from fpga_sim.build import EngineConfig, build_engine
 from fpga_sim.coprocessor import Coprocessor
 from fpga_sim.golden import block_augment
 from fpga_sim.reference import conventional_augment
+from fpga_sim.scenarios import bridge_job
 from fpga_sim.validation import Limits
-
-
-def _job(rng: np.random.Generator, N: int, n: int):
-    a = rng.standard_normal((N, N))
-    P = a @ a.T / N + 0.1 * np.eye(N)
-    P = (P + P.T) / 2
-    dydxv = rng.standard_normal((n, 6, 13))
-    dydxv[:, :, 7:] = 0.0
-    dydhd = rng.standard_normal((n, 6, 3))
-    padd = np.diag([1.0, 1.0, 0.25])
-    return P, dydxv, dydhd, padd
 
 
 def _median_time(fn, repeats: int) -> tuple[float, object]:
@@ -58,7 +48,7 @@ def _one_blas_thread(fn):
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m fpga_sim.bench_bridge", description=__doc__,
+    parser = argparse.ArgumentParser(prog="python -m bench.bridge", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--lanes", type=int, default=36)
     parser.add_argument("--clock-hz", type=float, default=125e6)
@@ -70,7 +60,7 @@ def main(argv=None) -> int:
     parser.add_argument("--max-state", type=int, default=613)
     args = parser.parse_args(argv)
     cases = [tuple(int(v) for v in c.split(":")) for c in args.cases.split(",")]
-    limits = Limits(max_features=args.max_n, max_state_dim=args.max_state)
+    limits = Limits(max_n=args.max_n, max_state=args.max_state)
     config = EngineConfig(lanes=args.lanes, max_n=args.max_n, max_state=args.max_state)
 
     t0 = time.perf_counter()
@@ -84,7 +74,7 @@ def main(argv=None) -> int:
         t_start = time.perf_counter()
         print(f"simulator running ({cop.pids}); start-up {time.perf_counter() - t_start:.2f} s")
         for n, N in cases:
-            job = _job(rng, N, n)
+            job = bridge_job(rng, N, n)
             t_conv, _ = _median_time(lambda job=job: conventional_augment(*job), args.repeats)
             t_conv1 = _one_blas_thread(lambda job=job: _median_time(
                 lambda: conventional_augment(*job), args.repeats)[0])

@@ -5,7 +5,7 @@
 
 For each bag this starts ``cov_accel_node`` (``introspection:=contents``) in its own
 ROS domain on loopback, subscribes to ``/cov_accel/compute_covariance/_service_event``
-with a raw (serialized) subscription, runs ``slam_demo.run_slam`` against the service and
+with a raw (serialized) subscription, runs ``slam.run.run_slam`` against the service and
 writes every event it receives, unchanged, into a rosbag2 bag (format version 9, MCAP
 storage with zstd chunk compression, ``metadata.yaml``), as ``ros2 bag record --services
 /cov_accel/compute_covariance`` would. The QoS stored in the metadata is the one the
@@ -26,8 +26,12 @@ import time
 from dataclasses import asdict
 from pathlib import Path
 
-from cov_accel_node.bag_io import EVENT_TOPIC, EVENT_TYPE, ServiceBagWriter, qos_from_rclpy
-from cov_accel_node.slam_demo import NodeProcess, ServiceCaller, SlamConfig, connect, run_slam
+from cov_accel_node.backends import rtl_available
+from cov_accel_node.bags.bag_io import EVENT_TOPIC, EVENT_TYPE, ServiceBagWriter, qos_from_rclpy
+from cov_accel_node.client import CovAccelClient
+from cov_accel_node.node_process import NodeProcess, connect
+from cov_accel_node.slam.ekf import SlamConfig
+from cov_accel_node.slam.run import run_slam
 
 # name -> (SLAM configuration, what it is)
 SEQUENCES = {
@@ -69,14 +73,6 @@ FASTDDS_PROFILE = """<?xml version="1.0" encoding="UTF-8" ?>
 """
 
 
-def default_backend() -> str:
-    try:
-        from fpga_sim import Coprocessor  # noqa: F401
-    except ImportError:
-        return "golden"
-    return "rtl"
-
-
 def record_sequence(name: str, config: SlamConfig, backend: str, out_dir: Path,
                     force: bool = False, log=print) -> dict:
     """Record one sequence into ``out_dir/slam_<name>_<backend>``; returns a report."""
@@ -99,7 +95,7 @@ def record_sequence(name: str, config: SlamConfig, backend: str, out_dir: Path,
     rclpy.init()
     caller = None
     try:
-        caller = ServiceCaller(node_name=f"cov_accel_make_bags_{name}")
+        caller = CovAccelClient(f"cov_accel_make_bags_{name}")
         connect(caller, node, 900.0)
         received = {"events": 0}
 
@@ -193,7 +189,7 @@ def main(argv=None) -> int:
         os.environ["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(profile)
     os.environ["ROS_DOMAIN_ID"] = str(args.domain if args.domain is not None
                                       else DEFAULT_DOMAIN)
-    backend = default_backend() if args.backend == "auto" else args.backend
+    backend = ("rtl" if rtl_available() else "golden") if args.backend == "auto" else args.backend
     reports = []
     for name in args.only or list(SEQUENCES):
         config, _ = SEQUENCES[name]

@@ -10,13 +10,14 @@ targets of project issue 8 (printing pass/miss for each), and writes
     cov_accel_bench                  # full run, writes bench/ (about 30-60 min here)
     cov_accel_bench --quick          # subset in a few minutes, writes build/bench-quick/
     cov_accel_bench --synth          # full run that also re-runs the synthesis
-    python -m fpga_sim.bench ...     # the same without the console script
+    python -m bench.main ...         # the same without the console script
 
 ``--quick`` never synthesises: it copies the committed ``bench/synth.json`` into its
 result and says so. The full run re-synthesises only with ``--synth``, for the same
 reason (the engine takes minutes per configuration); the result says which.
-The benchmark modules live in the repository's ``bench/`` folder; this entry point
-runs from a checkout (the editable install of scripts/setup.sh).
+``bench`` is an installed package (setup.py), so this runs from a checkout and from a
+colcon install alike; outside a checkout the default output folders are under the
+working directory.
 """
 
 from __future__ import annotations
@@ -31,9 +32,12 @@ import sys
 import time
 from pathlib import Path
 
-REPO_ROOT = Path(__file__).resolve().parent.parent
-BENCH_DIR = REPO_ROOT / "bench"
-QUICK_OUT = REPO_ROOT / "build" / "bench-quick"
+from bench import engine_sweep, plots, report, walltime
+from bench.cpu_baselines import blas_info
+
+BENCH_DIR = Path(__file__).resolve().parent
+REPO_ROOT = BENCH_DIR.parent
+IN_CHECKOUT = (REPO_ROOT / "rtl").is_dir() and (REPO_ROOT / "fpga_sim").is_dir()
 SYNTH_JSON = BENCH_DIR / "synth.json"
 
 FULL = {
@@ -55,14 +59,12 @@ RESULT_SECTIONS = ("meta", "engine_builds", "cycles", "multiplications", "wallti
                    "hardware", "targets")
 
 
-def _bench_modules():
-    """The bench/ modules (a namespace package at the repository root)."""
-    if str(REPO_ROOT) not in sys.path:
-        sys.path.insert(0, str(REPO_ROOT))
-    from bench import engine_sweep, plots, report, walltime
-    from bench.cpu_baselines import blas_info
-
-    return engine_sweep, walltime, report, plots, blas_info
+def default_out(quick: bool) -> Path:
+    """bench/ (full) or build/bench-quick/ in a checkout; under the working directory
+    when run from an install."""
+    if IN_CHECKOUT:
+        return REPO_ROOT / "build" / "bench-quick" if quick else BENCH_DIR
+    return Path.cwd() / ("bench-quick" if quick else "bench-results")
 
 
 def _log(msg: str) -> None:
@@ -113,7 +115,6 @@ def hardware(run_synth: bool, quick: bool) -> dict:
         _log("synthesis: python bench/synth.py (every target)")
         subprocess.run([sys.executable, str(BENCH_DIR / "synth.py")], check=False)
     synth = json.loads(SYNTH_JSON.read_text()) if SYNTH_JSON.exists() else {}
-    _, _, report, _, _ = _bench_modules()
     how = ("re-run in this benchmark run" if run_synth else
            "read from the committed bench/synth.json (not re-run: "
            + ("--quick never synthesises)" if quick else "pass --synth to re-run)"))
@@ -121,7 +122,6 @@ def hardware(run_synth: bool, quick: bool) -> dict:
 
 
 def run(cfg: dict, out: Path, mode: str, run_synth: bool) -> dict:
-    engine_sweep, walltime, report, plots, blas_info = _bench_modules()
     t0 = time.perf_counter()
     res: dict = {"meta": {
         "date": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
@@ -132,7 +132,7 @@ def run(cfg: dict, out: Path, mode: str, run_synth: bool) -> dict:
         "blas": blas_info(),
         "load_average_at_start": os.getloadavg(),
         "clock_hz_modeled": 125e6,
-        "inputs": "cov_accel_node.scenarios.random_scenario(seed 1000 N + n, dense=True): "
+        "inputs": "fpga_sim.scenarios.random_scenario(seed 1000 N + n, dense=True): "
                   "SPD prior with (N-13)/6 map features, dense Jacobians, shared Padd = I",
     }}
     _log(f"cycle sweep: LANES {cfg['lanes']}, {len(cfg['points'])} (N, n) points")
@@ -153,7 +153,6 @@ def run(cfg: dict, out: Path, mode: str, run_synth: bool) -> dict:
 
 def write_outputs(res: dict, out: Path) -> None:
     """results.json, results.md, the plots, and the generated part of bench/README.md."""
-    _, _, report, plots, _ = _bench_modules()
     out.mkdir(parents=True, exist_ok=True)
     res["plots"] = plots.all_plots(res, out)
     (out / "results.json").write_text(json.dumps(res, indent=1, default=float) + "\n")
@@ -184,7 +183,6 @@ def main(argv: list[str] | None = None) -> int:
     if args.report_only is not None:
         out = args.out or args.report_only.resolve().parent
         res = json.loads(args.report_only.read_text())
-        _, _, report, _, _ = _bench_modules()
         res["hardware"]["rows"] = report.hardware_rows(res["hardware"]["synth"])
         write_outputs(res, out)
         print_targets(res)
@@ -192,7 +190,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.quick and args.synth:
         ap.error("--quick never synthesises; run bench/synth.py separately")
     cfg = QUICK if args.quick else FULL
-    out = args.out or (QUICK_OUT if args.quick else BENCH_DIR)
+    out = args.out or default_out(args.quick)
     res = run(cfg, out, "quick" if args.quick else "full", args.synth)
     print_targets(res)
     _log(f"wrote {out / 'results.json'}, {out / 'results.md'} and {', '.join(res['plots'])} "

@@ -1,0 +1,233 @@
+"""The engine's interface as data: the single source of its formats (rtl/README.md).
+
+Stream word layouts and word counts, the multiplication counter and the cycle model,
+the AXI4-Lite register map and the LANES values the RTL accepts. The protocol, the
+coprocessor, the driver, the simulator server, the node's backends and the cocotb tests
+take them from here. numpy only: importable without cocotb, rclpy or a simulator.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+
+import numpy as np
+
+from fpga_sim.shapes import CAMERA_STATE, FEATURE_DIM, MEASUREMENT_DIM
+
+# -- capabilities ---------------------------------------------------------------------------
+
+# lane grid LANES x 1 up to 6 lanes, 6 x LANES/6 above (both must tile a 6 x 6 block)
+SUPPORTED_LANES = (1, 2, 3, 6, 12, 18, 36)
+IN_WORDS_PER_BEAT = 1  # the input stream is 64-bit
+DEFAULT_OUT_WORDS = 4  # 64-bit words per output beat (OUT_WORDS)
+ENGINE_MAGIC = 0x434F5645  # "COVE"
+
+# -- register map (byte offsets) ------------------------------------------------------------
+CTRL, STATUS, ERR_CODE = 0x000, 0x004, 0x008
+N_FEAT, N_STATE, PADD_MODE, DV_COLS = 0x010, 0x014, 0x018, 0x01C
+CYCLES_LO, CYCLES_HI = 0x020, 0x024
+COMPUTE_LO, COMPUTE_HI = 0x028, 0x02C
+MULS_LO, MULS_HI = 0x030, 0x034
+IN_COUNT, OUT_COUNT = 0x038, 0x03C
+EXPECT_IN, EXPECT_OUT = 0x040, 0x044
+MAGIC, VERSION, LANES, MAX_N, MAX_STATE = 0x080, 0x084, 0x088, 0x08C, 0x090
+FLOAT_FORMAT, OUT_WORDS, FP_LATENCY, GEOMETRY = 0x094, 0x098, 0x09C, 0x0A0
+
+CTRL_START, CTRL_SOFT_RESET, CTRL_CLEAR = 1, 2, 4
+STATUS_BUSY, STATUS_DONE, STATUS_ERROR = 1, 2, 4
+
+# ERR_CODE values (STATUS bits 15:8)
+(E_OK, E_N_ZERO, E_N_RANGE, E_STATE, E_SHORT, E_LONG, E_BUSY, E_COLS,
+ E_COLS_NZ) = range(9)
+ERROR_NAMES = {E_N_ZERO: "N_FEAT_ZERO", E_N_RANGE: "N_FEAT_RANGE", E_STATE: "N_STATE_RANGE",
+               E_SHORT: "INPUT_SHORT", E_LONG: "INPUT_LONG", E_BUSY: "START_BUSY",
+               E_COLS: "DV_COLS_ZERO", E_COLS_NZ: "DV_COLS_NONZERO"}
+
+# DV_COLS: which dv columns take part; Civera's columns 7..12 (v, w) are zero
+ALL_COLS, CIVERA_COLS = 0x1FFF, 0x007F
+
+PADD_SHARED, PADD_PER_FEATURE = 0, 1
+
+# -- word counts ----------------------------------------------------------------------------
+DV_WORDS = FEATURE_DIM * CAMERA_STATE  # 78 per dydxv block
+DD_WORDS = FEATURE_DIM * MEASUREMENT_DIM  # 18 per dydhd block
+PADD_WORDS = MEASUREMENT_DIM * MEASUREMENT_DIM  # 9 per Padd
+
+
+def in_words(N: int, n: int, padd_mode: int) -> int:
+    """Input stream words: Pv, then dv and dd per feature, then one Padd or n."""
+    padd = PADD_WORDS * n if padd_mode == PADD_PER_FEATURE else PADD_WORDS
+    return CAMERA_STATE * N + (DV_WORDS + DD_WORDS) * n + padd
+
+
+def out_words(N: int, n: int) -> int:
+    """Output stream words: the L_k blocks, then the lower triangle of the new block."""
+    return 6 * n * N + 18 * n * (n - 1) + 21 * n
+
+
+def out_beats(N: int, n: int, words_per_beat: int = DEFAULT_OUT_WORDS) -> int:
+    return math.ceil(out_words(N, n) / words_per_beat)
+
+
+def padd_mode_of(padd: np.ndarray) -> int:
+    return PADD_SHARED if np.ndim(padd) == 2 else PADD_PER_FEATURE
+
+
+# -- multiplications and cycles ---------------------------------------------------------------
+
+def multiplications_issued(N: int, n: int, k: int = CAMERA_STATE) -> int:
+    """The MULS counter: docs/design.md §2's 'ours' minus the 240 n products above the
+    diagonal of the diagonal blocks; ``k`` = dv columns taken part (DV_COLS)."""
+    return 6 * k * N * n + 18 * k * n * (n - 1) + 21 * k * n + 117 * n
+
+
+def geometry(lanes: int) -> tuple[int, int]:
+    """The lane grid (rows R, columns C) for LANES."""
+    return (lanes, 1) if lanes <= 6 else (6, lanes // 6)
+
+
+def tile_groups(n: int, N: int, lanes: int, G: int, k: int = CAMERA_STATE):
+    """The scheduler's groups: list of (phase, steps, [lanes used per tile])."""
+    R, C = geometry(lanes)
+    phases = []
+    t = []
+    for _k in range(n):  # L
+        for ct in range(math.ceil(N / C)):
+            for _rt in range(6 // R):
+                t.append(R * sum(1 for c in range(C) if ct * C + c < N))
+    phases.append(("L", t))
+    t = []
+    for _k in range(n):  # T
+        for ct in range(math.ceil(3 / C)):
+            for _rt in range(6 // R):
+                t.append(R * sum(1 for c in range(C) if ct * C + c < 3))
+    phases.append(("T", t))
+
+    def diag_lanes(ct, rt):
+        return sum(1 for c in range(C) for r in range(R) if rt * R + r >= ct * C + c)
+
+    t = []
+    for _k in range(n):  # D
+        for ct in range(6 // C):
+            for rt in range(6 // R):
+                if diag_lanes(ct, rt):
+                    t.append(diag_lanes(ct, rt))
+    phases.append(("D", t))
+    t = []
+    for kk in range(n):  # F
+        for j in range(kk + 1):
+            for ct in range(6 // C):
+                for rt in range(6 // R):
+                    if j < kk:
+                        t.append((R * C, False))
+                    elif diag_lanes(ct, rt):
+                        t.append((diag_lanes(ct, rt), True))
+    groups = []
+    for name, tl in phases:
+        for i in range(0, len(tl), G):
+            groups.append((name, k if name == "L" else 3, tl[i:i + G]))
+    for i in range(0, len(t), G):
+        g = t[i:i + G]
+        steps = k + 1 if any(d for _, d in g) else k
+        groups.append(("F", steps, [u for u, _ in g]))
+    return groups
+
+
+def compute_model(n: int, N: int, lanes: int, lm: int, la: int, k: int = CAMERA_STATE) -> dict:
+    """Cycle model of rtl/README.md (no output back-pressure): the COMPUTE counter,
+    the multiplications and the issue slots. ``lm``/``la``: FP multiplier/adder latency."""
+    G = la
+    PD = 1 + lm + la
+    t = 0
+    last_op = -10 ** 9
+    prev = None
+    muls = 0
+    issue = 0
+    for name, steps, g in tile_groups(n, N, lanes, G, k):
+        start = t
+        if name in ("D", "F") and prev != name:
+            start = max(t, last_op + PD + 1)
+        last_op = start + (steps - 1) * G + len(g) - 1
+        t = start + steps * G
+        issue += steps * G
+        mul_steps = 3 if name in ("T", "D") else k
+        muls += mul_steps * sum(g)
+        prev = name
+    return {"compute": last_op + PD + 2, "muls": muls, "issue": issue}
+
+
+def cycle_budget(N: int, n: int, padd_mode: int, lanes: int,
+                 words_per_beat: int = DEFAULT_OUT_WORDS) -> int:
+    """Cycles one wait of a job may take before it counts as stuck: four times the beats
+    moved plus the multiplications per lane (a backstop far above compute_model)."""
+    lanes = max(lanes, 1)
+    return 4 * (in_words(N, n, padd_mode) + out_beats(N, n, words_per_beat)
+                + multiplications_issued(N, n) // lanes) + 20_000
+
+
+def ideal_cycles(multiplications: int, lanes: int, N: int, n: int, padd_mode: int,
+                 words_per_beat: int = DEFAULT_OUT_WORDS) -> tuple[int, int]:
+    """(compute, total) cycles of docs/design.md §4's lower bound: ceil(mults / lanes)
+    compute cycles; the inputs streamed in first, the output overlapping the compute."""
+    compute = math.ceil(multiplications / lanes)
+    beats_in = math.ceil(in_words(N, n, padd_mode) / IN_WORDS_PER_BEAT)
+    return compute, beats_in + max(compute, out_beats(N, n, words_per_beat))
+
+
+# -- stream layouts ---------------------------------------------------------------------------
+
+def input_words(P: np.ndarray, dydxv: np.ndarray, dydhd: np.ndarray,
+                padd: np.ndarray) -> np.ndarray:
+    """The input stream of a job: Pv row by row, per feature dv_k then dd_k, then Padd."""
+    n = dydxv.shape[0]
+    features = np.concatenate([dydxv.reshape(n, DV_WORDS), dydhd.reshape(n, DD_WORDS)], axis=1)
+    return np.concatenate([P[:CAMERA_STATE].ravel(), features.ravel(),
+                           np.asarray(padd).ravel()]).astype(np.float64, copy=False)
+
+
+@functools.lru_cache(maxsize=8)
+def output_map(N: int, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Flat positions (lower, mirror) in the (N+6n)^2 matrix of each output word,
+    in stream order."""
+    D = N + 6 * n
+    # L_k blocks column by column: word (k, c, i) -> row N + 6k + i, column c
+    k, c, i = np.meshgrid(np.arange(n), np.arange(N), np.arange(6), indexing="ij")
+    l_rows = (N + 6 * k + i).ravel()
+    l_cols = c.ravel()
+    # F blocks: pairs (k, j <= k) row-major, inside each (l, i), i >= l on the diagonal
+    K, J = np.tril_indices(n)
+    ll, ii = np.meshgrid(np.arange(6), np.arange(6), indexing="ij")
+    ll, ii = ll.ravel(), ii.ravel()
+    keep = ~((K == J)[:, None] & (ii < ll)[None, :])
+    f_rows = (N + 6 * K[:, None] + ii[None, :])[keep]
+    f_cols = (N + 6 * J[:, None] + ll[None, :])[keep]
+    rows = np.concatenate([l_rows, f_rows])
+    cols = np.concatenate([l_cols, f_cols])
+    lower = rows * D + cols
+    mirror = cols * D + rows
+    lower.setflags(write=False)
+    mirror.setflags(write=False)
+    return lower, mirror
+
+
+def output_words(augmented: np.ndarray, N: int, n: int) -> np.ndarray:
+    """The output stream the engine sends for a job whose result is ``augmented``."""
+    lower, _ = output_map(N, n)
+    return augmented.reshape(-1)[lower]
+
+
+def assemble(P: np.ndarray, n: int, words: np.ndarray) -> np.ndarray:
+    """The augmented covariance from the prior and the engine's output words
+    (ValueError when their number does not fit N and n)."""
+    N = P.shape[0]
+    D = N + 6 * n
+    lower, mirror = output_map(N, n)
+    if len(words) != len(lower):
+        raise ValueError(f"{len(words)} result words; N = {N}, n = {n} need {len(lower)}")
+    out = np.empty((D, D), dtype=np.float64)
+    out[:N, :N] = P
+    flat = out.reshape(-1)
+    flat[lower] = words
+    flat[mirror] = words
+    return out
