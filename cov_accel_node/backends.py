@@ -62,8 +62,9 @@ class Backend:
         self.lanes = int(lanes)
         self.clock_hz = float(clock_hz)
 
-    def start(self) -> None:
-        """Acquire what the backend needs (the simulator process for rtl)."""
+    def start(self, cancel: threading.Event | None = None) -> None:
+        """Acquire what the backend needs (the simulator process for rtl); setting
+        ``cancel`` from another thread abandons a start that is still running."""
 
     def close(self) -> None:
         """Release it; safe to call more than once."""
@@ -154,8 +155,11 @@ class RtlBackend(Backend):
                                 limits=limits, pool_size=pool_size, log=log)
         self._started = False
 
-    def start(self) -> None:
-        self._cop.start()
+    def start(self, cancel: threading.Event | None = None) -> None:
+        try:
+            self._cop.start(cancel)
+        except self._error_type as exc:
+            raise BackendError(str(exc)) from exc
         self._started = True
 
     def close(self) -> None:

@@ -44,7 +44,6 @@ from rclpy.signals import SignalHandlerOptions
 
 from cov_accel_node.backends import BACKENDS, make_backend
 from cov_accel_node.handler import RequestHandler
-from cov_accel_node.proctree import descendants, end_descendants
 from cov_accel_node.timing_log import TimingLog, default_log_path
 from fpga_sim import Limits
 from fpga_sim.shapes import CAMERA_STATE
@@ -131,6 +130,7 @@ class CovAccelNode(Node):
         self.timing_log = None
         self.service = None
         self.start_thread: threading.Thread | None = None
+        self.start_cancel = threading.Event()  # set: abandon a backend start (model build)
 
     # -- configuration -------------------------------------------------------------
     def _read_parameters(self) -> dict:
@@ -169,7 +169,7 @@ class CovAccelNode(Node):
     # -- start-up ------------------------------------------------------------------
     def start_backend(self) -> None:
         """Create and start the backend (builds and launches the simulator for rtl).
-        Blocking; ``main`` runs it in a thread so a signal can abort it."""
+        Blocking; ``main`` runs it in a thread and sets ``start_cancel`` on a signal."""
         cfg = self.config
         logger = self.get_logger()
         logger.info(f"starting the {cfg['backend']} backend ({cfg['lanes']} lanes, "
@@ -179,7 +179,7 @@ class CovAccelNode(Node):
                                     timeout_s=cfg["request_timeout_s"],
                                     pool_size=cfg["pool_size"],
                                     log=lambda text: self._say(str(text)))
-        self.backend.start()
+        self.backend.start(self.start_cancel)
         logger.info(f"{cfg['backend']} backend ready")
 
     def offer_service(self) -> None:
@@ -253,10 +253,6 @@ class CovAccelNode(Node):
                 backend.close()
             except Exception as exc:
                 self._say(f"stopping the backend failed: {exc}", error=True)
-        left = descendants()
-        if left:  # the backend should leave none; make sure of it
-            self._say(f"ending {len(left)} process(es) the backend left: {left}", error=True)
-            end_descendants()
         log, self.timing_log = self.timing_log, None
         if log is not None:
             try:
@@ -284,8 +280,8 @@ def _install_stop_handlers() -> threading.Event:
 
 def _start_interruptibly(node: CovAccelNode, stop: threading.Event) -> bool:
     """Run ``node.start_backend`` in a thread, so SIGINT/SIGTERM can abandon a long
-    model build: the build's processes are ended, so none outlives the node.
-    True when the backend started."""
+    model build: the build ends its own processes when cancelled, so none outlives the
+    node. True when the backend started."""
     errors = []
 
     def run():
@@ -304,10 +300,10 @@ def _start_interruptibly(node: CovAccelNode, stop: threading.Event) -> bool:
                 raise KeyboardInterrupt
     except KeyboardInterrupt:  # a signal
         node._say("shutdown requested while the backend was starting: stopping it")
-        ended = end_descendants()
+        node.start_cancel.set()
         thread.join(30.0)
-        if ended:
-            node._say(f"ended {len(ended)} start-up process(es): {ended}")
+        if thread.is_alive():
+            node._say("the backend start did not end within 30 s", error=True)
         return False
     if errors:
         raise errors[0]

@@ -38,7 +38,8 @@ from collections.abc import Callable, Iterable, Mapping
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-from fpga_sim.build_log import follow_build_log
+from fpga_sim.build_cache import STAMP, cache_root, prune, slim
+from fpga_sim.build_steps import BuildCancelled, follow_build_log, run_cancellable
 
 PACKAGE_DIR = Path(__file__).resolve().parent
 SHARE_NAME = "cov_accel"  # setup.py installs rtl/ and hdl/ into share/cov_accel/
@@ -76,7 +77,6 @@ DEFAULT_VERILATOR_ARGS = ("--x-assign", "fast", "--x-initial", "fast", "-Wno-fat
 # (-O3 -march=native: about 20 % fewer CPU us per simulated cycle than -O1/-O2 here, the
 # same build time; the key includes the CPU's flags, so a shared cache stays safe)
 DEFAULT_OPT = os.environ.get("COV_ACCEL_SIM_OPT", "-O3 -march=native")
-STAMP = "BUILD_OK.json"
 KEEP_BUILDS = 16  # builds kept in the cache beyond a day without use
 
 Log = Callable[[str], None]
@@ -84,13 +84,6 @@ Log = Callable[[str], None]
 
 def _default_log(message: str) -> None:
     print(message, file=sys.stderr, flush=True)
-
-
-def cache_root() -> Path:
-    env = os.environ.get("COV_ACCEL_SIM_CACHE")
-    if env:
-        return Path(env).expanduser().resolve()
-    return Path.home() / ".cache" / "cov_accel" / "sim"
 
 
 @dataclass(frozen=True)
@@ -216,11 +209,19 @@ def _control_file(spec: BuildSpec) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _lean_runner(opt: str):
-    """A cocotb Verilator runner without ``--public-flat-rw`` and with a chosen -O."""
+def _lean_runner(opt: str, cancel: threading.Event | None = None):
+    """A cocotb Verilator runner without ``--public-flat-rw``, with a chosen -O, whose
+    commands end when ``cancel`` is set."""
     from cocotb_tools.runner import Verilator
 
     class LeanVerilator(Verilator):
+        def _execute_cmds(self, cmds, cwd, stdout=None):
+            # the runner's own loop (subprocess.run) cannot be interrupted
+            for cmd in cmds:
+                code = run_cancellable(cmd, cwd, self.env, stdout, cancel)
+                if code != 0:
+                    raise RuntimeError(f"Command failed with return code: {code}")
+
         def _build_command(self):
             cmds = super()._build_command()
             verilate = [a for a in cmds[0] if a != "--public-flat-rw"]
@@ -257,11 +258,12 @@ def _finished(directory: Path, spec: BuildSpec, key: str, start: float) -> Built
 
 
 def build(spec: BuildSpec, *, cache: Path | None = None, force: bool = False,
-          log: Log | None = None) -> BuiltModel:
+          log: Log | None = None, cancel: threading.Event | None = None) -> BuiltModel:
     """Build ``spec`` unless the cache already holds it; return the model.
 
     Safe against concurrent builders (an flock per key): the second waits and then
-    finds the finished build.
+    finds the finished build. Setting ``cancel`` (from any thread) ends a build or a
+    wait at once with BuildCancelled; the half-built folder is removed.
     """
     log = log or _default_log
     start = time.perf_counter()
@@ -275,22 +277,18 @@ def build(spec: BuildSpec, *, cache: Path | None = None, force: bool = False,
     root.mkdir(parents=True, exist_ok=True)
     lock_path = root / f"{spec.toplevel}-{key}.lock"
     with open(lock_path, "w") as lock:
-        try:
-            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            log(f"[build] another process is building {directory.name}; waiting")
-            fcntl.flock(lock, fcntl.LOCK_EX)
+        _lock(lock, directory.name, log, cancel)
         if not force:
             found = _finished(directory, spec, key, start)
             if found is not None:
                 return found
-        _run_build(spec, directory, log)
-        _slim(directory, spec.toplevel)
+        _run_build(spec, directory, log, cancel)
+        slim(directory, spec.toplevel)
         (directory / STAMP).write_text(json.dumps({
             "toplevel": spec.toplevel, "key": key, "parameters": dict(spec.parameters),
             "sources": [str(p) for p in spec.sources], "tools": _tool_versions(),
             "seconds": round(time.perf_counter() - start, 2)}, indent=1))
-    _prune(root, keep=KEEP_BUILDS)
+    prune(root, keep=KEEP_BUILDS)
     seconds = time.perf_counter() - start
     log(f"[build] {spec.toplevel} {_params_text(spec.parameters)} built in {seconds:.1f} s "
         f"-> {directory}")
@@ -298,47 +296,29 @@ def build(spec: BuildSpec, *, cache: Path | None = None, force: bool = False,
                       dict(spec.parameters))
 
 
-def _slim(directory: Path, toplevel: str) -> None:
-    """Drop the intermediate files (objects, precompiled headers: ~150 MB for the
-    default engine); the executable only needs cocotb's libraries (rpath)."""
-    keep = {toplevel, STAMP, "build.log", "public_ports.vlt"}
-    for path in directory.iterdir():
-        if path.name not in keep:
-            if path.is_dir():
-                shutil.rmtree(path, ignore_errors=True)
-            else:
-                with contextlib.suppress(OSError):
-                    path.unlink()
-
-
-def _prune(root: Path, keep: int, min_age_s: float = 24 * 3600) -> None:
-    """Remove the least recently used builds beyond ``keep`` that were not used for
-    ``min_age_s`` (a running Coprocessor may restart from a recent one)."""
-    builds = []
-    for stamp in root.glob(f"*/{STAMP}"):
-        with contextlib.suppress(OSError):
-            builds.append((stamp.stat().st_mtime, stamp.parent))
-    builds.sort(reverse=True)
-    now = time.time()
-    for mtime, folder in builds[keep:]:
-        if now - mtime < min_age_s:
-            continue
-        lock_path = folder.with_name(folder.name + ".lock")
-        with open(lock_path, "w") as lock:
-            try:
-                fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            except BlockingIOError:
-                continue
-            shutil.rmtree(folder, ignore_errors=True)
-        with contextlib.suppress(OSError):
-            lock_path.unlink()
+def _lock(lock, name: str, log: Log, cancel: threading.Event | None) -> None:
+    """Take the build's flock; while another process builds, wait (cancellably)."""
+    waiting = False
+    while True:
+        try:
+            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            return
+        except BlockingIOError:
+            if not waiting:
+                log(f"[build] another process is building {name}; waiting")
+                waiting = True
+        if cancel is not None and cancel.wait(0.2):
+            raise BuildCancelled("the build was cancelled")
+        if cancel is None:
+            time.sleep(0.2)
 
 
 def _params_text(params: Mapping[str, int]) -> str:
     return " ".join(f"{k}={v}" for k, v in params.items())
 
 
-def _run_build(spec: BuildSpec, directory: Path, log: Log) -> None:
+def _run_build(spec: BuildSpec, directory: Path, log: Log,
+               cancel: threading.Event | None) -> None:
     if directory.exists():
         shutil.rmtree(directory)
     directory.mkdir(parents=True)
@@ -350,7 +330,7 @@ def _run_build(spec: BuildSpec, directory: Path, log: Log) -> None:
         f"(log: {log_file})")
     from cocotb_tools.runner import VerilatorControlFile
 
-    runner = _lean_runner(spec.opt)
+    runner = _lean_runner(spec.opt, cancel)
     runner.log.setLevel("WARNING")
     error: list[BaseException] = []
 
@@ -367,6 +347,10 @@ def _run_build(spec: BuildSpec, directory: Path, log: Log) -> None:
     thread.start()
     follow_build_log(log_file, thread, log)
     thread.join()
+    if error and isinstance(error[0], BuildCancelled):
+        shutil.rmtree(directory, ignore_errors=True)
+        log(f"[build] {spec.toplevel} cancelled")
+        raise error[0]
     if error:
         tail = "\n".join(log_file.read_text(errors="replace").splitlines()[-30:])
         raise RuntimeError(f"building {spec.toplevel} failed ({error[0]}); "
@@ -374,24 +358,11 @@ def _run_build(spec: BuildSpec, directory: Path, log: Log) -> None:
 
 
 def build_engine(config: EngineConfig = EngineConfig(), *, harness: bool = False,
-                 cache: Path | None = None, force: bool = False,
-                 log: Log | None = None) -> BuiltModel:
+                 cache: Path | None = None, force: bool = False, log: Log | None = None,
+                 cancel: threading.Event | None = None) -> BuiltModel:
     """Build (or find in the cache) the engine model for ``config``."""
-    return build(engine_spec(config, harness=harness), cache=cache, force=force, log=log)
-
-
-def clear_cache(cache: Path | None = None, pattern: str = "*") -> int:
-    """Remove cached builds whose folder matches ``pattern``; return how many."""
-    root = cache or cache_root()
-    removed = 0
-    for path in root.glob(pattern):
-        if path.is_dir():
-            shutil.rmtree(path, ignore_errors=True)
-            removed += 1
-        else:
-            with contextlib.suppress(OSError):
-                path.unlink()
-    return removed
+    return build(engine_spec(config, harness=harness), cache=cache, force=force, log=log,
+                 cancel=cancel)
 
 
 def _describe(model: BuiltModel) -> str:

@@ -134,8 +134,10 @@ class Coprocessor:
     def __exit__(self, *exc) -> None:
         self.close()
 
-    def start(self) -> Coprocessor:
-        """Build if needed and start the simulators (idempotent)."""
+    def start(self, cancel: threading.Event | None = None) -> Coprocessor:
+        """Build if needed and start the simulators (idempotent). Setting ``cancel``
+        from another thread ends a model build or a simulator start-up at once
+        (CoprocessorError), leaving no process behind."""
         with self._lock:
             if self._started and not self._closed:
                 return self
@@ -144,11 +146,12 @@ class Coprocessor:
 
             try:
                 self.model = build_engine(self.config.engine, harness=self.config.harness,
-                                          cache=self.config.cache, log=self._build_log)
+                                          cache=self.config.cache, log=self._build_log,
+                                          cancel=cancel)
             except (RuntimeError, OSError) as exc:
                 self._closed = True
                 raise CoprocessorError(f"the simulator model could not be built: {exc}") from None
-            workers = [SimulatorProcess(i, self.model, self.config, self._log)
+            workers = [SimulatorProcess(i, self.model, self.config, self._log, cancel)
                        for i in range(self.pool_size)]
             self._workers = workers
             self._idle = queue.Queue()

@@ -120,7 +120,8 @@ def exit_text(code: int | None) -> str:
 class SimulatorProcess:
     """One simulator process and its socket."""
 
-    def __init__(self, index: int, model: BuiltModel, config: SimulatorConfig, log):
+    def __init__(self, index: int, model: BuiltModel, config: SimulatorConfig, log,
+                 cancel: threading.Event | None = None):
         self.index = index
         self.model = model
         self.config = config
@@ -134,6 +135,7 @@ class SimulatorProcess:
         self.seq = 0
         self.starts = 0
         self._state = threading.Lock()  # process/socket transitions
+        self.cancel = cancel  # ends a start-up that waits for the simulator to connect
 
     # ---- life cycle
     def start(self) -> None:
@@ -192,6 +194,8 @@ class SimulatorProcess:
     def _accept(self, deadline: float, what: str) -> socket.socket:
         assert self.listener is not None
         while True:
+            if self.cancel is not None and self.cancel.is_set():
+                raise SimulatorFailure(f"{what} was cancelled", restart=False)
             remaining = deadline - time.monotonic()
             if remaining <= 0:
                 raise SimulatorFailure(f"the simulator did not connect within "

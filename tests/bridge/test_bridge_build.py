@@ -85,3 +85,42 @@ def test_engine_build_failure_is_reported(tmp_path):
     broken = _tiny_spec(tmp_path, text=TINY.replace("endmodule", ""))
     with pytest.raises(RuntimeError, match="building tiny failed"):
         vbuild.build(broken, cache=tmp_path / "cache", log=lambda m: None)
+
+
+def _children_of(pid: int) -> list[int]:
+    found = []
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            try:
+                stat = Path(f"/proc/{entry}/stat").read_text()
+            except OSError:
+                continue
+            fields = stat.rsplit(")", 1)[1].split()
+            if int(fields[1]) == pid and fields[0] != "Z":
+                found.append(int(entry))
+    return found
+
+
+def test_cancel_ends_a_running_build_and_its_processes(tmp_path):
+    import threading
+
+    cache = tmp_path / "cache"
+    spec = _tiny_spec(tmp_path, width=11)
+    cancel = threading.Event()
+    messages: list[str] = []
+
+    def log(message: str) -> None:
+        messages.append(message)
+        if "building tiny" in message:  # the first command is about to run
+            threading.Timer(1.0, cancel.set).start()
+
+    t0 = time.monotonic()
+    with pytest.raises(vbuild.BuildCancelled):
+        vbuild.build(spec, cache=cache, log=log, cancel=cancel)
+    assert time.monotonic() - t0 < 30
+    assert _children_of(os.getpid()) == [], "a build process outlived the cancel"
+    assert vbuild.lookup(spec, cache=cache) is None
+    assert not any(p.is_dir() for p in cache.iterdir()), "the half-built folder was kept"
+    # cancelled before it starts: nothing runs at all
+    with pytest.raises(vbuild.BuildCancelled):
+        vbuild.build(spec, cache=cache, log=lambda m: None, cancel=cancel)

@@ -7,7 +7,7 @@ import signal
 import time
 
 import numpy as np
-from node_harness import connect
+from node_harness import alive, connect
 
 from cov_accel_node.timing_log import read_timings, recover
 from fpga_sim.scenarios import random_scenario
@@ -87,3 +87,24 @@ def test_signal_at_any_moment(start_node, ros_context):
                 assert "timing log closed" in output, output
         finally:
             client.close()
+
+
+def test_signal_during_the_model_build_ends_it(start_node, tmp_path, monkeypatch):
+    """SIGINT while the rtl backend is still building its model (an empty build cache):
+    the build is cancelled, its compiler processes end with it, the node exits 0."""
+    monkeypatch.setenv("COV_ACCEL_SIM_CACHE", str(tmp_path / "empty_cache"))
+    node = start_node("rtl", namespace="cold_build", lanes=1, max_n=2, max_state=19)
+    deadline = time.monotonic() + 120
+    while "[build] building" not in node.output():
+        assert node.proc.poll() is None, node.output()
+        assert time.monotonic() < deadline, "the build did not start:\n" + node.output()
+        time.sleep(0.2)
+    time.sleep(2.0)  # verilator (or the compiler) is running now
+    builders = node.remember_descendants()
+    assert builders, "no build process seen"
+    status = node.stop(signal.SIGINT, timeout_s=30)
+    output = node.output()
+    assert status == 0, output
+    assert "stopping it" in output and "cancelled" in output, output
+    time.sleep(0.5)
+    assert not [pid for pid in builders if alive(pid)], "a build process outlived the node"

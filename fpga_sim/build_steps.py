@@ -1,11 +1,58 @@
-"""Condensed progress of a Verilator model build, read from its log while it runs."""
+"""The steps of a Verilator model build: its commands, run so that a cancel request ends
+them (and everything they started) at once, and its progress, condensed from the log.
+"""
 
 from __future__ import annotations
 
+import contextlib
+import os
+import signal
+import subprocess
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
+from typing import TextIO
+
+
+class BuildCancelled(RuntimeError):
+    """The build was cancelled before it finished; nothing of it is kept."""
+
+
+def run_cancellable(cmd: Sequence[str], cwd: os.PathLike, env: Mapping[str, str],
+                    stdout: TextIO | None, cancel: threading.Event | None,
+                    grace_s: float = 2.0) -> int:
+    """Run one command in its own process group; return its exit code. When ``cancel``
+    is set, the whole group (make and the compilers it started) is sent SIGTERM, then
+    SIGKILL after ``grace_s``, and BuildCancelled is raised."""
+    if cancel is not None and cancel.is_set():
+        raise BuildCancelled("the build was cancelled")
+    stderr = None if stdout is None else subprocess.STDOUT
+    proc = subprocess.Popen(list(cmd), cwd=cwd, env=dict(env), stdout=stdout, stderr=stderr,
+                            start_new_session=True)
+    while True:
+        try:
+            return proc.wait(timeout=0.2)
+        except subprocess.TimeoutExpired:
+            if cancel is None or not cancel.is_set():
+                continue
+        _end_group(proc, grace_s)
+        raise BuildCancelled("the build was cancelled")
+
+
+def _end_group(proc: subprocess.Popen, grace_s: float) -> None:
+    for sig in (signal.SIGTERM, signal.SIGKILL):
+        with contextlib.suppress(ProcessLookupError, PermissionError):
+            os.killpg(proc.pid, sig)
+        try:
+            proc.wait(timeout=grace_s)
+            if sig == signal.SIGKILL:
+                return
+        except subprocess.TimeoutExpired:
+            continue
+    # the leader is gone; make sure nothing of its group is left
+    with contextlib.suppress(ProcessLookupError, PermissionError):
+        os.killpg(proc.pid, signal.SIGKILL)
 
 
 def follow_build_log(log_file: Path, thread: threading.Thread,
