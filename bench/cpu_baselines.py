@@ -21,7 +21,7 @@ FEATURE_DIM = 6
 
 def blas_block_augment(P: np.ndarray, dydxv: np.ndarray, dydhd: np.ndarray,
                        padd: np.ndarray) -> np.ndarray:
-    """Block form of DESIGN §1 with BLAS: L = dv Pv, F = (dv P_vv) dv', D = dd Padd dd'."""
+    """Block form of docs/design.md §1 with BLAS: L = dv Pv, F = (dv P_vv) dv', D = dd Padd dd'."""
     N = P.shape[0]
     n = dydxv.shape[0]
     m = FEATURE_DIM * n

@@ -125,7 +125,8 @@ def run(cfg: dict, out: Path, mode: str, run_synth: bool) -> dict:
     t0 = time.perf_counter()
     res: dict = {"meta": {
         "date": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
-        "mode": mode, "git_commit": _git_commit(), "command": sys.argv,
+        "mode": mode, "git_commit": _git_commit(),
+        "command": [Path(sys.argv[0]).name, *sys.argv[1:]],
         "config": {k: v for k, v in cfg.items()},
         "host": {"cpu": _cpu_model(), "nproc": os.cpu_count(), "python": sys.version.split()[0],
                  "platform": platform.platform()},

@@ -1,4 +1,4 @@
-"""The paper's published figures (Idris et al. 2012), as DESIGN.md §2 quotes them,
+"""The paper's published figures (Idris et al. 2012), as docs/design.md §2 quotes them,
 and the cycle-equivalents the benchmark sets next to ours."""
 
 from __future__ import annotations

@@ -65,7 +65,7 @@ def multiplications_plot(res: dict, path: Path) -> None:
     fig, ax = plt.subplots(figsize=(7, 5))
     for key, label, style in (("conventional", "conventional J P J'", "s-"),
                               ("paper", "the paper (Fig. 9)", "^-"),
-                              ("ours", "ours (DESIGN §2)", "o-"),
+                              ("ours", "ours (docs/design.md §2)", "o-"),
                               ("engine_counter", "our engine's MULS counter", "x--")):
         pts = [(n, r[key]) for n, r in zip(ns, rows, strict=True) if r.get(key) is not None]
         if pts:

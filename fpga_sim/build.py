@@ -7,7 +7,7 @@ the build flags and the tool versions. A configuration whose key already has a
 finished build is never rebuilt; looking it up reads and hashes the sources and
 nothing else (no Verilator, no compiler), well under a second.
 
-Lean on purpose (DESIGN §6): no ``--public-flat-rw`` (the runner adds it; we
+Lean on purpose (docs/design.md §6): no ``--public-flat-rw`` (the runner adds it; we
 remove it and make only the top module's ports visible to VPI through a control
 file), no tracing, ``--x-assign fast``, a modest C++ optimisation level.
 

@@ -1,4 +1,4 @@
-"""Multiplication counts of DESIGN §2: conventional J P J', the paper's reduced
+"""Multiplication counts of docs/design.md §2: conventional J P J', the paper's reduced
 form (its Figure 9) and ours (no redundant P dv', lower triangle only)."""
 
 from __future__ import annotations

@@ -1,5 +1,5 @@
-"""Golden model of the coprocessor: the block form of DESIGN §1 in the exact
-floating-point evaluation order of DESIGN §3.
+"""Golden model of the coprocessor: the block form of docs/design.md §1 in the exact
+floating-point evaluation order of docs/design.md §3.
 
 Every dot product starts from +0.0 and adds its terms in increasing index order,
 one separately rounded multiply and one separately rounded add per term. numpy's

@@ -11,27 +11,10 @@ client, the benchmarks and the tests.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
 from fpga_sim.shapes import CAMERA_STATE, FEATURE_DIM, MEASUREMENT_DIM
-
-
-@dataclass(frozen=True)
-class Scenario:
-    P: np.ndarray  # (N, N)
-    dydxv: np.ndarray  # (n, 6, 13)
-    dydhd: np.ndarray  # (n, 6, 3)
-    padd: np.ndarray  # (3, 3) or (n, 3, 3)
-
-    @property
-    def state_dim(self) -> int:
-        return self.P.shape[0]
-
-    @property
-    def num_features(self) -> int:
-        return self.dydxv.shape[0]
+from fpga_sim.validation import Job
 
 
 def spd_prior(rng: np.random.Generator, state_dim: int) -> np.ndarray:
@@ -54,7 +37,7 @@ def civera_jacobians(rng: np.random.Generator, num_features: int):
 
 
 def random_scenario(rng: np.random.Generator, map_features: int, num_features: int,
-                    per_feature_padd: bool = False, dense: bool = False) -> Scenario:
+                    per_feature_padd: bool = False, dense: bool = False) -> Job:
     """A job with ``map_features`` features already in P and ``num_features`` new ones.
 
     ``dense`` fills every entry of the Jacobians (all 13 columns of dydxv), which
@@ -73,7 +56,7 @@ def random_scenario(rng: np.random.Generator, map_features: int, num_features: i
         padd[:, [0, 1, 2], [0, 1, 2]] = d
     else:
         padd = np.eye(3)
-    return Scenario(P, dydxv, dydhd, padd)
+    return Job(P, dydxv, dydhd, padd)
 
 
 def bridge_job(rng: np.random.Generator, state_dim: int, num_features: int,

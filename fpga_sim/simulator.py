@@ -42,7 +42,7 @@ def simulator_env(model: BuiltModel, test_module: str, extra: Mapping[str, str] 
 
     env = dict(os.environ if base is None else base)
     # The ROS wheels' .pth re-executes every Python it finds without this guard;
-    # the simulator's embedded Python must not (DESIGN §6).
+    # the simulator's embedded Python must not (docs/design.md §6).
     env.setdefault("_ROS_WHEELS_BOOTSTRAP_COMPLETE", "1")
     libpython = env.get("LIBPYTHON_LOC") or find_libpython.find_libpython()
     if libpython is None:

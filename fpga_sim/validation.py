@@ -32,7 +32,7 @@ class ValidationError(ValueError):
 
 @dataclass(frozen=True)
 class Job:
-    """A validated job: float64 arrays in the shapes of DESIGN §1."""
+    """A validated job: float64 arrays in the shapes of docs/design.md §1."""
 
     P: np.ndarray  # (N, N)
     dydxv: np.ndarray  # (n, 6, 13)

@@ -5,6 +5,16 @@
 # makes CMake's generate step fail. At the end of configuration, swap those paths
 # for this interpreter's include and site-packages directories on every imported target; nothing
 # inside the installed wheels is edited.
+#
+# Included before project(), so nothing has set Python3_EXECUTABLE yet when colcon runs
+# it: take the one given, else the active virtual environment's, else the python3 on PATH.
+if(NOT Python3_EXECUTABLE)
+  if(DEFINED ENV{VIRTUAL_ENV} AND EXISTS "$ENV{VIRTUAL_ENV}/bin/python3")
+    set(Python3_EXECUTABLE "$ENV{VIRTUAL_ENV}/bin/python3" CACHE FILEPATH "Python 3 interpreter")
+  else()
+    find_program(Python3_EXECUTABLE NAMES python3 python REQUIRED)
+  endif()
+endif()
 execute_process(
   COMMAND "${Python3_EXECUTABLE}" -c "import sysconfig; print(sysconfig.get_paths()['include'])"
   OUTPUT_VARIABLE _cov_python_include

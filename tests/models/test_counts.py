@@ -1,4 +1,4 @@
-"""The multiplication counts of DESIGN §2, including the paper's own figures."""
+"""The multiplication counts of docs/design.md §2, including the paper's own figures."""
 
 from fpga_sim import conventional_multiplications, our_multiplications, paper_multiplications
 
