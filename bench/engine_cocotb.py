@@ -81,12 +81,13 @@ def main(argv=None) -> int:
               f"{muls_design(N, n):>9,}  {verdict}")
     print()
     print("compute: COMPUTE counter (first operand fetch to last result); model: rtl/README.md")
-    print("bound: ceil(muls issued / LANES); bound*: ceil(docs/design.md §2 '78Nn+468n(n+1)/2+162n' "
-          "/ LANES); eff = bound / compute")
+    print("bound: ceil(muls issued / LANES); bound*: ceil(docs/design.md §2 "
+          "'78Nn+468n(n+1)/2+162n' / LANES); eff = bound / compute")
     print("total: CYCLES counter (START to last output beat, cocotbext-axi drivers, 64-bit "
           "input one word per cycle); in: input words; out_beats: output beats at OUT_WORDS=4")
     print("muls: MULS counter (= 78Nn + 468n(n-1)/2 + 390n; with K dv columns "
-          "6KNn + 18Kn(n-1) + 21Kn + 117n); design: docs/design.md §2 count (diagonal blocks in full)")
+          "6KNn + 18Kn(n-1) + 21Kn + 117n); design: docs/design.md §2 count "
+          "(diagonal blocks in full)")
     for L in sorted({r["lanes"] for r in rows}):
         r = next(x for x in rows if x["lanes"] == L)
         print(f"LANES={L}: build {r['build_s']:.0f} s (0 if cached), simulation {r['sim_s']:.0f} s")

@@ -40,7 +40,8 @@ def row(lanes: int, out_words: int, state_dim: int, n: int, r, bit_exact: bool,
         "engine_multiplications": r.multiplications,
         "our_multiplications": ours,
         "lower_bound_compute_cycles": lb_mul,  # ceil(engine MULS / LANES)
-        "lower_bound_compute_cycles_ours": _ceil_div(ours, lanes),  # ceil(docs/design.md §2 / LANES)
+        # ceil(docs/design.md §2 / LANES)
+        "lower_bound_compute_cycles_ours": _ceil_div(ours, lanes),
         "compute_over_bound": r.compute_cycles / lb_mul,
         "in_words": r.in_words, "out_words": r.out_words, "out_beats": r.out_beats,
         "out_words_per_beat": out_words,

@@ -179,7 +179,8 @@ def md_cycles(rows: list[dict]) -> str:
 
 
 def md_multiplications(rows: list[dict]) -> str:
-    lines = ["| N | n | conventional J P J' | paper (Fig. 9) | ours (docs/design.md §2) | engine MULS |",
+    lines = [("| N | n | conventional J P J' | paper (Fig. 9) | ours (docs/design.md §2) | "
+              "engine MULS |"),
              "|---:|---:|---:|---:|---:|---:|"]
     for r in sorted(rows, key=lambda r: (r["N"], r["n"])):
         eng = f"{r['engine_counter']:,}" if r.get("engine_counter") is not None else "–"

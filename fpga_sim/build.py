@@ -326,7 +326,8 @@ def _run_build(spec: BuildSpec, directory: Path, log: Log,
     vlt.write_text(_control_file(spec))
     log_file = directory / "build.log"
     log_file.touch()
-    log(f"[build] building {spec.toplevel} {_params_text(spec.parameters)} into {directory} "
+    log(f"[build] building {spec.toplevel} {_params_text(spec.parameters)} from "
+        f"{spec.sources[0].parent} into {directory} "
         f"(log: {log_file})")
     from cocotb_tools.runner import VerilatorControlFile
 

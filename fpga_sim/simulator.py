@@ -181,7 +181,7 @@ class SimulatorProcess:
             hello = wire.decode_hello(frame)
         except (TimeoutError, wire.PeerClosed, ConnectionError, wire.ProtocolError) as exc:
             raise SimulatorFailure(f"the simulator did not say HELLO ({exc}); {self._log_tail()}",
-                           restart=False) from None
+                                   restart=False) from None
         engine = self.config.engine
         if (hello.lanes, hello.max_n, hello.max_state, hello.out_words) != (
                 engine.lanes, engine.max_n, engine.max_state, engine.out_words):
@@ -199,8 +199,8 @@ class SimulatorProcess:
             remaining = deadline - time.monotonic()
             if remaining <= 0:
                 raise SimulatorFailure(f"the simulator did not connect within "
-                               f"{self.config.startup_timeout_s:.0f} s of {what}; "
-                               f"{self._log_tail()}", restart=False)
+                                       f"{self.config.startup_timeout_s:.0f} s of {what}; "
+                                       f"{self._log_tail()}", restart=False)
             self.listener.settimeout(min(remaining, 0.2))
             try:
                 conn, _ = self.listener.accept()
@@ -269,7 +269,7 @@ class SimulatorProcess:
         request is sent again on the new connection (it was never executed)."""
         if self.closed:
             raise SimulatorFailure("the Coprocessor was closed while the job was running.",
-                           restart=False)
+                                   restart=False)
         if not self.alive():
             raise SimulatorFailure("the simulator is not running.", restart=True)
         pid = self.pid
@@ -288,7 +288,7 @@ class SimulatorProcess:
                         if err.fatal:
                             if resent:
                                 raise SimulatorFailure(f"the simulator lost the framing twice "
-                                               f"({err.message})", restart=True)
+                                                       f"({err.message})", restart=True)
                             self._reconnect(deadline)
                             wire.send_frame(self.conn, data, deadline)
                             resent = True
@@ -300,18 +300,18 @@ class SimulatorProcess:
                         return frame
                     if frame.seq != seq:
                         raise SimulatorFailure(f"the simulator answered job {frame.seq} instead of "
-                                       f"job {seq}", restart=True)
+                                               f"job {seq}", restart=True)
                     return frame
             except TimeoutError:
                 if self.closed:
                     raise SimulatorFailure("the Coprocessor was closed while the job was running.",
-                                   restart=False) from None
+                                           restart=False) from None
                 raise SimulatorFailure(f"the simulator (pid {pid}) did not answer within "
-                               f"{timeout:.1f} s (hung or stopped)", restart=True) from None
+                                       f"{timeout:.1f} s (hung or stopped)", restart=True) from None
             except (wire.PeerClosed, OSError) as exc:
                 if self.closed:
                     raise SimulatorFailure("the Coprocessor was closed while the job was running.",
-                                   restart=False) from None
+                                           restart=False) from None
                 code = None
                 if self.proc is not None:
                     try:
@@ -329,10 +329,10 @@ class SimulatorProcess:
                     continue
                 how = exit_text(code) if code is not None else f"connection lost: {exc}"
                 raise SimulatorFailure(f"the simulator process (pid {pid}) died during the job "
-                               f"({how})", restart=True) from None
+                                       f"({how})", restart=True) from None
             except wire.ProtocolError as exc:
                 raise SimulatorFailure(f"the simulator sent a malformed frame ({exc})",
-                               restart=True) from None
+                                       restart=True) from None
 
     def _reconnect(self, deadline: float) -> None:
         if self.conn is not None:
