@@ -114,11 +114,13 @@ def test_cancel_ends_a_running_build_and_its_processes(tmp_path):
         if "building tiny" in message:  # the first command is about to run
             threading.Timer(1.0, cancel.set).start()
 
+    before = set(_children_of(os.getpid()))  # e.g. the simulators of other tests' fixtures
     t0 = time.monotonic()
     with pytest.raises(vbuild.BuildCancelled):
         vbuild.build(spec, cache=cache, log=log, cancel=cancel)
     assert time.monotonic() - t0 < 30
-    assert _children_of(os.getpid()) == [], "a build process outlived the cancel"
+    left = set(_children_of(os.getpid())) - before
+    assert not left, f"build process(es) {left} outlived the cancel"
     assert vbuild.lookup(spec, cache=cache) is None
     assert not any(p.is_dir() for p in cache.iterdir()), "the half-built folder was kept"
     # cancelled before it starts: nothing runs at all

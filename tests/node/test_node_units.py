@@ -133,7 +133,7 @@ class FakeCoprocessor:
         self.kwargs, self.started, self.closed, self.calls = kwargs, False, False, 0
         FakeCoprocessor.instances.append(self)
 
-    def start(self):
+    def start(self, cancel=None):
         self.started = True
         self.kwargs["log"]("building the model: 100%")
 
