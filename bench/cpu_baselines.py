@@ -15,8 +15,7 @@ import statistics
 
 import numpy as np
 
-CAMERA_STATE = 13
-FEATURE_DIM = 6
+from fpga_sim.shapes import CAMERA_STATE, FEATURE_DIM
 
 
 def blas_block_augment(P: np.ndarray, dydxv: np.ndarray, dydhd: np.ndarray,
