@@ -7,7 +7,7 @@ context use that ROS domain, with localhost-only discovery.
 from __future__ import annotations
 
 import pytest
-from node_harness import node_starter, ros_context_on
+from node_harness import node_starter, ros_context  # noqa: F401 - a shared fixture
 
 
 @pytest.fixture(scope="module")
@@ -15,13 +15,6 @@ def domain_id(request) -> int:
     value = getattr(request.module, "DOMAIN_ID", None)
     assert value is not None and 60 <= value <= 79, "set DOMAIN_ID (60..79) in the module"
     return value
-
-
-@pytest.fixture(scope="module")
-def ros_context(domain_id):
-    """An rclpy context of the test process on the module's domain."""
-    with ros_context_on(domain_id) as context:
-        yield context
 
 
 @pytest.fixture(scope="module")

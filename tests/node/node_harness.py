@@ -17,6 +17,7 @@ from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.pop("ROS_STATIC_PEERS", None)
@@ -153,6 +154,14 @@ def ros_context_on(domain_id: int):
         yield context
     finally:
         rclpy.try_shutdown(context=context)
+
+
+@pytest.fixture(scope="module")
+def ros_context(domain_id):
+    """Fixture: an rclpy context of the test process on the module's domain (``domain_id``
+    is each conftest's own fixture)."""
+    with ros_context_on(domain_id) as context:
+        yield context
 
 
 @contextmanager

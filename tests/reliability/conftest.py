@@ -27,7 +27,7 @@ for helper_dir in (HERE.parent / "node", HERE.parent / "bridge"):
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.pop("ROS_STATIC_PEERS", None)
 
-from node_harness import node_starter, ros_context_on  # noqa: E402
+from node_harness import node_starter, ros_context  # noqa: E402, F401 - a shared fixture
 from rel_helpers import FIGURES  # noqa: E402
 
 # ----------------------------------------------------------------- ROS domain / node
@@ -45,13 +45,6 @@ def domain_id(request) -> int:
             os.environ.pop("ROS_DOMAIN_ID", None)
         else:
             os.environ["ROS_DOMAIN_ID"] = saved
-
-
-@pytest.fixture(scope="module")
-def ros_context(domain_id):
-    """An rclpy context of the test process on the module's domain."""
-    with ros_context_on(domain_id) as context:
-        yield context
 
 
 @pytest.fixture(scope="module")
