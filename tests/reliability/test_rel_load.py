@@ -18,6 +18,7 @@ from cov_accel_msgs.srv import ComputeCovariance
 from node_harness import bits_equal, connect
 from rel_helpers import SMALL_RTL, report
 
+from cov_accel_node.client import ServiceTimeout
 from cov_accel_node.conversions import fill_request, response_matrix
 from cov_accel_node.timing_log import read_timings
 from fpga_sim import block_augment
@@ -46,8 +47,15 @@ def _load(node, ros_context, label: str, max_m: int, ns: tuple[int, ...]) -> Non
     clients = [connect(node, ros_context, f"load_client_{c}") for c in range(CLIENTS)]
     # one call each first: the service matches a client's response reader only after
     # discovery, and rmw_fastrtps drops a response sent before that (ros2/rmw_fastrtps#390)
+    # and that first response can be lost: a short timeout, then send it again
     for client in clients:
-        client.call(work[0][0][0], timeout_s=60)
+        for attempt in range(3):
+            try:
+                client.call(work[0][0][0], timeout_s=20)
+                break
+            except ServiceTimeout:
+                if attempt == 2:
+                    raise
     results: dict[int, list] = {c: [] for c in range(CLIENTS)}
     errors: list[str] = []
     go = threading.Barrier(CLIENTS + 1)
