@@ -1,3 +1,4 @@
+`default_nettype none
 // cov_engine: covariance augmentation engine (top).
 //
 // For a prior P (N x N) and n new features it computes, in binary64 and in the
@@ -11,13 +12,16 @@
 // Structure: AXI4-Lite register file (cov_engine_regs), input stream ->
 // operand buffers (Pv, dv, dd, Padd), tile scheduler (cov_engine_sched), ROWS x
 // COLS MAC lanes (cov_engine_lanes), kept intermediates S_k = dv_k P_vv, T_k =
-// dd_k Padd_k and D_k, and the result FIFO / stream master (cov_engine_ofifo).
+// dd_k Padd_k and D_k, and the result path: tile buffer with one RAM bank per
+// lane and serialiser (cov_engine_obuf), gearbox to OUT_WORDS-word beats
+// (cov_engine_opack) and a registered AXI4-Stream skid buffer (cov_engine_skid).
 //
 // Pipeline of one op (one step of one tile), stage numbers from the scheduler:
 //   0          scheduler op, buffer read addresses
 //   1          buffer data, operand routing, fp_mul issue
 //   1+Lm       fp_add issue (x = feedback or +0.0, y = product or D_k / +0.0)
-//   1+Lm+La    chain value; on the last step it is written to S / T / D / FIFO
+//   1+Lm+La    chain value; on the last step it is written to S / T / D / the
+//              result tile buffer
 module cov_engine #(
   parameter integer LANES       = 36,
   parameter integer MAX_N       = 64,
@@ -66,6 +70,33 @@ module cov_engine #(
   `include "fp_latency.vh"
 
   // ---------------------------------------------------------------------------
+  // elaboration-time checks
+  // ---------------------------------------------------------------------------
+  generate
+    if ((LANES != 1) && (LANES != 2) && (LANES != 3) && (LANES != 6) &&
+        (LANES != 12) && (LANES != 18) && (LANES != 36)) begin : g_bad_lanes
+      $error("cov_engine: LANES must be 1, 2, 3, 6, 12, 18 or 36");
+    end
+    if ((OUT_WORDS != 1) && (OUT_WORDS != 2) && (OUT_WORDS != 4) && (OUT_WORDS != 8))
+      begin : g_bad_out_words
+      $error("cov_engine: OUT_WORDS must be 1, 2, 4 or 8");
+    end
+    if ((MAX_N < 1) || (MAX_N > 65535)) begin : g_bad_max_n
+      $error("cov_engine: MAX_N must be in 1 .. 65535");
+    end
+    if ((MAX_STATE < 13) || (MAX_STATE > 65535)) begin : g_bad_max_state
+      $error("cov_engine: MAX_STATE must be in 13 .. 65535");
+    end
+    if ((FP_MUL_LATENCY < 1) || (FP_ADD_LATENCY < 1) || (FP_ADD_LATENCY > 16))
+      begin : g_bad_lat
+      $error("cov_engine: FP_MUL_LATENCY >= 1 and FP_ADD_LATENCY in 1 .. 16 required");
+    end
+    if (OFIFO_WORDS < LANES) begin : g_bad_ofifo
+      $error("cov_engine: OFIFO_WORDS must be at least LANES");
+    end
+  endgenerate
+
+  // ---------------------------------------------------------------------------
   // geometry
   // ---------------------------------------------------------------------------
   localparam integer R    = (LANES <= 6) ? LANES : 6;        // lane rows
@@ -75,7 +106,12 @@ module cov_engine #(
   localparam integer PD   = 1 + LM + LA;
   localparam integer KW   = $clog2(MAX_N + 1);
   localparam integer CTW  = $clog2(MAX_STATE + 1) + 1;
-  localparam integer FW   = $clog2(OFIFO_WORDS) + 1;
+  // result tile buffer: OFIFO_WORDS / LANES tiles (at least 4 groups), power of two
+  localparam integer OB_MIN   = (OFIFO_WORDS + LANES - 1) / LANES;
+  localparam integer OB_NEED  = (OB_MIN > 4 * LA) ? OB_MIN : 4 * LA;
+  localparam integer OB_TILES = 1 << $clog2(OB_NEED);
+  localparam integer FW   = $clog2(OB_TILES) + 1;
+  localparam integer OCW  = $clog2(OUT_WORDS + 1);
 
   localparam integer PVC  = (MAX_STATE + C - 1) / C;   // Pv words per row per bank
   localparam integer SW   = (13 + C - 1) / C;          // S_k words per row per bank
@@ -119,12 +155,23 @@ module cov_engine #(
   reg  [3:0]  phase_st;
   wire [31:0] sent;
 
-  wire [31:0] cfg_n32     = {16'd0, cfg_n};
-  wire [31:0] cfg_state32 = {16'd0, cfg_state};
-  wire [31:0] expect_in   = 32'd13 * cfg_state32 + 32'd96 * cfg_n32 +
-                            (cfg_pf ? 32'd9 * cfg_n32 : 32'd9);
-  wire [31:0] expect_out  = 32'd6 * cfg_n32 * cfg_state32 +
-                            32'd18 * cfg_n32 * (cfg_n32 - 32'd1) + 32'd21 * cfg_n32;
+  // EXPECT_IN / EXPECT_OUT for the register file only (the datapath counts its
+  // input by position and its output by tiles): two register stages behind the
+  // configuration registers, so no product sits in a single cycle with a sum.
+  reg  [31:0] ex_nn_q, ex_nns_q, ex_in_a_q, ex_in_b_q;
+  reg  [31:0] expect_in, expect_out;
+  always @(posedge clk) begin
+    ex_nns_q  <= {16'd0, cfg_n} * {16'd0, cfg_state};          // n N
+    ex_nn_q   <= {16'd0, cfg_n} * ({16'd0, cfg_n} - 32'd1);      // n (n - 1)
+    ex_in_a_q <= {12'd0, cfg_state, 4'd0} - {16'd0, cfg_state} - {16'd0, cfg_state}
+                 - {16'd0, cfg_state};                           // 13 N
+    ex_in_b_q <= {9'd0, cfg_n, 7'd0} - {11'd0, cfg_n, 5'd0}      // 96 n
+                 + (cfg_pf ? {12'd0, cfg_n, 3'd0} + {16'd0, cfg_n} : 32'd9);
+    expect_in  <= ex_in_a_q + ex_in_b_q;
+    expect_out <= {ex_nns_q[29:0], 2'b00} + {ex_nns_q[30:0], 1'b0}   // 6 n N
+                + {ex_nn_q[27:0], 4'd0} + {ex_nn_q[30:0], 1'b0}     // 18 n (n - 1)
+                + {11'd0, cfg_n, 4'd0} + {14'd0, cfg_n, 2'd0} + {16'd0, cfg_n};  // 21 n
+  end
 
   cov_engine_regs #(
     .ADDR_W(12), .LANES(LANES), .MAX_N(MAX_N), .MAX_STATE(MAX_STATE),
@@ -160,27 +207,12 @@ module cov_engine #(
   reg  [KW-1:0] n_q;
   reg  [15:0]   nst_q;
   reg           pf_q;
-  reg  [31:0]   exp_in_q, exp_out_q;
   reg           comp_q;
   reg  [12:0]   dv_cols_q;    // dv columns that take part in the L and F chains
   reg  [3:0]    kcols_q;      // their number K
-  reg  [3:0]    col_list_q [0:13];
+  reg  [55:0]   col_list_q;   // entry s at [4s +: 4]: the s-th column of DV_COLS
+  reg  [3:0]    cl_idx_q;     // column list builder: next column to look at
   reg           cols_nz_q;    // a word of a skipped dv column was not +-0.0
-
-  // the K columns of DV_COLS in increasing order (entry 13: the bypass step)
-  reg [3:0] col_list_c [0:13];
-  reg [3:0] kcols_c;
-  integer cj;
-  always @* begin
-    kcols_c = 4'd0;
-    for (cj = 0; cj < 14; cj = cj + 1) col_list_c[cj] = 4'd0;
-    for (cj = 0; cj < 13; cj = cj + 1) begin
-      if (cfg_dv_cols[cj]) begin
-        col_list_c[kcols_c] = cj[3:0];
-        kcols_c = kcols_c + 4'd1;
-      end
-    end
-  end
 
   // input position (see the input stream section)
   localparam [1:0] SEC_PV = 2'd0, SEC_DV = 2'd1, SEC_DD = 2'd2, SEC_PA = 2'd3;
@@ -198,12 +230,9 @@ module cov_engine #(
   wire job_start = ctrl_start && (state_q == S_IDLE) && (cfg_err == E_OK);
 
   wire in_fire   = s_axis_tvalid && s_axis_tready;
-  wire in_last   = (in_count_q + 32'd1 == exp_in_q);
-  wire beat;
-  wire [$clog2(OUT_WORDS + 1)-1:0] beat_words;
+  wire in_last;          // the word at the input is the last expected one
+  wire out_last;         // the beat with tlast is handed over
   wire sched_done;
-  wire out_last  = beat && (sent + {{(32 - $clog2(OUT_WORDS + 1)){1'b0}}, beat_words}
-                            == exp_out_q);
 
   wire in_wr = in_fire && (state_q == S_INPUT);
   // a dv word in a column DV_COLS leaves out must be +0.0 or -0.0
@@ -226,10 +255,7 @@ module cov_engine #(
       n_q        <= {KW{1'b0}};
       nst_q      <= 16'd13;
       pf_q       <= 1'b0;
-      exp_in_q   <= 32'd0;
-      exp_out_q  <= 32'd0;
       dv_cols_q  <= 13'h1FFF;
-      kcols_q    <= 4'd13;
       cols_nz_q  <= 1'b0;
     end else begin
       if (busy_q) cycles_q <= cycles_q + 64'd1;
@@ -253,10 +279,7 @@ module cov_engine #(
             n_q       <= cfg_n[KW-1:0];
             nst_q     <= cfg_state;
             pf_q      <= cfg_pf;
-            exp_in_q  <= expect_in;
-            exp_out_q <= expect_out;
             dv_cols_q <= cfg_dv_cols;
-            kcols_q   <= kcols_c;
             cols_nz_q <= 1'b0;
           end
         end
@@ -311,11 +334,29 @@ module cov_engine #(
   // ---------------------------------------------------------------------------
 
 
+  // the K columns of DV_COLS in increasing order, one column a cycle over the 13
+  // cycles after START (compute starts hundreds of cycles later, after the input)
   always @(posedge clk) begin
-    if (job_start) begin
-      for (cj = 0; cj < 14; cj = cj + 1) col_list_q[cj] <= col_list_c[cj];
+    if (core_rst) begin
+      kcols_q    <= 4'd13;
+      cl_idx_q   <= 4'd13;
+      col_list_q <= 56'd0;
+    end else if (job_start) begin
+      kcols_q    <= 4'd0;
+      cl_idx_q   <= 4'd0;
+      col_list_q <= 56'd0;
+    end else if (cl_idx_q != 4'd13) begin
+      cl_idx_q <= cl_idx_q + 4'd1;
+      if (dv_cols_q[cl_idx_q]) begin
+        col_list_q[kcols_q*4 +: 4] <= cl_idx_q;
+        kcols_q <= kcols_q + 4'd1;
+      end
     end
   end
+
+  // last expected input word, from the input position (no word-count product)
+  assign in_last = (sec_q == SEC_PA) && (in_r_q == 4'd2) && (in_c_q == 16'd2) &&
+                   (!pf_q || (in_k_q == n_q - {{(KW - 1){1'b0}}, 1'b1}));
 
   always @(posedge clk) begin
     if (core_rst || job_start) begin
@@ -400,8 +441,9 @@ module cov_engine #(
   // ---------------------------------------------------------------------------
   // scheduler
   // ---------------------------------------------------------------------------
-  reg  [FW-1:0]  oused_q;
-  wire [FW-1:0]  ofree = OFIFO_WORDS[FW-1:0] - oused_q;
+  reg  [FW-1:0]  oused_q;     // result tile slots reserved (freed when read out)
+  wire [FW-1:0]  ofree = OB_TILES[FW-1:0] - oused_q;
+  wire           ob_rd;
   wire           grp_start;
   wire [FW-1:0]  grp_words;
   wire           op_valid, op_first, op_last, op_byp, op_diag;
@@ -411,7 +453,7 @@ module cov_engine #(
   wire [CTW-1:0] op_ct;
   wire [2:0]     op_rt;
   wire [LANES-1:0] op_mask;
-  wire [5:0]     op_nmul;
+  wire           op_jlast;
 
   // n_q / nst_q are written at the job_start edge: hand the scheduler the
   // configuration values in that cycle
@@ -430,7 +472,7 @@ module cov_engine #(
     .op_valid_o (op_valid), .op_phase_o (op_phase), .op_step_o (op_step),
     .op_first_o (op_first), .op_last_o (op_last), .op_byp_o (op_byp),
     .op_diag_o (op_diag), .op_k_o (op_k), .op_j_o (op_j), .op_ct_o (op_ct),
-    .op_rt_o (op_rt), .op_mask_o (op_mask), .op_nmul_o (op_nmul),
+    .op_rt_o (op_rt), .op_mask_o (op_mask), .op_jlast_o (op_jlast),
     .phase_o (sched_phase), .done_o (sched_done)
   );
 
@@ -438,61 +480,78 @@ module cov_engine #(
   always @(posedge clk) begin
     if (core_rst || job_start) oused_q <= {FW{1'b0}};
     else oused_q <= oused_q + (grp_start ? grp_words : {FW{1'b0}})
-                            - (beat ? {{(FW - $clog2(OUT_WORDS + 1)){1'b0}}, beat_words}
-                                    : {FW{1'b0}});
+                            - {{(FW - 1){1'b0}}, ob_rd};
   end
 
   // ---------------------------------------------------------------------------
   // op pipeline (stages 1 .. PD)
   // ---------------------------------------------------------------------------
-  reg             p_valid [1:PD];
-  reg [1:0]       p_phase [1:PD];
-  reg             p_last  [1:PD];
-  reg             p_byp   [1:PD];
-  reg             p_diag  [1:PD];
-  reg [KW-1:0]    p_k     [1:PD];
-  reg [CTW-1:0]   p_ct    [1:PD];
-  reg [2:0]       p_rt    [1:PD];
-  reg [LANES-1:0] p_mask  [1:PD];
-  reg [3:0]       p_step  [1:PD];
-  reg             p_first1;
-  reg [5:0]       p_nmul1;
-  integer st;
+  // Each field is a shift register, stage st (1 .. PD) at [(st-1)*width +: width].
+  reg [PD-1:0]       p_valid_sr;
+  reg [PD*2-1:0]     p_phase_sr;
+  reg [PD-1:0]       p_last_sr, p_diag_sr, p_jlast_sr;
+  reg                p_byp1;
+  reg [PD*KW-1:0]    p_k_sr;
+  reg [PD*CTW-1:0]   p_ct_sr;
+  reg [PD*3-1:0]     p_rt_sr;
+  reg [PD*LANES-1:0] p_mask_sr;
+  reg                p_first1;
   always @(posedge clk) begin
-    if (core_rst) begin
-      for (st = 1; st <= PD; st = st + 1) p_valid[st] <= 1'b0;
-    end else begin
-      p_valid[1] <= op_valid;
-      for (st = 2; st <= PD; st = st + 1) p_valid[st] <= p_valid[st-1];
-    end
-    p_phase[1] <= op_phase;
-    p_last[1]  <= op_last;
-    p_byp[1]   <= op_byp;
-    p_diag[1]  <= op_diag;
-    p_k[1]     <= op_k;
-    p_ct[1]    <= op_ct;
-    p_rt[1]    <= op_rt;
-    p_mask[1]  <= op_mask;
-    p_step[1]  <= op_step;
+    if (core_rst) p_valid_sr <= {PD{1'b0}};
+    else          p_valid_sr <= {p_valid_sr[PD-2:0], op_valid};
+    p_phase_sr <= {p_phase_sr[(PD-1)*2-1:0], op_phase};
+    p_last_sr  <= {p_last_sr[PD-2:0], op_last};
+    p_byp1     <= op_byp;
+    p_diag_sr  <= {p_diag_sr[PD-2:0], op_diag};
+    p_jlast_sr <= {p_jlast_sr[PD-2:0], op_jlast};
+    p_k_sr     <= {p_k_sr[(PD-1)*KW-1:0], op_k};
+    p_ct_sr    <= {p_ct_sr[(PD-1)*CTW-1:0], op_ct};
+    p_rt_sr    <= {p_rt_sr[(PD-1)*3-1:0], op_rt};
+    p_mask_sr  <= {p_mask_sr[(PD-1)*LANES-1:0], op_mask};
     p_first1   <= op_first;
-    p_nmul1    <= op_nmul;
-    for (st = 2; st <= PD; st = st + 1) begin
-      p_phase[st] <= p_phase[st-1];
-      p_last[st]  <= p_last[st-1];
-      p_byp[st]   <= p_byp[st-1];
-      p_diag[st]  <= p_diag[st-1];
-      p_k[st]     <= p_k[st-1];
-      p_ct[st]    <= p_ct[st-1];
-      p_rt[st]    <= p_rt[st-1];
-      p_mask[st]  <= p_mask[st-1];
-      p_step[st]  <= p_step[st-1];
+  end
+  // the stages used
+  wire             p_valid1  = p_valid_sr[0];
+  wire             p_validpd = p_valid_sr[PD-1];
+  wire [1:0]       p_phase1  = p_phase_sr[0 +: 2];
+  wire [1:0]       p_phasepd = p_phase_sr[(PD-1)*2 +: 2];
+  wire             p_lastpd  = p_last_sr[PD-1];
+  wire             p_diagadd = p_diag_sr[LM];            // stage 1 + LM
+  wire             p_jlastpd = p_jlast_sr[PD-1];
+  wire [KW-1:0]    p_klm     = p_k_sr[(LM-1)*KW +: KW];  // stage LM
+  wire [KW-1:0]    p_kpd     = p_k_sr[(PD-1)*KW +: KW];
+  wire [CTW-1:0]   p_ct1     = p_ct_sr[0 +: CTW];
+  wire [CTW-1:0]   p_ctlm    = p_ct_sr[(LM-1)*CTW +: CTW];
+  wire [CTW-1:0]   p_ctpd    = p_ct_sr[(PD-1)*CTW +: CTW];
+  wire [2:0]       p_rt1     = p_rt_sr[0 +: 3];
+  wire [2:0]       p_rtadd   = p_rt_sr[LM*3 +: 3];       // stage 1 + LM
+  wire [2:0]       p_rtpd    = p_rt_sr[(PD-1)*3 +: 3];
+  wire [LANES-1:0] p_mask1   = p_mask_sr[0 +: LANES];
+  wire [LANES-1:0] p_maskpd  = p_mask_sr[(PD-1)*LANES +: LANES];
+
+  // MULS: the lanes of every issued op that is not a bypass step, counted by a
+  // pipelined popcount (per lane column, then the columns, then the sum)
+  reg [C*3-1:0] mc_col_q, mc_col_d;
+  reg [5:0]     mc_sum_q, mc_tmp;
+  reg [2:0]     mc_c;
+  integer mr, mcc;
+  always @* begin
+    mc_tmp = 6'd0;
+    for (mcc = 0; mcc < C; mcc = mcc + 1) mc_tmp = mc_tmp + {3'd0, mc_col_q[mcc*3 +: 3]};
+    for (mcc = 0; mcc < C; mcc = mcc + 1) begin
+      mc_c = 3'd0;
+      for (mr = 0; mr < R; mr = mr + 1)
+        mc_c = mc_c + {2'd0, p_valid1 && !p_byp1 && p_mask1[mcc*R + mr]};
+      mc_col_d[mcc*3 +: 3] = mc_c;
     end
   end
-
   always @(posedge clk) begin
+    mc_col_q <= mc_col_d;
+    mc_sum_q <= mc_tmp;
     if (core_rst || job_start) muls_q <= 64'd0;
-    else if (p_valid[1]) muls_q <= muls_q + {58'd0, p_nmul1};
+    else muls_q <= muls_q + {58'd0, mc_sum_q};
   end
+  // (the two stages are empty at the next START: a job ends with its output)
 
   // ---------------------------------------------------------------------------
   // operand buffers
@@ -500,7 +559,7 @@ module cov_engine #(
   // Address arithmetic is done in 32 bits and sliced to the RAM address width.
   /* verilator lint_off UNUSEDSIGNAL */
   // L and F chains run over the DV_COLS columns only (step s -> column col_list[s])
-  wire [3:0]  op_col    = ((op_phase == PH_L) || (op_phase == PH_F)) ? col_list_q[op_step]
+  wire [3:0]  op_col    = ((op_phase == PH_L) || (op_phase == PH_F)) ? col_list_q[op_step*4 +: 4]
                                                                      : op_step;
   wire [31:0] op_step32 = {28'd0, op_col};
   wire [31:0] op_k32    = {{(32 - KW){1'b0}}, op_k};
@@ -516,7 +575,7 @@ module cov_engine #(
   wire [31:0] s_ra32  = op_k32 * SW + s_div32;
   wire [31:0] t_ra32  = op_k32 * TW + s_div32;
   // D_k is read at stage LM, so that it meets the adder input at stage 1 + LM
-  wire [31:0] d_ra32  = {{(32 - KW){1'b0}}, p_k[LM]} * DW + {{(32 - CTW){1'b0}}, p_ct[LM]};
+  wire [31:0] d_ra32  = {{(32 - KW){1'b0}}, p_klm} * DW + {{(32 - CTW){1'b0}}, p_ctlm};
   // input write addresses
   wire [31:0] in_k32  = {{(32 - KW){1'b0}}, in_k_q};
   wire [31:0] pv_wa32 = {28'd0, in_r_q} * PVC + {16'd0, in_cq_q};
@@ -524,8 +583,8 @@ module cov_engine #(
   wire [31:0] dd_wa32 = in_k32 * 3 + {16'd0, in_c_q};
   wire [31:0] pa_wa32 = in_k32 * 3 + {28'd0, in_r_q};
   // result write addresses (stage PD)
-  wire [31:0] pk_pd32 = {{(32 - KW){1'b0}}, p_k[PD]};
-  wire [31:0] pc_pd32 = {{(32 - CTW){1'b0}}, p_ct[PD]};
+  wire [31:0] pk_pd32 = {{(32 - KW){1'b0}}, p_kpd};
+  wire [31:0] pc_pd32 = {{(32 - CTW){1'b0}}, p_ctpd};
   wire [31:0] s_wa32  = pk_pd32 * SW + pc_pd32;
   wire [31:0] t_wa32  = pk_pd32 * TW + pc_pd32;
   wire [31:0] d_wa32  = pk_pd32 * DW + pc_pd32;
@@ -547,7 +606,7 @@ module cov_engine #(
   wire [D_A-1:0]  d_wa  = d_wa32[D_A-1:0];
   wire s_keep = (pc_pd32 < SW);
 
-  wire res_last = p_valid[PD] && p_last[PD];
+  wire res_last = p_validpd && p_lastpd;
   wire [LANES*64-1:0] res;
 
   wire [C*64-1:0] pv_rd;
@@ -562,7 +621,7 @@ module cov_engine #(
         .clk (clk),
         .we_i (in_wr && (sec_q == SEC_PV) && (in_cb_q == b)),
         .waddr_i (pv_wa), .wdata_i (s_axis_tdata),
-        .raddr_i (pv_ra), .rdata_o (pv_rd[b*64 +: 64])
+        .re_i (1'b1), .raddr_i (pv_ra), .rdata_o (pv_rd[b*64 +: 64])
       );
     end
     for (b = 0; b < 6; b = b + 1) begin : g_row
@@ -570,37 +629,37 @@ module cov_engine #(
         .clk (clk),
         .we_i (in_wr && (sec_q == SEC_DV) && (in_r_q == b)),
         .waddr_i (dv_wa), .wdata_i (s_axis_tdata),
-        .raddr_i (dv_ra), .rdata_o (dv_rd[b*64 +: 64])
+        .re_i (1'b1), .raddr_i (dv_ra), .rdata_o (dv_rd[b*64 +: 64])
       );
       cov_engine_ram #(.WIDTH(64), .DEPTH(DD_D), .AW(DD_A)) u_dd (
         .clk (clk),
         .we_i (in_wr && (sec_q == SEC_DD) && (in_r_q == b)),
         .waddr_i (dd_wa), .wdata_i (s_axis_tdata),
-        .raddr_i (dd_ra), .rdata_o (dd_rd[b*64 +: 64])
+        .re_i (1'b1), .raddr_i (dd_ra), .rdata_o (dd_rd[b*64 +: 64])
       );
       // kept results: bank b holds row b; row b is lane row b % R of tiles rt = b / R
-      wire row_hit = ({29'd0, p_rt[PD]} == b / R);
+      wire row_hit = ({29'd0, p_rtpd} == b / R);
       wire [C*64-1:0] row_res;
       for (w = 0; w < C; w = w + 1) begin : g_w
         assign row_res[w*64 +: 64] = res[(w*R + b % R)*64 +: 64];
       end
       cov_engine_ram #(.WIDTH(C*64), .DEPTH(S_D), .AW(S_A)) u_s (
         .clk (clk),
-        .we_i (res_last && (p_phase[PD] == PH_L) && row_hit && s_keep),
+        .we_i (res_last && (p_phasepd == PH_L) && row_hit && s_keep),
         .waddr_i (s_wa), .wdata_i (row_res),
-        .raddr_i (s_ra), .rdata_o (s_rd[b*C*64 +: C*64])
+        .re_i (1'b1), .raddr_i (s_ra), .rdata_o (s_rd[b*C*64 +: C*64])
       );
       cov_engine_ram #(.WIDTH(C*64), .DEPTH(T_D), .AW(T_A)) u_t (
         .clk (clk),
-        .we_i (res_last && (p_phase[PD] == PH_T) && row_hit),
+        .we_i (res_last && (p_phasepd == PH_T) && row_hit),
         .waddr_i (t_wa), .wdata_i (row_res),
-        .raddr_i (t_ra), .rdata_o (t_rd[b*C*64 +: C*64])
+        .re_i (1'b1), .raddr_i (t_ra), .rdata_o (t_rd[b*C*64 +: C*64])
       );
       cov_engine_ram #(.WIDTH(C*64), .DEPTH(D_D), .AW(D_A)) u_d (
         .clk (clk),
-        .we_i (res_last && (p_phase[PD] == PH_D) && row_hit),
+        .we_i (res_last && (p_phasepd == PH_D) && row_hit),
         .waddr_i (d_wa), .wdata_i (row_res),
-        .raddr_i (d_ra), .rdata_o (d_rd[b*C*64 +: C*64])
+        .re_i (1'b1), .raddr_i (d_ra), .rdata_o (d_rd[b*C*64 +: C*64])
       );
     end
     for (b = 0; b < 3; b = b + 1) begin : g_pa
@@ -608,7 +667,7 @@ module cov_engine #(
         .clk (clk),
         .we_i (in_wr && (sec_q == SEC_PA) && (in_c_q == b)),
         .waddr_i (pa_wa), .wdata_i (s_axis_tdata),
-        .raddr_i (pa_ra), .rdata_o (pa_rd[b*64 +: 64])
+        .re_i (1'b1), .raddr_i (pa_ra), .rdata_o (pa_rd[b*64 +: 64])
       );
     end
   endgenerate
@@ -628,8 +687,8 @@ module cov_engine #(
   reg [3:0] bank, colx;
   always @* begin
     for (ri = 0; ri < R; ri = ri + 1) begin
-      bank = {1'b0, p_rt[1]} * R[3:0] + ri[3:0];
-      case (p_phase[1])
+      bank = {1'b0, p_rt1} * R[3:0] + ri[3:0];
+      case (p_phase1)
         PH_L:    a_bus[ri*64 +: 64] = dv_rd[bank*64 +: 64];
         PH_T:    a_bus[ri*64 +: 64] = dd_rd[bank*64 +: 64];
         PH_D:    a_bus[ri*64 +: 64] = t_rd[({28'd0, bank}*C + {28'd0, word1})*64 +: 64];
@@ -637,8 +696,8 @@ module cov_engine #(
       endcase
     end
     for (ci = 0; ci < C; ci = ci + 1) begin
-      colx = {1'b0, p_ct[1][2:0]} * C[3:0] + ci[3:0];
-      case (p_phase[1])
+      colx = {1'b0, p_ct1[2:0]} * C[3:0] + ci[3:0];
+      case (p_phase1)
         PH_L:    b_bus[ci*64 +: 64] = pv_rd[ci*64 +: 64];
         PH_T:    b_bus[ci*64 +: 64] = (colx < 3) ? pa_rd[colx*64 +: 64] : 64'd0;
         PH_D:    b_bus[ci*64 +: 64] = dd_rd[colx*64 +: 64];
@@ -664,33 +723,65 @@ module cov_engine #(
   reg [3:0] brow;
   always @* begin
     for (li = 0; li < LANES; li = li + 1) begin
-      brow = {1'b0, p_rt[1+LM]} * R[3:0] + lane_row(li);
-      byp_bus[li*64 +: 64] = p_diag[1+LM] ? d_rd[({28'd0, brow}*C + li / R)*64 +: 64] : 64'd0;
+      brow = {1'b0, p_rtadd} * R[3:0] + lane_row(li);
+      byp_bus[li*64 +: 64] = p_diagadd ? d_rd[({28'd0, brow}*C + li / R)*64 +: 64] : 64'd0;
     end
   end
 
   cov_engine_lanes #(.ROWS(R), .COLS(C)) u_lanes (
     .clk (clk), .rst (core_rst),
-    .valid_i (p_valid[1]), .mask_i (p_mask[1]), .first_i (p_first1), .byp_i (p_byp[1]),
+    .valid_i (p_valid1), .mask_i (p_mask1), .first_i (p_first1), .byp_i (p_byp1),
     .a_i (a_bus), .b_i (b_bus), .byp_data_i (byp_bus), .res_o (res)
   );
 
   // ---------------------------------------------------------------------------
-  // results -> FIFO -> m_axis
+  // results -> tile buffer -> serialiser -> gearbox -> skid buffer -> m_axis
   // ---------------------------------------------------------------------------
-  wire fifo_wr = res_last && ((p_phase[PD] == PH_L) || (p_phase[PD] == PH_F));
+  wire ob_wr = res_last && ((p_phasepd == PH_L) || (p_phasepd == PH_F));
+  wire                    ch_valid, ch_last, ch_ready;
+  wire [OCW-1:0]          ch_n;
+  wire [OUT_WORDS*64-1:0] ch_data;
+  wire                    bt_valid, bt_ready, bt_last;
+  wire [OCW-1:0]          bt_n;
+  wire [OUT_WORDS*64-1:0] bt_data;
+  wire [OUT_WORDS*8-1:0]  bt_keep;
+  wire [OCW-1:0]          m_n;
+  wire                    out_rst = core_rst || job_start;
 
-  cov_engine_ofifo #(
-    .IN_WORDS(LANES), .OUT_WORDS(OUT_WORDS), .DEPTH(OFIFO_WORDS), .CNT_W(32)
-  ) u_ofifo (
-    .clk (clk), .rst (core_rst || job_start),
-    .total_i (exp_out_q),
-    .wr_en_i (fifo_wr), .wr_mask_i (p_mask[PD]), .wr_data_i (res),
-    .m_axis_tdata (m_axis_tdata), .m_axis_tkeep (m_axis_tkeep),
-    .m_axis_tvalid (m_axis_tvalid), .m_axis_tready (m_axis_tready),
-    .m_axis_tlast (m_axis_tlast),
-    .sent_o (sent), .beat_o (beat), .beat_words_o (beat_words)
+  cov_engine_obuf #(.LANES(LANES), .OUT_WORDS(OUT_WORDS), .DEPTH(OB_TILES)) u_obuf (
+    .clk (clk), .rst (out_rst),
+    .wr_i (ob_wr), .wr_mask_i (p_maskpd), .wr_last_i (p_jlastpd), .wr_data_i (res),
+    .rd_o (ob_rd),
+    .ch_valid_o (ch_valid), .ch_n_o (ch_n), .ch_last_o (ch_last), .ch_data_o (ch_data),
+    .ch_ready_i (ch_ready)
   );
+
+  cov_engine_opack #(.OUT_WORDS(OUT_WORDS)) u_opack (
+    .clk (clk), .rst (out_rst),
+    .in_valid_i (ch_valid), .in_n_i (ch_n), .in_last_i (ch_last), .in_data_i (ch_data),
+    .in_ready_o (ch_ready),
+    .beat_valid_o (bt_valid), .beat_ready_i (bt_ready), .beat_data_o (bt_data),
+    .beat_keep_o (bt_keep), .beat_n_o (bt_n), .beat_last_o (bt_last)
+  );
+
+  cov_engine_skid #(.WIDTH(OUT_WORDS*64 + OUT_WORDS*8 + OCW + 1)) u_skid (
+    .clk (clk), .rst (out_rst),
+    .s_data_i ({bt_last, bt_n, bt_keep, bt_data}), .s_valid_i (bt_valid), .s_ready_o (bt_ready),
+    .m_data_o ({m_axis_tlast, m_n, m_axis_tkeep, m_axis_tdata}), .m_valid_o (m_axis_tvalid),
+    .m_ready_i (m_axis_tready)
+  );
+
+  wire unused_ok = ^{ex_nn_q[31], ex_nns_q[31], p_ct1[CTW-1:3]};
+
+  wire m_fire = m_axis_tvalid && m_axis_tready;
+  assign out_last = m_fire && m_axis_tlast;
+
+  reg [31:0] sent_q;      // result words handed over (OUT_COUNT)
+  always @(posedge clk) begin
+    if (out_rst) sent_q <= 32'd0;
+    else if (m_fire) sent_q <= sent_q + {{(32 - OCW){1'b0}}, m_n};
+  end
+  assign sent = sent_q;
 
   // ---------------------------------------------------------------------------
   // status phase
@@ -704,6 +795,7 @@ module cov_engine #(
     endcase
   end
 
-  wire unused_ok = ^{p_step[PD], op_diag, p_byp[PD], p_diag[PD]};
+
 
 endmodule
+`default_nettype wire

@@ -1,24 +1,50 @@
+`default_nettype none
 // cov_engine_ram: simple dual-port RAM, one write port, one registered read
-// port (read data one cycle after the address; a read of the address being
-// written in the same cycle returns the old word). Maps to block RAM.
+// port with a read enable (read data one cycle after the address when re_i is
+// high; held while re_i is low; a read of the address being written in the same
+// cycle returns the old word). OUT_REG = 1 adds the RAM's output register
+// (DP16KD REGMODE OUTREG, RAMB DOB_REG): read data two cycles after the
+// address, advancing on re_i as well. Maps to block RAM or LUT RAM.
 module cov_engine_ram #(
-  parameter integer WIDTH = 64,
-  parameter integer DEPTH = 1024,
-  parameter integer AW    = (DEPTH > 1) ? $clog2(DEPTH) : 1
+  parameter integer WIDTH   = 64,
+  parameter integer DEPTH   = 1024,
+  parameter integer AW      = (DEPTH > 1) ? $clog2(DEPTH) : 1,
+  parameter integer OUT_REG = 0
 ) (
   input  wire             clk,
   input  wire             we_i,
   input  wire [AW-1:0]    waddr_i,
   input  wire [WIDTH-1:0] wdata_i,
+  input  wire             re_i,
   input  wire [AW-1:0]    raddr_i,
-  output reg  [WIDTH-1:0] rdata_o
+  output wire [WIDTH-1:0] rdata_o
 );
 
+  generate
+    if ((OUT_REG != 0) && (OUT_REG != 1)) begin : g_bad
+      $error("cov_engine_ram: OUT_REG must be 0 or 1");
+    end
+  endgenerate
+
   reg [WIDTH-1:0] mem [0:DEPTH-1];
+  reg [WIDTH-1:0] rd_q;
 
   always @(posedge clk) begin
     if (we_i) mem[waddr_i] <= wdata_i;
-    rdata_o <= mem[raddr_i];
+    if (re_i) rd_q <= mem[raddr_i];
   end
 
+  generate
+    if (OUT_REG != 0) begin : g_oreg
+      reg [WIDTH-1:0] out_q;
+      always @(posedge clk) begin
+        if (re_i) out_q <= rd_q;
+      end
+      assign rdata_o = out_q;
+    end else begin : g_noreg
+      assign rdata_o = rd_q;
+    end
+  endgenerate
+
 endmodule
+`default_nettype wire

@@ -1,3 +1,4 @@
+`default_nettype none
 // cov_engine_sched: tile and group scheduler of cov_engine.
 //
 // A tile is ROWS x COLS chains that share broadcast operands; a group is G =
@@ -24,7 +25,7 @@ module cov_engine_sched #(
   parameter integer COLS      = 6,
   parameter integer KW        = 7,      // feature index width
   parameter integer CTW       = 10,     // column tile index width
-  parameter integer FW        = 12      // free-word count width
+  parameter integer FW        = 12      // free result-slot count width
 ) (
   input  wire                  clk,
   input  wire                  rst,
@@ -34,10 +35,10 @@ module cov_engine_sched #(
   input  wire [15:0]           state_i,    // N (>= 13), stable during the job
   input  wire [3:0]            kcols_i,    // chain length K of L and F (1..13), stable
   input  wire                  go_i,       // inputs are in: execution may start
-  input  wire [FW-1:0]         ofree_i,    // free result FIFO words (not reserved)
+  input  wire [FW-1:0]         ofree_i,    // free result buffer tiles (not reserved)
 
   output wire                  grp_start_o,
-  output wire [FW-1:0]         grp_words_o,
+  output wire [FW-1:0]         grp_words_o, // result tiles of the group (L and F)
 
   // stage-0 op
   output wire                  op_valid_o,
@@ -52,7 +53,7 @@ module cov_engine_sched #(
   output wire [CTW-1:0]        op_ct_o,
   output wire [2:0]            op_rt_o,
   output wire [ROWS*COLS-1:0]  op_mask_o,
-  output wire [5:0]            op_nmul_o,
+  output wire                  op_jlast_o, // the op's tile is the job's last (F) tile
 
   output wire [1:0]            phase_o,    // phase of the executing group
   output wire                  done_o      // all issued and all results written
@@ -78,76 +79,70 @@ module cov_engine_sched #(
   reg  [KW-1:0]  gk_q, gj_q;
   reg  [CTW-1:0] gct_q;
   reg  [2:0]     grt_q;
-  reg  [CTW-1:0] nct_l_q;        // ceil(N / COLS)
+  reg  [15:0]    gcol_q;         // gct * COLS (first column of the tile)
+  reg  [15:0]    gcole_q;        // gcol + COLS (counted, no multiplier or divider)
   reg            need_drain_q;
 
-  wire [CTW-1:0] ct_n = (gph_q == PH_L) ? nct_l_q :
-                        (gph_q == PH_T) ? CT_T[CTW-1:0] : CT_6[CTW-1:0];
+  localparam [15:0] COLS16 = COLS[15:0];
   wire last_rt = (grt_q == RT_N[2:0] - 3'd1);
-  wire last_ct = (gct_q == ct_n - {{(CTW - 1){1'b0}}, 1'b1});
+  wire last_ct = (gph_q == PH_L) ? (gcole_q >= state_i) :
+                 (gph_q == PH_T) ? (gct_q == CT_T[CTW-1:0] - 1'b1)
+                                 : (gct_q == CT_6[CTW-1:0] - 1'b1);
   wire last_j  = (gph_q != PH_F) || (gj_q == gk_q);
   wire last_k  = (gk_q == n_i - {{(KW - 1){1'b0}}, 1'b1});
   wire ph_end  = last_rt && last_ct && last_j && last_k;
   wire g_diag  = (gph_q == PH_D) || ((gph_q == PH_F) && (gj_q == gk_q));
+  // diagonal block: the first row tile of the next column tile holding an i >= l
+  // lane (columns < 6 there, so a 3-bit constant division)
+  wire [2:0] rt_first = gcole_q[2:0] / ROWS[2:0];
 
   // lane mask of the generator's tile
   reg [LANES-1:0] gmask;
-  reg [5:0]       gnmul;
   integer r, c;
   reg [16:0] col;
   reg [16:0] row;
   always @* begin
     gmask = {LANES{1'b0}};
-    gnmul = 6'd0;
     for (c = 0; c < COLS; c = c + 1) begin
       for (r = 0; r < ROWS; r = r + 1) begin
-        col = {{(17 - CTW){1'b0}}, gct_q} * COLS[16:0] + c[16:0];
+        col = {1'b0, gcol_q} + c[16:0];
         row = {14'd0, grt_q} * ROWS[16:0] + r[16:0];
         case (gph_q)
           PH_L:    gmask[c*ROWS + r] = (col < {1'b0, state_i});
           PH_T:    gmask[c*ROWS + r] = (col < 17'd3);
           default: gmask[c*ROWS + r] = !g_diag || (row >= col);
         endcase
-        gnmul = gnmul + {5'd0, gmask[c*ROWS + r]};
       end
     end
   end
-  wire g_skip = (gnmul == 6'd0);
+  wire g_skip = ~|gmask;
+  wire g_out  = (gph_q == PH_L) || (gph_q == PH_F);   // the tile's results are sent
 
-  /* verilator lint_off UNUSEDSIGNAL */
-  wire [31:0] nct_l = ({16'd0, state_i} + COLS - 1) / COLS;
-  wire [31:0] rt_first = (({{(32 - CTW){1'b0}}, gct_q} + 32'd1) * COLS) / ROWS;
-  /* verilator lint_on UNUSEDSIGNAL */
-
-  // next group buffer
-  reg [KW-1:0]    nk   [0:G-1];
-  reg [KW-1:0]    nj   [0:G-1];
-  reg [CTW-1:0]   nct  [0:G-1];
-  reg [2:0]       nrt  [0:G-1];
-  reg [LANES-1:0] nmsk [0:G-1];
-  reg [5:0]       nnm  [0:G-1];
-  reg             ndg  [0:G-1];
-  reg [GW:0]      ncnt_q;
-  reg [1:0]       nph_q;
-  reg             nany_diag_q;
-  reg [FW-1:0]    nwords_q;
-  reg             nready_q;
-  reg             ndrain_q;
+  // next group buffer (entry g of a G-entry vector at [g*width +: width])
+  reg [G*KW-1:0]    nk_v, nj_v;
+  reg [G*CTW-1:0]   nct_v;
+  reg [G*3-1:0]     nrt_v;
+  reg [G*LANES-1:0] nmsk_v;
+  reg [G-1:0]       ndg_v, nlst_v;
+  reg [GW:0]        ncnt_q;
+  reg [1:0]         nph_q;
+  reg               nany_diag_q;
+  reg [FW-1:0]      nwords_q;
+  reg               nready_q;
+  reg               ndrain_q;
 
   // current group
-  reg [KW-1:0]    ck   [0:G-1];
-  reg [KW-1:0]    cj   [0:G-1];
-  reg [CTW-1:0]   cct  [0:G-1];
-  reg [2:0]       crt  [0:G-1];
-  reg [LANES-1:0] cmsk [0:G-1];
-  reg [5:0]       cnm  [0:G-1];
-  reg             cdg  [0:G-1];
-  reg [GW:0]      ccnt_q;
-  reg [1:0]       cph_q;
-  reg [3:0]       csteps_q;
-  reg             run_q;
-  reg [3:0]       es_q;
-  reg [GW-1:0]    eg_q;
+  reg [G*KW-1:0]    ck_v, cjv_v;
+  reg [G*CTW-1:0]   cct_v;
+  reg [G*3-1:0]     crt_v;
+  reg [G*LANES-1:0] cmsk_v;
+  reg [G-1:0]       cdg_v, clst_v;
+  reg [GW:0]        ccnt_q;
+  reg [1:0]         cph_q;
+  reg [3:0]         csteps_q;
+  reg               run_q;
+  reg [3:0]         es_q;
+  reg [GW-1:0]      eg_q;
 
   localparam integer AGW = $clog2(PD + 1);
   localparam [AGW-1:0] AGE_MAX = PD[AGW-1:0];
@@ -165,8 +160,8 @@ module cov_engine_sched #(
   wire gen_step  = !gdone_q && !nready_q;
   wire gen_write = gen_step && !g_skip;
   wire [GW:0] ncnt_after = ncnt_q + {{GW{1'b0}}, gen_write};
+  wire [GW-1:0] wi = ncnt_q[GW-1:0];
 
-  integer q;
   always @(posedge clk) begin
     if (rst || start_i) begin
       gph_q        <= PH_L;
@@ -174,6 +169,8 @@ module cov_engine_sched #(
       gk_q         <= {KW{1'b0}};
       gj_q         <= {KW{1'b0}};
       gct_q        <= {CTW{1'b0}};
+      gcol_q       <= 16'd0;
+      gcole_q      <= COLS16;
       grt_q        <= 3'd0;
       need_drain_q <= 1'b0;
       ncnt_q       <= {(GW + 1){1'b0}};
@@ -193,25 +190,16 @@ module cov_engine_sched #(
       // ---- generator
       if (gen_step) begin
         if (gen_write) begin
-          nk[ncnt_q[GW-1:0]]   <= gk_q;
-          nj[ncnt_q[GW-1:0]]   <= gj_q;
-          nct[ncnt_q[GW-1:0]]  <= gct_q;
-          nrt[ncnt_q[GW-1:0]]  <= grt_q;
-          nmsk[ncnt_q[GW-1:0]] <= gmask;
-          nnm[ncnt_q[GW-1:0]]  <= gnmul;
-          ndg[ncnt_q[GW-1:0]]  <= g_diag;
           ncnt_q <= ncnt_after;
           nph_q  <= gph_q;
           if (ncnt_q == 0) begin
             ndrain_q     <= need_drain_q;
             need_drain_q <= 1'b0;
             nany_diag_q  <= (gph_q == PH_F) && g_diag;
-            nwords_q     <= ((gph_q == PH_L) || (gph_q == PH_F)) ?
-                            {{(FW - 6){1'b0}}, gnmul} : {FW{1'b0}};
+            nwords_q     <= {{(FW - 1){1'b0}}, g_out};
           end else begin
             nany_diag_q  <= nany_diag_q || ((gph_q == PH_F) && g_diag);
-            nwords_q     <= nwords_q + (((gph_q == PH_L) || (gph_q == PH_F)) ?
-                            {{(FW - 6){1'b0}}, gnmul} : {FW{1'b0}});
+            nwords_q     <= nwords_q + {{(FW - 1){1'b0}}, g_out};
           end
         end
         if ((ncnt_after == G_FULL) || (ph_end && (ncnt_after != 0))) nready_q <= 1'b1;
@@ -221,11 +209,15 @@ module cov_engine_sched #(
         end else begin
           grt_q <= 3'd0;
           if (!last_ct) begin
-            gct_q <= gct_q + {{(CTW - 1){1'b0}}, 1'b1};
+            gct_q   <= gct_q + {{(CTW - 1){1'b0}}, 1'b1};
+            gcol_q  <= gcole_q;
+            gcole_q <= gcole_q + COLS16;
             // diagonal block: start at the first row tile holding an i >= l lane
-            grt_q <= g_diag ? rt_first[2:0] : 3'd0;
+            grt_q <= g_diag ? rt_first : 3'd0;
           end else begin
-            gct_q <= {CTW{1'b0}};
+            gct_q   <= {CTW{1'b0}};
+            gcol_q  <= 16'd0;
+            gcole_q <= COLS16;
             if (!last_j) begin
               gj_q <= gj_q + {{(KW - 1){1'b0}}, 1'b1};
             end else begin
@@ -245,15 +237,6 @@ module cov_engine_sched #(
 
       // ---- executor
       if (load) begin
-        for (q = 0; q < G; q = q + 1) begin
-          ck[q]   <= nk[q];
-          cj[q]   <= nj[q];
-          cct[q]  <= nct[q];
-          crt[q]  <= nrt[q];
-          cmsk[q] <= nmsk[q];
-          cnm[q]  <= nnm[q];
-          cdg[q]  <= ndg[q];
-        end
         ccnt_q   <= ncnt_q;
         cph_q    <= nph_q;
         csteps_q <= (nph_q == PH_T || nph_q == PH_D) ? 4'd3 :
@@ -277,8 +260,28 @@ module cov_engine_sched #(
       if (op_valid) age_q <= {AGW{1'b0}};
       else if (age_q != AGE_MAX) age_q <= age_q + 1'b1;
     end
-    if (rst) nct_l_q <= {CTW{1'b0}};
-    else if (start_i) nct_l_q <= nct_l[CTW-1:0];
+  end
+
+  // group buffers (no reset: entries are written before they are used)
+  always @(posedge clk) begin
+    if (gen_write && !(rst || start_i)) begin
+      nk_v[wi*KW +: KW]          <= gk_q;
+      nj_v[wi*KW +: KW]          <= gj_q;
+      nct_v[wi*CTW +: CTW]       <= gct_q;
+      nrt_v[wi*3 +: 3]           <= grt_q;
+      nmsk_v[wi*LANES +: LANES]  <= gmask;
+      ndg_v[wi]                  <= g_diag;
+      nlst_v[wi]                 <= (gph_q == PH_F) && ph_end;
+    end
+    if (load && !(rst || start_i)) begin
+      ck_v   <= nk_v;
+      cjv_v  <= nj_v;
+      cct_v  <= nct_v;
+      crt_v  <= nrt_v;
+      cmsk_v <= nmsk_v;
+      cdg_v  <= ndg_v;
+      clst_v <= nlst_v;
+    end
   end
 
   // stage-0 op
@@ -288,16 +291,17 @@ module cov_engine_sched #(
   assign op_first_o  = (es_q == 4'd0);
   assign op_last_o   = (es_q == csteps_q - 4'd1);
   assign op_byp_o    = (cph_q == PH_F) && (es_q == kcols_i);
-  assign op_diag_o   = cdg[eg_q];
-  assign op_k_o      = ck[eg_q];
-  assign op_j_o      = cj[eg_q];
-  assign op_ct_o     = cct[eg_q];
-  assign op_rt_o     = crt[eg_q];
-  assign op_mask_o   = cmsk[eg_q];
-  assign op_nmul_o   = op_byp_o ? 6'd0 : cnm[eg_q];
+  assign op_diag_o   = cdg_v[eg_q];
+  assign op_k_o      = ck_v[eg_q*KW +: KW];
+  assign op_j_o      = cjv_v[eg_q*KW +: KW];
+  assign op_ct_o     = cct_v[eg_q*CTW +: CTW];
+  assign op_rt_o     = crt_v[eg_q*3 +: 3];
+  assign op_mask_o   = cmsk_v[eg_q*LANES +: LANES];
+  assign op_jlast_o  = clst_v[eg_q];
   assign grp_start_o = load;
   assign grp_words_o = nwords_q;
   assign phase_o     = cph_q;
   assign done_o      = gdone_q && !nready_q && !run_q && (age_q >= AGE_DRAINED);
 
 endmodule
+`default_nettype wire

@@ -28,7 +28,8 @@ BUILD = ROOT / "build" / "sim"
 sys.path.insert(0, str(TESTS))
 
 ENGINE_SOURCES = ("cov_engine.v", "cov_engine_regs.v", "cov_engine_sched.v",
-                  "cov_engine_lanes.v", "cov_engine_ofifo.v", "cov_engine_ram.v")
+                  "cov_engine_lanes.v", "cov_engine_obuf.v", "cov_engine_opack.v",
+                  "cov_engine_skid.v", "cov_engine_ram.v")
 CI_LANES = (1, 6, 36)
 OUT_WORDS = {1: 1, 6: 2, 36: 4}
 OPT_FAST = os.environ.get("COV_OPT_FAST", "-O2")

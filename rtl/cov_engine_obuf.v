@@ -1,0 +1,167 @@
+`default_nettype none
+// cov_engine_obuf: result tile buffer and serialiser of cov_engine.
+//
+// Write side: one tile a cycle at most (wr_i): LANES result words, one per
+// lane, of which the lanes in wr_mask_i are results (in lane index order they
+// are the tile's words of the output stream). Every lane has its own 64-bit
+// wide, DEPTH-deep RAM bank (one write port, registered read with enable); all
+// banks are written at the same slot. A descriptor RAM of the same depth keeps
+// per slot the mask, each lane's position among the tile's words (its prefix
+// count, computed on write) and the word count.
+//
+// Read side: the banks' read registers hold the tile being serialised; it is
+// sent as chunks of up to OUT_WORDS consecutive words (word m of chunk c is the
+// lane whose position is c*OUT_WORDS + m, an AND-OR select over the lanes),
+// and the next tile is read in the cycle the last chunk is taken, so chunks
+// flow without a bubble. rd_o pulses when a slot is read (it is free again).
+// The writer must not overrun the buffer (cov_engine reserves slots).
+module cov_engine_obuf #(
+  parameter integer LANES     = 36,
+  parameter integer OUT_WORDS = 4,
+  parameter integer DEPTH     = 16,                     // tiles, power of two
+  parameter integer CW        = $clog2(OUT_WORDS + 1)
+) (
+  input  wire                    clk,
+  input  wire                    rst,          // synchronous, also the job-start flush
+
+  input  wire                    wr_i,
+  input  wire [LANES-1:0]        wr_mask_i,
+  input  wire                    wr_last_i,    // the job's last tile
+  input  wire [LANES*64-1:0]     wr_data_i,
+
+  output wire                    rd_o,         // a slot was read (freed)
+
+  output wire                    ch_valid_o,
+  output wire [CW-1:0]           ch_n_o,
+  output wire                    ch_last_o,
+  output wire [OUT_WORDS*64-1:0] ch_data_o,
+  input  wire                    ch_ready_i
+);
+
+  localparam integer W   = OUT_WORDS;
+  localparam integer AW  = $clog2(DEPTH);
+  localparam integer PW  = $clog2(LANES + 1);           // position / count width
+  localparam integer BS  = (LANES % 6 == 0) ? 6 : LANES; // prefix block size
+  localparam integer NB  = LANES / BS;
+  localparam integer DSW = 1 + PW + LANES * PW + LANES; // descriptor width
+
+  generate
+    if ((DEPTH < 2) || ((1 << AW) != DEPTH)) begin : g_bad_depth
+      $error("cov_engine_obuf: DEPTH must be a power of two >= 2");
+    end
+    if (LANES < 1) begin : g_bad_lanes
+      $error("cov_engine_obuf: LANES must be at least 1");
+    end
+  endgenerate
+
+  // ---------------------------------------------------------------------------
+  // write side: prefix count of the mask (blocks of BS lanes, then block offsets)
+  // ---------------------------------------------------------------------------
+  reg [LANES*PW-1:0] wpos;
+  reg [PW-1:0]       wcnt;
+  reg [PW-1:0]       blk_base, loc;
+  integer b, l;
+  always @* begin
+    blk_base = {PW{1'b0}};
+    wpos     = {(LANES * PW){1'b0}};
+    for (b = 0; b < NB; b = b + 1) begin
+      loc = {PW{1'b0}};
+      for (l = 0; l < BS; l = l + 1) begin
+        wpos[(b*BS + l)*PW +: PW] = blk_base + loc;
+        loc = loc + {{(PW - 1){1'b0}}, wr_mask_i[b*BS + l]};
+      end
+      blk_base = blk_base + loc;
+    end
+    wcnt = blk_base;
+  end
+
+  reg [AW:0] wr_ptr_q, rd_ptr_q;
+  wire       avail = (wr_ptr_q != rd_ptr_q);
+
+  // ---------------------------------------------------------------------------
+  // read side control
+  // ---------------------------------------------------------------------------
+  reg           cv_q;        // the read registers hold a tile
+  reg [PW:0]    emit_q;      // its words already sent
+  wire [DSW-1:0] desc;
+  wire          d_last = desc[DSW-1];
+  wire [PW-1:0] d_cnt  = desc[DSW-2 -: PW];
+  wire [LANES*PW-1:0] d_pos = desc[LANES +: LANES * PW];
+  wire [LANES-1:0]    d_msk = desc[0 +: LANES];
+
+  wire [PW:0] rem     = {1'b0, d_cnt} - emit_q;
+  wire        tail    = (rem <= W[PW:0]);
+  wire        ch_fire = cv_q && ch_ready_i;
+  wire        done    = ch_fire && tail;
+  wire        re      = avail && (!cv_q || done);
+
+  assign rd_o       = re;
+  assign ch_valid_o = cv_q;
+  /* verilator lint_off UNUSEDSIGNAL */
+  wire [CW+PW:0] rem_x = {{CW{1'b0}}, rem};   // rem <= W when it is used
+  /* verilator lint_on UNUSEDSIGNAL */
+  assign ch_n_o     = tail ? rem_x[CW-1:0] : W[CW-1:0];
+  assign ch_last_o  = d_last && tail;
+
+  always @(posedge clk) begin
+    if (rst) begin
+      wr_ptr_q <= {(AW + 1){1'b0}};
+      rd_ptr_q <= {(AW + 1){1'b0}};
+      cv_q     <= 1'b0;
+      emit_q   <= {(PW + 1){1'b0}};
+    end else begin
+      if (wr_i) wr_ptr_q <= wr_ptr_q + 1'b1;
+      if (re) begin
+        rd_ptr_q <= rd_ptr_q + 1'b1;
+        cv_q     <= 1'b1;
+        emit_q   <= {(PW + 1){1'b0}};
+      end else if (done) begin
+        cv_q <= 1'b0;
+      end else if (ch_fire) begin
+        emit_q <= emit_q + W[PW:0];
+      end
+    end
+  end
+
+  // ---------------------------------------------------------------------------
+  // storage: one RAM bank per lane, one descriptor RAM
+  // ---------------------------------------------------------------------------
+  wire [LANES*64-1:0] rwords;
+  genvar g;
+  generate
+    for (g = 0; g < LANES; g = g + 1) begin : g_bank
+      cov_engine_ram #(.WIDTH(64), .DEPTH(DEPTH), .AW(AW)) u_bank (
+        .clk (clk),
+        .we_i (wr_i), .waddr_i (wr_ptr_q[AW-1:0]), .wdata_i (wr_data_i[g*64 +: 64]),
+        .re_i (re), .raddr_i (rd_ptr_q[AW-1:0]), .rdata_o (rwords[g*64 +: 64])
+      );
+    end
+  endgenerate
+
+  cov_engine_ram #(.WIDTH(DSW), .DEPTH(DEPTH), .AW(AW)) u_desc (
+    .clk (clk),
+    .we_i (wr_i), .waddr_i (wr_ptr_q[AW-1:0]),
+    .wdata_i ({wr_last_i, wcnt, wpos, wr_mask_i}),
+    .re_i (re), .raddr_i (rd_ptr_q[AW-1:0]), .rdata_o (desc)
+  );
+
+  // ---------------------------------------------------------------------------
+  // chunk select: word m of the chunk is the lane at position emit + m
+  // ---------------------------------------------------------------------------
+  reg [W*64-1:0] chunk;
+  reg [PW:0]     want;
+  integer m, k;
+  always @* begin
+    chunk = {(W * 64){1'b0}};
+    for (m = 0; m < W; m = m + 1) begin
+      want = emit_q + m[PW:0];
+      for (k = 0; k < LANES; k = k + 1) begin
+        if (d_msk[k] && ({1'b0, d_pos[k*PW +: PW]} == want))
+          chunk[m*64 +: 64] = chunk[m*64 +: 64] | rwords[k*64 +: 64];
+      end
+    end
+  end
+  assign ch_data_o = chunk;
+
+endmodule
+`default_nettype wire
