@@ -17,10 +17,14 @@
 // (cov_engine_opack) and a registered AXI4-Stream skid buffer (cov_engine_skid).
 //
 // Pipeline of one op (one step of one tile), stage numbers from the scheduler:
-//   0          scheduler op, buffer read addresses
-//   1          buffer data, operand routing, fp_mul issue
-//   1+Lm       fp_add issue (x = feedback or +0.0, y = product or D_k / +0.0)
-//   1+Lm+La    chain value; on the last step it is written to S / T / D / the
+//   0          scheduler op; buffer read addresses computed and registered
+//   1          buffer RAM read (registered address)
+//   2          RAM read register -> RAM output register
+//   3          RAM output register -> operand routing -> per-lane operand registers
+//   4 (OPD)    per-lane operand registers -> fp_mul issue
+//   OPD+Lm     fp_add issue (x = feedback or +0.0, y = product or D_k / +0.0;
+//              D_k comes from a per-lane register)
+//   OPD+Lm+La  chain value; on the last step it is written to S / T / D / the
 //              result tile buffer
 module cov_engine #(
   parameter integer LANES       = 36,
@@ -103,7 +107,9 @@ module cov_engine #(
   localparam integer C    = (LANES <= 6) ? 1 : LANES / 6;    // lane columns
   localparam integer LM   = FP_MUL_LATENCY;
   localparam integer LA   = FP_ADD_LATENCY;
-  localparam integer PD   = 1 + LM + LA;
+  localparam integer OPD  = 4;              // op (stage 0) to multiplier issue
+  localparam integer PD   = OPD + LM + LA;   // op to chain value
+  localparam integer DRS  = OPD + LM - 4;    // stage that computes the D_k read address
   localparam integer KW   = $clog2(MAX_N + 1);
   localparam integer CTW  = $clog2(MAX_STATE + 1) + 1;
   // result tile buffer: OFIFO_WORDS / LANES tiles (at least 4 groups), power of two
@@ -176,7 +182,7 @@ module cov_engine #(
   cov_engine_regs #(
     .ADDR_W(12), .LANES(LANES), .MAX_N(MAX_N), .MAX_STATE(MAX_STATE),
     .OUT_WORDS(OUT_WORDS), .LANE_ROWS(R), .LANE_COLS(C),
-    .FP_MUL_LAT(LM), .FP_ADD_LAT(LA)
+    .FP_MUL_LAT(LM), .FP_ADD_LAT(LA), .OP_DEPTH(OPD)
   ) u_regs (
     .clk (clk), .rst (rst),
     .s_axil_awaddr (s_axil_awaddr), .s_axil_awprot (s_axil_awprot),
@@ -461,7 +467,7 @@ module cov_engine #(
   wire [15:0]   sched_state = job_start ? cfg_state : nst_q;
 
   cov_engine_sched #(
-    .ROWS(R), .COLS(C),
+    .ROWS(R), .COLS(C), .OPD(OPD),
     .KW(KW), .CTW(CTW), .FW(FW)
   ) u_sched (
     .clk (clk), .rst (core_rst),
@@ -490,43 +496,48 @@ module cov_engine #(
   reg [PD-1:0]       p_valid_sr;
   reg [PD*2-1:0]     p_phase_sr;
   reg [PD-1:0]       p_last_sr, p_diag_sr, p_jlast_sr;
-  reg                p_byp1;
   reg [PD*KW-1:0]    p_k_sr;
   reg [PD*CTW-1:0]   p_ct_sr;
   reg [PD*3-1:0]     p_rt_sr;
   reg [PD*LANES-1:0] p_mask_sr;
-  reg                p_first1;
+  reg [OPD-1:0]      p_first_sr, p_byp_sr;
+  reg [(OPD-1)*4-1:0] p_word_sr;
   always @(posedge clk) begin
     if (core_rst) p_valid_sr <= {PD{1'b0}};
     else          p_valid_sr <= {p_valid_sr[PD-2:0], op_valid};
     p_phase_sr <= {p_phase_sr[(PD-1)*2-1:0], op_phase};
     p_last_sr  <= {p_last_sr[PD-2:0], op_last};
-    p_byp1     <= op_byp;
+    p_byp_sr   <= {p_byp_sr[OPD-2:0], op_byp};
+    p_first_sr <= {p_first_sr[OPD-2:0], op_first};
+    p_word_sr  <= {p_word_sr[(OPD-2)*4-1:0], op_word};
     p_diag_sr  <= {p_diag_sr[PD-2:0], op_diag};
     p_jlast_sr <= {p_jlast_sr[PD-2:0], op_jlast};
     p_k_sr     <= {p_k_sr[(PD-1)*KW-1:0], op_k};
     p_ct_sr    <= {p_ct_sr[(PD-1)*CTW-1:0], op_ct};
     p_rt_sr    <= {p_rt_sr[(PD-1)*3-1:0], op_rt};
     p_mask_sr  <= {p_mask_sr[(PD-1)*LANES-1:0], op_mask};
-    p_first1   <= op_first;
   end
-  // the stages used
-  wire             p_valid1  = p_valid_sr[0];
+  // the stages used: ..3 = operand routing (OPD - 1), ..is = issue (OPD),
+  // ..bp = the stage before the adder input (OPD + LM - 1), ..pd = result (PD)
+  wire             p_validis = p_valid_sr[OPD-1];
+  wire             p_firstis = p_first_sr[OPD-1];
+  wire             p_bypis   = p_byp_sr[OPD-1];
+  wire [LANES-1:0] p_maskis  = p_mask_sr[(OPD-1)*LANES +: LANES];
+  wire [1:0]       p_phase3  = p_phase_sr[(OPD-2)*2 +: 2];
+  wire [2:0]       p_rt3     = p_rt_sr[(OPD-2)*3 +: 3];
+  wire [CTW-1:0]   p_ct3     = p_ct_sr[(OPD-2)*CTW +: CTW];
+  wire [3:0]       p_word3   = p_word_sr[(OPD-2)*4 +: 4];
+  wire             p_diagbp  = p_diag_sr[OPD+LM-2];
+  wire [2:0]       p_rtbp    = p_rt_sr[(OPD+LM-2)*3 +: 3];
+  wire [KW-1:0]    p_kdr     = p_k_sr[(DRS-1)*KW +: KW];
+  wire [CTW-1:0]   p_ctdr    = p_ct_sr[(DRS-1)*CTW +: CTW];
   wire             p_validpd = p_valid_sr[PD-1];
-  wire [1:0]       p_phase1  = p_phase_sr[0 +: 2];
   wire [1:0]       p_phasepd = p_phase_sr[(PD-1)*2 +: 2];
   wire             p_lastpd  = p_last_sr[PD-1];
-  wire             p_diagadd = p_diag_sr[LM];            // stage 1 + LM
   wire             p_jlastpd = p_jlast_sr[PD-1];
-  wire [KW-1:0]    p_klm     = p_k_sr[(LM-1)*KW +: KW];  // stage LM
   wire [KW-1:0]    p_kpd     = p_k_sr[(PD-1)*KW +: KW];
-  wire [CTW-1:0]   p_ct1     = p_ct_sr[0 +: CTW];
-  wire [CTW-1:0]   p_ctlm    = p_ct_sr[(LM-1)*CTW +: CTW];
   wire [CTW-1:0]   p_ctpd    = p_ct_sr[(PD-1)*CTW +: CTW];
-  wire [2:0]       p_rt1     = p_rt_sr[0 +: 3];
-  wire [2:0]       p_rtadd   = p_rt_sr[LM*3 +: 3];       // stage 1 + LM
   wire [2:0]       p_rtpd    = p_rt_sr[(PD-1)*3 +: 3];
-  wire [LANES-1:0] p_mask1   = p_mask_sr[0 +: LANES];
   wire [LANES-1:0] p_maskpd  = p_mask_sr[(PD-1)*LANES +: LANES];
 
   // MULS: the lanes of every issued op that is not a bypass step, counted by a
@@ -541,7 +552,7 @@ module cov_engine #(
     for (mcc = 0; mcc < C; mcc = mcc + 1) begin
       mc_c = 3'd0;
       for (mr = 0; mr < R; mr = mr + 1)
-        mc_c = mc_c + {2'd0, p_valid1 && !p_byp1 && p_mask1[mcc*R + mr]};
+        mc_c = mc_c + {2'd0, p_validis && !p_bypis && p_maskis[mcc*R + mr]};
       mc_col_d[mcc*3 +: 3] = mc_c;
     end
   end
@@ -562,10 +573,11 @@ module cov_engine #(
   wire [3:0]  op_col    = ((op_phase == PH_L) || (op_phase == PH_F)) ? col_list_q[op_step*4 +: 4]
                                                                      : op_step;
   wire [31:0] op_step32 = {28'd0, op_col};
+  wire [3:0]  op_word   = op_col % C[3:0];    // word of an S / T row bank
   wire [31:0] op_k32    = {{(32 - KW){1'b0}}, op_k};
   wire [31:0] op_j32    = {{(32 - KW){1'b0}}, op_j};
   wire [31:0] op_ct32   = {{(32 - CTW){1'b0}}, op_ct};
-  wire [31:0] s_div32   = op_step32 / C;
+  wire [31:0] s_div32   = {28'd0, op_col / C[3:0]};
   wire [31:0] dv_feat32 = (op_phase == PH_L) ? op_k32 : op_j32;
   // stage-0 read addresses
   wire [31:0] pv_ra32 = op_step32 * PVC + op_ct32;
@@ -574,8 +586,10 @@ module cov_engine #(
   wire [31:0] pa_ra32 = (pf_q ? op_k32 * 3 : 32'd0) + op_step32;
   wire [31:0] s_ra32  = op_k32 * SW + s_div32;
   wire [31:0] t_ra32  = op_k32 * TW + s_div32;
-  // D_k is read at stage LM, so that it meets the adder input at stage 1 + LM
-  wire [31:0] d_ra32  = {{(32 - KW){1'b0}}, p_klm} * DW + {{(32 - CTW){1'b0}}, p_ctlm};
+  // D_k: address computed at stage DRS, RAM read at DRS + 1, output register at
+  // DRS + 2, per-lane bypass register at DRS + 3 = OPD + LM - 1, so that it meets
+  // the adder input at stage OPD + LM
+  wire [31:0] d_ra32  = {{(32 - KW){1'b0}}, p_kdr} * DW + {{(32 - CTW){1'b0}}, p_ctdr};
   // input write addresses
   wire [31:0] in_k32  = {{(32 - KW){1'b0}}, in_k_q};
   wire [31:0] pv_wa32 = {28'd0, in_r_q} * PVC + {16'd0, in_cq_q};
@@ -590,13 +604,22 @@ module cov_engine #(
   wire [31:0] d_wa32  = pk_pd32 * DW + pc_pd32;
   /* verilator lint_on UNUSEDSIGNAL */
 
-  wire [PV_A-1:0] pv_ra = pv_ra32[PV_A-1:0];
-  wire [DV_A-1:0] dv_ra = dv_ra32[DV_A-1:0];
-  wire [DD_A-1:0] dd_ra = dd_ra32[DD_A-1:0];
-  wire [DD_A-1:0] pa_ra = pa_ra32[DD_A-1:0];
-  wire [S_A-1:0]  s_ra  = s_ra32[S_A-1:0];
-  wire [T_A-1:0]  t_ra  = t_ra32[T_A-1:0];
-  wire [D_A-1:0]  d_ra  = d_ra32[D_A-1:0];
+  // read addresses, registered (stage 1 reads the RAMs)
+  reg  [PV_A-1:0] pv_ra;
+  reg  [DV_A-1:0] dv_ra;
+  reg  [DD_A-1:0] dd_ra, pa_ra;
+  reg  [S_A-1:0]  s_ra;
+  reg  [T_A-1:0]  t_ra;
+  reg  [D_A-1:0]  d_ra;
+  always @(posedge clk) begin
+    pv_ra <= pv_ra32[PV_A-1:0];
+    dv_ra <= dv_ra32[DV_A-1:0];
+    dd_ra <= dd_ra32[DD_A-1:0];
+    pa_ra <= pa_ra32[DD_A-1:0];
+    s_ra  <= s_ra32[S_A-1:0];
+    t_ra  <= t_ra32[T_A-1:0];
+    d_ra  <= d_ra32[D_A-1:0];
+  end
   wire [PV_A-1:0] pv_wa = pv_wa32[PV_A-1:0];
   wire [DV_A-1:0] dv_wa = dv_wa32[DV_A-1:0];
   wire [DD_A-1:0] dd_wa = dd_wa32[DD_A-1:0];
@@ -617,7 +640,7 @@ module cov_engine #(
   genvar b, w;
   generate
     for (b = 0; b < C; b = b + 1) begin : g_pv
-      cov_engine_ram #(.WIDTH(64), .DEPTH(PV_D), .AW(PV_A)) u_ram (
+      cov_engine_ram #(.WIDTH(64), .DEPTH(PV_D), .AW(PV_A), .OUT_REG(1)) u_ram (
         .clk (clk),
         .we_i (in_wr && (sec_q == SEC_PV) && (in_cb_q == b)),
         .waddr_i (pv_wa), .wdata_i (s_axis_tdata),
@@ -625,13 +648,13 @@ module cov_engine #(
       );
     end
     for (b = 0; b < 6; b = b + 1) begin : g_row
-      cov_engine_ram #(.WIDTH(64), .DEPTH(DV_D), .AW(DV_A)) u_dv (
+      cov_engine_ram #(.WIDTH(64), .DEPTH(DV_D), .AW(DV_A), .OUT_REG(1)) u_dv (
         .clk (clk),
         .we_i (in_wr && (sec_q == SEC_DV) && (in_r_q == b)),
         .waddr_i (dv_wa), .wdata_i (s_axis_tdata),
         .re_i (1'b1), .raddr_i (dv_ra), .rdata_o (dv_rd[b*64 +: 64])
       );
-      cov_engine_ram #(.WIDTH(64), .DEPTH(DD_D), .AW(DD_A)) u_dd (
+      cov_engine_ram #(.WIDTH(64), .DEPTH(DD_D), .AW(DD_A), .OUT_REG(1)) u_dd (
         .clk (clk),
         .we_i (in_wr && (sec_q == SEC_DD) && (in_r_q == b)),
         .waddr_i (dd_wa), .wdata_i (s_axis_tdata),
@@ -643,19 +666,19 @@ module cov_engine #(
       for (w = 0; w < C; w = w + 1) begin : g_w
         assign row_res[w*64 +: 64] = res[(w*R + b % R)*64 +: 64];
       end
-      cov_engine_ram #(.WIDTH(C*64), .DEPTH(S_D), .AW(S_A)) u_s (
+      cov_engine_ram #(.WIDTH(C*64), .DEPTH(S_D), .AW(S_A), .OUT_REG(1)) u_s (
         .clk (clk),
         .we_i (res_last && (p_phasepd == PH_L) && row_hit && s_keep),
         .waddr_i (s_wa), .wdata_i (row_res),
         .re_i (1'b1), .raddr_i (s_ra), .rdata_o (s_rd[b*C*64 +: C*64])
       );
-      cov_engine_ram #(.WIDTH(C*64), .DEPTH(T_D), .AW(T_A)) u_t (
+      cov_engine_ram #(.WIDTH(C*64), .DEPTH(T_D), .AW(T_A), .OUT_REG(1)) u_t (
         .clk (clk),
         .we_i (res_last && (p_phasepd == PH_T) && row_hit),
         .waddr_i (t_wa), .wdata_i (row_res),
         .re_i (1'b1), .raddr_i (t_ra), .rdata_o (t_rd[b*C*64 +: C*64])
       );
-      cov_engine_ram #(.WIDTH(C*64), .DEPTH(D_D), .AW(D_A)) u_d (
+      cov_engine_ram #(.WIDTH(C*64), .DEPTH(D_D), .AW(D_A), .OUT_REG(1)) u_d (
         .clk (clk),
         .we_i (res_last && (p_phasepd == PH_D) && row_hit),
         .waddr_i (d_wa), .wdata_i (row_res),
@@ -663,7 +686,7 @@ module cov_engine #(
       );
     end
     for (b = 0; b < 3; b = b + 1) begin : g_pa
-      cov_engine_ram #(.WIDTH(64), .DEPTH(DD_D), .AW(DD_A)) u_ram (
+      cov_engine_ram #(.WIDTH(64), .DEPTH(DD_D), .AW(DD_A), .OUT_REG(1)) u_ram (
         .clk (clk),
         .we_i (in_wr && (sec_q == SEC_PA) && (in_c_q == b)),
         .waddr_i (pa_wa), .wdata_i (s_axis_tdata),
@@ -673,65 +696,79 @@ module cov_engine #(
   endgenerate
 
   // ---------------------------------------------------------------------------
-  // operand routing (stage 1)
+  // operand routing (stage OPD - 1) into per-lane operand registers
   // ---------------------------------------------------------------------------
-  /* verilator lint_off UNUSEDSIGNAL */
-  wire [31:0] word0 = op_step32 % C;
-  /* verilator lint_on UNUSEDSIGNAL */
-  reg [3:0] word1;
-  always @(posedge clk) word1 <= word0[3:0];
-
-  reg [R*64-1:0] a_bus;
-  reg [C*64-1:0] b_bus;
+  // Row operand A[r] (lane row r) and column operand B[c] (lane column c). Bank
+  // and word selects that are constant for a geometry (one row tile, one column
+  // tile, one word per row bank) are elaboration constants.
+  localparam integer RT_N = 6 / R;        // row tiles
+  localparam integer CT_6 = 6 / C;        // column tiles of a 6-column block
+  reg [R*64-1:0] a_mux;
+  reg [C*64-1:0] b_mux;
   integer ri, ci;
-  reg [3:0] bank, colx;
+  reg [3:0] bank, colx, wsel;
   always @* begin
+    wsel = (C == 1) ? 4'd0 : p_word3;
     for (ri = 0; ri < R; ri = ri + 1) begin
-      bank = {1'b0, p_rt1} * R[3:0] + ri[3:0];
-      case (p_phase1)
-        PH_L:    a_bus[ri*64 +: 64] = dv_rd[bank*64 +: 64];
-        PH_T:    a_bus[ri*64 +: 64] = dd_rd[bank*64 +: 64];
-        PH_D:    a_bus[ri*64 +: 64] = t_rd[({28'd0, bank}*C + {28'd0, word1})*64 +: 64];
-        default: a_bus[ri*64 +: 64] = s_rd[({28'd0, bank}*C + {28'd0, word1})*64 +: 64];
+      bank = (RT_N == 1) ? ri[3:0] : {1'b0, p_rt3} * R[3:0] + ri[3:0];
+      case (p_phase3)
+        PH_L:    a_mux[ri*64 +: 64] = dv_rd[bank*64 +: 64];
+        PH_T:    a_mux[ri*64 +: 64] = dd_rd[bank*64 +: 64];
+        PH_D:    a_mux[ri*64 +: 64] = t_rd[({28'd0, bank}*C + {28'd0, wsel})*64 +: 64];
+        default: a_mux[ri*64 +: 64] = s_rd[({28'd0, bank}*C + {28'd0, wsel})*64 +: 64];
       endcase
     end
     for (ci = 0; ci < C; ci = ci + 1) begin
-      colx = {1'b0, p_ct1[2:0]} * C[3:0] + ci[3:0];
-      case (p_phase1)
-        PH_L:    b_bus[ci*64 +: 64] = pv_rd[ci*64 +: 64];
-        PH_T:    b_bus[ci*64 +: 64] = (colx < 3) ? pa_rd[colx*64 +: 64] : 64'd0;
-        PH_D:    b_bus[ci*64 +: 64] = dd_rd[colx*64 +: 64];
-        default: b_bus[ci*64 +: 64] = dv_rd[colx*64 +: 64];
+      colx = (CT_6 == 1) ? ci[3:0] : {1'b0, p_ct3[2:0]} * C[3:0] + ci[3:0];
+      case (p_phase3)
+        PH_L:    b_mux[ci*64 +: 64] = pv_rd[ci*64 +: 64];
+        PH_T:    b_mux[ci*64 +: 64] = (colx < 3) ? pa_rd[colx*64 +: 64] : 64'd0;
+        PH_D:    b_mux[ci*64 +: 64] = dd_rd[colx*64 +: 64];
+        default: b_mux[ci*64 +: 64] = dv_rd[colx*64 +: 64];
       endcase
     end
   end
 
-  // bypass data at the adder input (stage 1 + LM): D_k for diagonal F tiles,
-  // +0.0 for the other tiles of a 14-step group
-  /* verilator lint_off UNUSEDSIGNAL */
-  function automatic [3:0] lane_row(input integer lane);
-    integer rr;
-    begin
-      rr = lane % R;
-      lane_row = rr[3:0];
-    end
-  endfunction
-  /* verilator lint_on UNUSEDSIGNAL */
-
-  reg [LANES*64-1:0] byp_bus;
+  // bypass data (stage OPD + LM - 1 -> per-lane register -> adder input):
+  // D_k for diagonal F tiles, +0.0 for the other tiles of a (K+1)-step group
+  reg [LANES*64-1:0] byp_mux;
   integer li;
+  /* verilator lint_off UNUSEDSIGNAL */
+  integer lrow;      // li % R, < 6
+  /* verilator lint_on UNUSEDSIGNAL */
   reg [3:0] brow;
   always @* begin
     for (li = 0; li < LANES; li = li + 1) begin
-      brow = {1'b0, p_rtadd} * R[3:0] + lane_row(li);
-      byp_bus[li*64 +: 64] = p_diagadd ? d_rd[({28'd0, brow}*C + li / R)*64 +: 64] : 64'd0;
+      lrow = li % R;
+      brow = (RT_N == 1) ? lrow[3:0] : {1'b0, p_rtbp} * R[3:0] + lrow[3:0];
+      byp_mux[li*64 +: 64] = p_diagbp ? d_rd[({28'd0, brow}*C + li / R)*64 +: 64] : 64'd0;
     end
   end
 
+  // per-lane registers: lane (r, c) = c*R + r gets A[r] and B[c] (each routing
+  // output drives C or R registers, not C or R multipliers)
+  wire [LANES*64-1:0] a_lane, b_lane, byp_lane;
+  genvar lr, lc;
+  generate
+    for (lc = 0; lc < C; lc = lc + 1) begin : g_opc
+      for (lr = 0; lr < R; lr = lr + 1) begin : g_opr
+        reg [63:0] a_q, b_q, byp_q;
+        always @(posedge clk) begin
+          a_q   <= a_mux[lr*64 +: 64];
+          b_q   <= b_mux[lc*64 +: 64];
+          byp_q <= byp_mux[(lc*R + lr)*64 +: 64];
+        end
+        assign a_lane[(lc*R + lr)*64 +: 64]   = a_q;
+        assign b_lane[(lc*R + lr)*64 +: 64]   = b_q;
+        assign byp_lane[(lc*R + lr)*64 +: 64] = byp_q;
+      end
+    end
+  endgenerate
+
   cov_engine_lanes #(.ROWS(R), .COLS(C)) u_lanes (
     .clk (clk), .rst (core_rst),
-    .valid_i (p_valid1), .mask_i (p_mask1), .first_i (p_first1), .byp_i (p_byp1),
-    .a_i (a_bus), .b_i (b_bus), .byp_data_i (byp_bus), .res_o (res)
+    .valid_i (p_validis), .mask_i (p_maskis), .first_i (p_firstis), .byp_i (p_bypis),
+    .a_i (a_lane), .b_i (b_lane), .byp_data_i (byp_lane), .res_o (res)
   );
 
   // ---------------------------------------------------------------------------
@@ -771,7 +808,7 @@ module cov_engine #(
     .m_ready_i (m_axis_tready)
   );
 
-  wire unused_ok = ^{ex_nn_q[31], ex_nns_q[31], p_ct1[CTW-1:3]};
+  wire unused_ok = ^{ex_nn_q[31], ex_nns_q[31], p_ct3[CTW-1:3], p_rt3, p_rtbp, p_word3};
 
   wire m_fire = m_axis_tvalid && m_axis_tready;
   assign out_last = m_fire && m_axis_tlast;

@@ -1,3 +1,4 @@
+`default_nettype none
 // cov_engine_regs: AXI4-Lite slave and register file of cov_engine.
 //
 // One write and one read transaction at a time; every access answers OKAY.
@@ -16,7 +17,8 @@ module cov_engine_regs #(
   parameter integer LANE_ROWS = 6,
   parameter integer LANE_COLS = 6,
   parameter integer FP_MUL_LAT = 4,
-  parameter integer FP_ADD_LAT = 4
+  parameter integer FP_ADD_LAT = 4,
+  parameter integer OP_DEPTH   = 4      // GEOMETRY[31:24]: op to multiplier issue
 ) (
   input  wire              clk,
   input  wire              rst,
@@ -155,7 +157,7 @@ module cov_engine_regs #(
       12'h094: rd_mux = 32'h0001340B;
       12'h098: rd_mux = OUT_WORDS;
       12'h09C: rd_mux = {16'd0, FP_ADD_LAT[7:0], FP_MUL_LAT[7:0]};
-      12'h0A0: rd_mux = {8'd0, FP_ADD_LAT[7:0], LANE_COLS[7:0], LANE_ROWS[7:0]};
+      12'h0A0: rd_mux = {OP_DEPTH[7:0], FP_ADD_LAT[7:0], LANE_COLS[7:0], LANE_ROWS[7:0]};
       default: rd_mux = 32'd0;
     endcase
   end
@@ -184,3 +186,4 @@ module cov_engine_regs #(
                      s_axil_awaddr[1:0], s_axil_araddr[1:0]};
 
 endmodule
+`default_nettype wire

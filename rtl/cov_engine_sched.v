@@ -23,6 +23,7 @@
 module cov_engine_sched #(
   parameter integer ROWS      = 6,
   parameter integer COLS      = 6,
+  parameter integer OPD       = 1,      // op (stage 0) to multiplier issue, cycles
   parameter integer KW        = 7,      // feature index width
   parameter integer CTW       = 10,     // column tile index width
   parameter integer FW        = 12      // free result-slot count width
@@ -64,7 +65,7 @@ module cov_engine_sched #(
   localparam integer LANES = ROWS * COLS;
   localparam integer G     = FP_ADD_LATENCY;
   localparam integer GW    = (G > 1) ? $clog2(G) : 1;
-  localparam integer PD    = 1 + FP_MUL_LATENCY + FP_ADD_LATENCY;  // op to result
+  localparam integer PD    = OPD + FP_MUL_LATENCY + FP_ADD_LATENCY;  // op to result
   localparam integer RT_N  = 6 / ROWS;
   localparam integer CT_T  = (3 + COLS - 1) / COLS;
   localparam integer CT_6  = 6 / COLS;

@@ -190,10 +190,12 @@ def tile_groups(n: int, N: int, lanes: int, G: int, k: int = 13):
     return groups
 
 
-def compute_model(n: int, N: int, lanes: int, lm: int, la: int, k: int = 13) -> dict:
-    """Cycle model of rtl/README.md (no output back-pressure)."""
+def compute_model(n: int, N: int, lanes: int, lm: int, la: int, k: int = 13,
+                  opd: int = 4) -> dict:
+    """Cycle model of rtl/README.md (no output back-pressure); opd = GEOMETRY[31:24],
+    the cycles from an op to its multiplier issue."""
     G = la
-    PD = 1 + lm + la
+    PD = opd + lm + la
     t = 0
     last_op = -10 ** 9
     prev = None
@@ -238,10 +240,11 @@ class Tb:
         self.dut.rst.value = 0
         await ClockCycles(self.dut.clk, 2)
         for name, addr in (("lanes", LANES), ("max_n", MAX_N), ("max_state", MAX_STATE),
-                           ("out_words", OUT_WORDS), ("lat", FP_LATENCY)):
+                           ("out_words", OUT_WORDS), ("lat", FP_LATENCY), ("geo", GEOMETRY)):
             self.caps[name] = await self.rd(addr)
         self.lm = self.caps["lat"] & 0xFF
         self.la = (self.caps["lat"] >> 8) & 0xFF
+        self.opd = (self.caps["geo"] >> 24) & 0xFF
 
     async def rd(self, addr: int) -> int:
         return await self.axil.read_dword(addr)
@@ -344,7 +347,8 @@ async def registers(dut):
     lanes = tb.caps["lanes"]
     R, C = geometry(lanes)
     geo = await tb.rd(GEOMETRY)
-    assert geo == (R | C << 8 | tb.la << 16), hex(geo)
+    assert geo == (R | C << 8 | tb.la << 16 | tb.opd << 24), hex(geo)
+    assert tb.opd == 4, tb.opd
     dut._log.info("caps %s", tb.caps)
     await tb.wr(N_FEAT, 5)
     await tb.wr(N_STATE, 19)
@@ -366,7 +370,7 @@ async def jobs_bit_exact(dut):
         P, dv, dd, padd = make_job(rng, m, n, pf)
         _, cnt = await tb.run_job(P, dv, dd, padd, dv_cols=cols)
         k = bin(cols).count("1")
-        model = compute_model(n, N, tb.caps["lanes"], tb.lm, tb.la, k)
+        model = compute_model(n, N, tb.caps["lanes"], tb.lm, tb.la, k, tb.opd)
         dut._log.info("m=%d n=%d %s K=%d: %s model=%s", m, n, "pf" if pf else "shared", k,
                       cnt, model)
         assert cnt["compute"] == model["compute"], (cnt["compute"], model["compute"])
@@ -519,7 +523,7 @@ async def bench_jobs(dut):
         P, dv, dd, padd = make_job(rng, m, n, pf)
         _, cnt = await tb.run_job(P, dv, dd, padd, dv_cols=cols)
         k = bin(cols).count("1")
-        model = compute_model(n, N, tb.caps["lanes"], tb.lm, tb.la, k)
+        model = compute_model(n, N, tb.caps["lanes"], tb.lm, tb.la, k, tb.opd)
         rows.append({"lanes": tb.caps["lanes"], "out_words": tb.caps["out_words"], "n": n,
                      "N": N, "k": k, "model_compute": model["compute"], **cnt})
         dut._log.info("bench %s", rows[-1])
