@@ -400,6 +400,55 @@ async def backpressure_and_gaps(dut):
     tb.no_pauses()
 
 
+@cocotb.test()
+async def output_stalls(dut):
+    """Output back-pressure patterns that stress the skid buffer and the result tile
+    buffer: tready toggling every cycle, long stalls that fill the buffer and stop
+    compute, short bursts; each job bit-exact (no word lost or duplicated)."""
+    tb = Tb(dut)
+    await tb.reset()
+    rng = np.random.default_rng(5)
+
+    def alternate():
+        while True:
+            yield True
+            yield False
+
+    def bursts(on, off):
+        while True:
+            for _ in range(on):
+                yield False
+            for _ in range(off):
+                yield True
+
+    def long_stalls():
+        prng = random.Random(9)
+        while True:
+            for _ in range(prng.randint(1, 40)):
+                yield False
+            for _ in range(prng.randint(50, 400)):
+                yield True
+
+    cases = ((alternate(), None, 1, 3, True), (bursts(3, 1), alternate(), 0, 7, False),
+             (long_stalls(), None, 5, 4, False), (bursts(1, 5), bursts(2, 2), 1, 16, True))
+    for out_pat, in_pat, m, n, pf in cases:
+        if n > tb.caps["max_n"] or 13 + 6 * m > tb.caps["max_state"]:
+            continue
+        tb.sink.set_pause_generator(out_pat)
+        if in_pat is None:
+            tb.src.clear_pause_generator()
+            tb.src.pause = False
+        else:
+            tb.src.set_pause_generator(in_pat)
+        P, dv, dd, padd = make_job(rng, m, n, pf)
+        _, cnt = await tb.run_job(P, dv, dd, padd, timeout_us=400_000)
+        model = compute_model(n, P.shape[0], tb.caps["lanes"], tb.lm, tb.la, 13, tb.opd)
+        # back-pressure may only ever add stall cycles
+        assert cnt["compute"] >= model["compute"], (cnt, model)
+        dut._log.info("stalls m=%d n=%d: %s (model %d)", m, n, cnt, model["compute"])
+    tb.no_pauses()
+
+
 async def expect_reject(tb, n, N, code):
     await tb.program(n, N, False)
     await tb.wr(CTRL, START)

@@ -5,10 +5,12 @@ CI part (``pytest -m "not slow" tests/rtl/test_cov_engine.py``):
 * per LANES in {1, 6, 36}: one Verilator build (small config MAX_N=16, MAX_STATE=49)
   into build/sim/engine_<config>/ and one simulator run of the cocotb module
   cocotb_cov_engine.py: registers, bit-exact jobs (m in {0, 1, 5}, n in {1, 2, 3, 7, 16},
-  shared and per-feature Padd), back-pressure and gaps, every error path.
+  shared and per-feature Padd), back-pressure and gaps, output stall patterns, every
+  error path; and LANES = 6 with OUT_WORDS = 8 (512-bit output stream).
 
 Slow part (``-m slow``): the big config (MAX_N=64, MAX_STATE=613) per LANES with an
-n = 64, N = 13 job and an n = 16, N = 133 job, bit-exact and counters checked.
+n = 64, N = 13 job and an n = 16, N = 133 job, bit-exact and counters checked; LANES = 36
+with OUT_WORDS = 8, dense and Civera-sparse.
 """
 
 from __future__ import annotations
@@ -111,7 +113,14 @@ def test_lint(lanes):
 @pytest.mark.parametrize("lanes", CI_LANES)
 def test_engine(lanes):
     run(lanes, 16, 49, ["registers", "jobs_bit_exact", "backpressure_and_gaps",
-                        "error_paths"])
+                        "output_stalls", "error_paths"])
+
+
+@pytest.mark.parametrize("lanes", (6,))
+def test_engine_out8(lanes):
+    """OUT_WORDS = 8 (a 512-bit output stream)."""
+    run(lanes, 16, 49, ["registers", "jobs_bit_exact", "backpressure_and_gaps",
+                        "output_stalls"], out_words=8, tag="o8")
 
 
 @pytest.mark.slow
@@ -120,3 +129,10 @@ def test_engine_big(lanes):
     """n = 64 (N = 13) and n = 16 (N = 133) on the big configuration."""
     run(lanes, 64, 613, ["jobs_bit_exact"], env={"COV_JOBS": "0:64:s,20:16:f,1:64:f"},
         out_words=4, tag="big")
+
+
+@pytest.mark.slow
+def test_engine_big_out8():
+    """LANES = 36, OUT_WORDS = 8 on the big configuration, dense and Civera-sparse."""
+    run(36, 64, 613, ["jobs_bit_exact", "output_stalls"],
+        env={"COV_JOBS": "0:64:s,0:64:sz,20:16:f"}, out_words=8, tag="big8")
