@@ -31,7 +31,7 @@ module cov_engine #(
   parameter integer MAX_N       = 64,
   parameter integer MAX_STATE   = 613,
   parameter integer OUT_WORDS   = 4,
-  parameter integer OFIFO_WORDS = 512
+  parameter integer OFIFO_WORDS = 512     // result buffer size in words (see OB_TILES)
 ) (
   input  wire                    clk,
   input  wire                    rst,

@@ -9,7 +9,7 @@
 // a bubble unless
 //   * the next group needs results of the previous phase (first group of D
 //     and of F): it waits until every issued op has written its result;
-//   * the result FIFO has less room than the group's output words.
+//   * the result tile buffer has fewer free slots than the group's L / F tiles.
 //
 // Phases and tile order (also the output order, see rtl/README.md):
 // (K = kcols_i = 13 unless the host marks all-zero dv columns, see DV_COLS)
