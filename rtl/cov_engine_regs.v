@@ -67,6 +67,16 @@ module cov_engine_regs #(
   input  wire [31:0]       st_expect_out_i
 );
 
+  generate
+    if (ADDR_W != 12) begin : g_bad_addr_w
+      $error("cov_engine_regs: ADDR_W must be 12 (the register map decodes 12-bit addresses)");
+    end
+    if ((LANES < 1) || (LANES > 255) || (FP_MUL_LAT > 255) || (FP_ADD_LAT > 255) ||
+        (OP_DEPTH > 255)) begin : g_bad_fields
+      $error("cov_engine_regs: LANES and the latencies must fit their 8-bit fields");
+    end
+  endgenerate
+
   localparam [31:0] MAGIC   = 32'h434F5645;  // "COVE"
   localparam [31:0] VERSION = 32'h00010100;  // 1.1: DV_COLS
 

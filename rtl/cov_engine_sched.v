@@ -72,6 +72,17 @@ module cov_engine_sched #(
 
   localparam [1:0] PH_L = 2'd0, PH_T = 2'd1, PH_D = 2'd2, PH_F = 2'd3;
 
+  generate
+    if (!(((ROWS == 1) || (ROWS == 2) || (ROWS == 3)) && (COLS == 1)) &&
+        !((ROWS == 6) && ((COLS == 1) || (COLS == 2) || (COLS == 3) || (COLS == 6))))
+      begin : g_bad_geometry
+      $error("cov_engine_sched: lane grid must be 1x1, 2x1, 3x1 or 6 x (1, 2, 3, 6)");
+    end
+    if ((OPD < 1) || (KW < 1) || (CTW < 3) || (FW < 2)) begin : g_bad_widths
+      $error("cov_engine_sched: OPD >= 1, KW >= 1, CTW >= 3 and FW >= 2 required");
+    end
+  endgenerate
+
   // ---------------------------------------------------------------------------
   // tile generator
   // ---------------------------------------------------------------------------
