@@ -84,9 +84,11 @@ TARGETS: list[Target] = [
            "six binary64 MAC lanes", FP_FILES + ["cov_engine_lanes.v"]),
     _engine(1, "xc7", 64, 613),
     _engine(6, "xc7", 64, 613),
-    # The default 512-word result FIFO has LANES write ports from LANES = 2 on, so no
-    # RAM primitive fits it and Yosys builds it from flip-flops: this variant shows
-    # how much of the LANES = 6 engine that FIFO is.
+    _engine(36, "xc7", 64, 613),
+    # A smaller result tile buffer (OFIFO_WORDS = 32: 16 tiles at LANES = 6 instead of
+    # 128): the buffer is one single-write-port RAM bank per lane, so this variant only
+    # trades block RAM for LUT RAM (before engine 2.0 it replaced a LANES-write-port
+    # flip-flop FIFO).
     _engine(6, "xc7", 64, 613, ofifo=32),
     _engine(1, "xc3sda", 64, 613),
     _engine(1, "xc3sda", 64, 613, ofifo=32),
