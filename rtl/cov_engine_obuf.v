@@ -11,9 +11,10 @@
 //
 // Read side: the banks' read registers hold the tile being serialised; it is
 // sent as chunks of up to OUT_WORDS consecutive words (word m of chunk c is the
-// lane whose position is c*OUT_WORDS + m, an AND-OR select over the lanes),
-// and the next tile is read in the cycle the last chunk is taken, so chunks
-// flow without a bubble. rd_o pulses when a slot is read (it is free again).
+// lane whose position is c*OUT_WORDS + m, an AND-OR select over the lanes)
+// into an output register stage, and the next tile is read in the cycle the
+// last chunk is taken, so chunks flow without a bubble. rd_o pulses when a
+// slot is read (it is free again).
 // The writer must not overrun the buffer (cov_engine reserves slots).
 module cov_engine_obuf #(
   parameter integer LANES     = 36,
@@ -91,17 +92,17 @@ module cov_engine_obuf #(
 
   wire [PW:0] rem     = {1'b0, d_cnt} - emit_q;
   wire        tail    = (rem <= W[PW:0]);
-  wire        ch_fire = cv_q && ch_ready_i;
+  wire        o_ready;                         // the output register takes a chunk
+  wire        ch_fire = cv_q && o_ready;
   wire        done    = ch_fire && tail;
   wire        re      = avail && (!cv_q || done);
 
   assign rd_o       = re;
-  assign ch_valid_o = cv_q;
   /* verilator lint_off UNUSEDSIGNAL */
   wire [CW+PW:0] rem_x = {{CW{1'b0}}, rem};   // rem <= W when it is used
   /* verilator lint_on UNUSEDSIGNAL */
-  assign ch_n_o     = tail ? rem_x[CW-1:0] : W[CW-1:0];
-  assign ch_last_o  = d_last && tail;
+  wire [CW-1:0] c_n    = tail ? rem_x[CW-1:0] : W[CW-1:0];
+  wire          c_last = d_last && tail;
 
   always @(posedge clk) begin
     if (rst) begin
@@ -161,7 +162,25 @@ module cov_engine_obuf #(
       end
     end
   end
-  assign ch_data_o = chunk;
+
+  // output register stage (cuts RAM read -> select -> gearbox into two cycles)
+  reg                o_valid_q, o_last_q;
+  reg [CW-1:0]       o_n_q;
+  reg [W*64-1:0]     o_data_q;
+  assign o_ready = !o_valid_q || ch_ready_i;
+  always @(posedge clk) begin
+    if (rst) o_valid_q <= 1'b0;
+    else if (o_ready) o_valid_q <= cv_q;
+    if (o_ready) begin
+      o_n_q    <= c_n;
+      o_last_q <= c_last;
+      o_data_q <= chunk;
+    end
+  end
+  assign ch_valid_o = o_valid_q;
+  assign ch_n_o     = o_n_q;
+  assign ch_last_o  = o_last_q;
+  assign ch_data_o  = o_data_q;
 
 endmodule
 `default_nettype wire
