@@ -42,6 +42,7 @@ module cov_engine_obuf #(
   localparam integer W   = OUT_WORDS;
   localparam integer AW  = $clog2(DEPTH);
   localparam integer PW  = $clog2(LANES + 1);           // position / count width
+  localparam integer EW  = ((PW > CW) ? PW : CW) + 1;   // emitted / remaining words width
   localparam integer BS  = (LANES % 6 == 0) ? 6 : LANES; // prefix block size
   localparam integer NB  = LANES / BS;
   localparam integer DSW = 1 + PW + LANES * PW + LANES; // descriptor width
@@ -83,15 +84,16 @@ module cov_engine_obuf #(
   // read side control
   // ---------------------------------------------------------------------------
   reg           cv_q;        // the read registers hold a tile
-  reg [PW:0]    emit_q;      // its words already sent
+  reg [EW-1:0]  emit_q;      // its words already sent (a multiple of OUT_WORDS)
   wire [DSW-1:0] desc;
   wire          d_last = desc[DSW-1];
   wire [PW-1:0] d_cnt  = desc[DSW-2 -: PW];
   wire [LANES*PW-1:0] d_pos = desc[LANES +: LANES * PW];
   wire [LANES-1:0]    d_msk = desc[0 +: LANES];
 
-  wire [PW:0] rem     = {1'b0, d_cnt} - emit_q;
-  wire        tail    = (rem <= W[PW:0]);
+  localparam [EW-1:0] W_E = W[EW-1:0];
+  wire [EW-1:0] rem   = {{(EW - PW){1'b0}}, d_cnt} - emit_q;
+  wire        tail    = (rem <= W_E);
   wire        o_ready;                         // the output register takes a chunk
   wire        ch_fire = cv_q && o_ready;
   wire        done    = ch_fire && tail;
@@ -99,7 +101,7 @@ module cov_engine_obuf #(
 
   assign rd_o       = re;
   /* verilator lint_off UNUSEDSIGNAL */
-  wire [CW+PW:0] rem_x = {{CW{1'b0}}, rem};   // rem <= W when it is used
+  wire [CW+EW-1:0] rem_x = {{CW{1'b0}}, rem};   // rem <= W when it is used
   /* verilator lint_on UNUSEDSIGNAL */
   wire [CW-1:0] c_n    = tail ? rem_x[CW-1:0] : W[CW-1:0];
   wire          c_last = d_last && tail;
@@ -109,17 +111,17 @@ module cov_engine_obuf #(
       wr_ptr_q <= {(AW + 1){1'b0}};
       rd_ptr_q <= {(AW + 1){1'b0}};
       cv_q     <= 1'b0;
-      emit_q   <= {(PW + 1){1'b0}};
+      emit_q   <= {EW{1'b0}};
     end else begin
       if (wr_i) wr_ptr_q <= wr_ptr_q + 1'b1;
       if (re) begin
         rd_ptr_q <= rd_ptr_q + 1'b1;
         cv_q     <= 1'b1;
-        emit_q   <= {(PW + 1){1'b0}};
+        emit_q   <= {EW{1'b0}};
       end else if (done) begin
         cv_q <= 1'b0;
       end else if (ch_fire) begin
-        emit_q <= emit_q + W[PW:0];
+        emit_q <= emit_q + W_E;
       end
     end
   end
@@ -150,14 +152,14 @@ module cov_engine_obuf #(
   // chunk select: word m of the chunk is the lane at position emit + m
   // ---------------------------------------------------------------------------
   reg [W*64-1:0] chunk;
-  reg [PW:0]     want;
+  reg [EW-1:0]   want;
   integer m, k;
   always @* begin
     chunk = {(W * 64){1'b0}};
     for (m = 0; m < W; m = m + 1) begin
-      want = emit_q + m[PW:0];
+      want = emit_q + m[EW-1:0];
       for (k = 0; k < LANES; k = k + 1) begin
-        if (d_msk[k] && ({1'b0, d_pos[k*PW +: PW]} == want))
+        if (d_msk[k] && ({{(EW - PW){1'b0}}, d_pos[k*PW +: PW]} == want))
           chunk[m*64 +: 64] = chunk[m*64 +: 64] | rwords[k*64 +: 64];
       end
     end

@@ -1,3 +1,4 @@
+`default_nettype none
 // Simulation-only harness around cov_engine: a DMA-like stream gearbox.
 //
 // Not part of the hardware design. It stands where a DMA engine would be on the
@@ -159,3 +160,4 @@ module cov_sim_harness #(
         end
     end
 endmodule
+`default_nettype wire

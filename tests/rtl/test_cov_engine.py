@@ -6,7 +6,7 @@ CI part (``pytest -m "not slow" tests/rtl/test_cov_engine.py``):
   into build/sim/engine_<config>/ and one simulator run of the cocotb module
   cocotb_cov_engine.py: registers, bit-exact jobs (m in {0, 1, 5}, n in {1, 2, 3, 7, 16},
   shared and per-feature Padd), back-pressure and gaps, output stall patterns, every
-  error path; and LANES = 6 with OUT_WORDS = 8 (512-bit output stream).
+  error path; and LANES = 1 and 6 with OUT_WORDS = 8 (512-bit output stream).
 
 Slow part (``-m slow``): the big config (MAX_N=64, MAX_STATE=613) per LANES with an
 n = 64, N = 13 job and an n = 16, N = 133 job, bit-exact and counters checked; LANES = 36
@@ -116,9 +116,9 @@ def test_engine(lanes):
                         "output_stalls", "error_paths"])
 
 
-@pytest.mark.parametrize("lanes", (6,))
+@pytest.mark.parametrize("lanes", (1, 6))
 def test_engine_out8(lanes):
-    """OUT_WORDS = 8 (a 512-bit output stream)."""
+    """OUT_WORDS = 8 (a 512-bit output stream); at LANES = 1 a beat spans 8 tiles."""
     run(lanes, 16, 49, ["registers", "jobs_bit_exact", "backpressure_and_gaps",
                         "output_stalls"], out_words=8, tag="o8")
 
