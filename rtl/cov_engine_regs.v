@@ -1,3 +1,4 @@
+`default_nettype none
 // cov_engine_regs: AXI4-Lite slave and register file of cov_engine.
 //
 // One write and one read transaction at a time; every access answers OKAY.
@@ -16,7 +17,8 @@ module cov_engine_regs #(
   parameter integer LANE_ROWS = 6,
   parameter integer LANE_COLS = 6,
   parameter integer FP_MUL_LAT = 4,
-  parameter integer FP_ADD_LAT = 4
+  parameter integer FP_ADD_LAT = 4,
+  parameter integer OP_DEPTH   = 4      // GEOMETRY[31:24]: op to multiplier issue
 ) (
   input  wire              clk,
   input  wire              rst,
@@ -64,6 +66,16 @@ module cov_engine_regs #(
   input  wire [31:0]       st_expect_in_i,
   input  wire [31:0]       st_expect_out_i
 );
+
+  generate
+    if (ADDR_W != 12) begin : g_bad_addr_w
+      $error("cov_engine_regs: ADDR_W must be 12 (the register map decodes 12-bit addresses)");
+    end
+    if ((LANES < 1) || (LANES > 255) || (FP_MUL_LAT > 255) || (FP_ADD_LAT > 255) ||
+        (OP_DEPTH > 255)) begin : g_bad_fields
+      $error("cov_engine_regs: LANES and the latencies must fit their 8-bit fields");
+    end
+  endgenerate
 
   localparam [31:0] MAGIC   = 32'h434F5645;  // "COVE"
   localparam [31:0] VERSION = 32'h00010100;  // 1.1: DV_COLS
@@ -155,7 +167,7 @@ module cov_engine_regs #(
       12'h094: rd_mux = 32'h0001340B;
       12'h098: rd_mux = OUT_WORDS;
       12'h09C: rd_mux = {16'd0, FP_ADD_LAT[7:0], FP_MUL_LAT[7:0]};
-      12'h0A0: rd_mux = {8'd0, FP_ADD_LAT[7:0], LANE_COLS[7:0], LANE_ROWS[7:0]};
+      12'h0A0: rd_mux = {OP_DEPTH[7:0], FP_ADD_LAT[7:0], LANE_COLS[7:0], LANE_ROWS[7:0]};
       default: rd_mux = 32'd0;
     endcase
   end
@@ -184,3 +196,4 @@ module cov_engine_regs #(
                      s_axil_awaddr[1:0], s_axil_araddr[1:0]};
 
 endmodule
+`default_nettype wire

@@ -190,10 +190,12 @@ def tile_groups(n: int, N: int, lanes: int, G: int, k: int = 13):
     return groups
 
 
-def compute_model(n: int, N: int, lanes: int, lm: int, la: int, k: int = 13) -> dict:
-    """Cycle model of rtl/README.md (no output back-pressure)."""
+def compute_model(n: int, N: int, lanes: int, lm: int, la: int, k: int = 13,
+                  opd: int = 4) -> dict:
+    """Cycle model of rtl/README.md (no output back-pressure); opd = GEOMETRY[31:24],
+    the cycles from an op to its multiplier issue."""
     G = la
-    PD = 1 + lm + la
+    PD = opd + lm + la
     t = 0
     last_op = -10 ** 9
     prev = None
@@ -238,10 +240,11 @@ class Tb:
         self.dut.rst.value = 0
         await ClockCycles(self.dut.clk, 2)
         for name, addr in (("lanes", LANES), ("max_n", MAX_N), ("max_state", MAX_STATE),
-                           ("out_words", OUT_WORDS), ("lat", FP_LATENCY)):
+                           ("out_words", OUT_WORDS), ("lat", FP_LATENCY), ("geo", GEOMETRY)):
             self.caps[name] = await self.rd(addr)
         self.lm = self.caps["lat"] & 0xFF
         self.la = (self.caps["lat"] >> 8) & 0xFF
+        self.opd = (self.caps["geo"] >> 24) & 0xFF
 
     async def rd(self, addr: int) -> int:
         return await self.axil.read_dword(addr)
@@ -344,7 +347,8 @@ async def registers(dut):
     lanes = tb.caps["lanes"]
     R, C = geometry(lanes)
     geo = await tb.rd(GEOMETRY)
-    assert geo == (R | C << 8 | tb.la << 16), hex(geo)
+    assert geo == (R | C << 8 | tb.la << 16 | tb.opd << 24), hex(geo)
+    assert tb.opd == 4, tb.opd
     dut._log.info("caps %s", tb.caps)
     await tb.wr(N_FEAT, 5)
     await tb.wr(N_STATE, 19)
@@ -366,7 +370,7 @@ async def jobs_bit_exact(dut):
         P, dv, dd, padd = make_job(rng, m, n, pf)
         _, cnt = await tb.run_job(P, dv, dd, padd, dv_cols=cols)
         k = bin(cols).count("1")
-        model = compute_model(n, N, tb.caps["lanes"], tb.lm, tb.la, k)
+        model = compute_model(n, N, tb.caps["lanes"], tb.lm, tb.la, k, tb.opd)
         dut._log.info("m=%d n=%d %s K=%d: %s model=%s", m, n, "pf" if pf else "shared", k,
                       cnt, model)
         assert cnt["compute"] == model["compute"], (cnt["compute"], model["compute"])
@@ -393,6 +397,55 @@ async def backpressure_and_gaps(dut):
         P, dv, dd, padd = make_job(rng, m, n, pf)
         _, cnt = await tb.run_job(P, dv, dd, padd)
         dut._log.info("backpressure m=%d n=%d: %s", m, n, cnt)
+    tb.no_pauses()
+
+
+@cocotb.test()
+async def output_stalls(dut):
+    """Output back-pressure patterns that stress the skid buffer and the result tile
+    buffer: tready toggling every cycle, long stalls that fill the buffer and stop
+    compute, short bursts; each job bit-exact (no word lost or duplicated)."""
+    tb = Tb(dut)
+    await tb.reset()
+    rng = np.random.default_rng(5)
+
+    def alternate():
+        while True:
+            yield True
+            yield False
+
+    def bursts(on, off):
+        while True:
+            for _ in range(on):
+                yield False
+            for _ in range(off):
+                yield True
+
+    def long_stalls():
+        prng = random.Random(9)
+        while True:
+            for _ in range(prng.randint(1, 40)):
+                yield False
+            for _ in range(prng.randint(50, 400)):
+                yield True
+
+    cases = ((alternate(), None, 1, 3, True), (bursts(3, 1), alternate(), 0, 7, False),
+             (long_stalls(), None, 5, 4, False), (bursts(1, 5), bursts(2, 2), 1, 16, True))
+    for out_pat, in_pat, m, n, pf in cases:
+        if n > tb.caps["max_n"] or 13 + 6 * m > tb.caps["max_state"]:
+            continue
+        tb.sink.set_pause_generator(out_pat)
+        if in_pat is None:
+            tb.src.clear_pause_generator()
+            tb.src.pause = False
+        else:
+            tb.src.set_pause_generator(in_pat)
+        P, dv, dd, padd = make_job(rng, m, n, pf)
+        _, cnt = await tb.run_job(P, dv, dd, padd, timeout_us=400_000)
+        model = compute_model(n, P.shape[0], tb.caps["lanes"], tb.lm, tb.la, 13, tb.opd)
+        # back-pressure may only ever add stall cycles
+        assert cnt["compute"] >= model["compute"], (cnt, model)
+        dut._log.info("stalls m=%d n=%d: %s (model %d)", m, n, cnt, model["compute"])
     tb.no_pauses()
 
 
@@ -519,7 +572,7 @@ async def bench_jobs(dut):
         P, dv, dd, padd = make_job(rng, m, n, pf)
         _, cnt = await tb.run_job(P, dv, dd, padd, dv_cols=cols)
         k = bin(cols).count("1")
-        model = compute_model(n, N, tb.caps["lanes"], tb.lm, tb.la, k)
+        model = compute_model(n, N, tb.caps["lanes"], tb.lm, tb.la, k, tb.opd)
         rows.append({"lanes": tb.caps["lanes"], "out_words": tb.caps["out_words"], "n": n,
                      "N": N, "k": k, "model_compute": model["compute"], **cnt})
         dut._log.info("bench %s", rows[-1])
