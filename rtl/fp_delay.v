@@ -1,8 +1,10 @@
+`default_nettype none
 // fp_delay: valid/data delay line of STAGES registers (STAGES = 0: wires).
 //
 // Pads fp_mul / fp_add to the latency in fp_latency.vh when it is larger than
 // the arithmetic pipeline needs; synthesis retiming can pull these registers
-// into the arithmetic. Only valid is reset (synchronous), data is free-running.
+// into the arithmetic. Only valid is reset (synchronous); a data register loads
+// only when the valid bit entering it is set.
 module fp_delay #(
   parameter integer WIDTH  = 64,
   parameter integer STAGES = 0
@@ -16,11 +18,8 @@ module fp_delay #(
 );
 
   generate
-    if (STAGES < 0) begin : g_too_short
-      // Latency below the pipeline depth of the unit: stop elaboration with a
-      // missing-module error that names the problem (plain Verilog-2005 has no
-      // elaboration-time $error).
-      fp_latency_below_pipeline_depth u_error ();
+    if (STAGES < 0 || WIDTH < 1) begin : g_bad_param
+      $error("fp_delay: STAGES must be >= 0 (latency below the unit's pipeline depth?) and WIDTH >= 1");
     end else if (STAGES == 0) begin : g_none
       assign out_valid = in_valid;
       assign out_data  = in_data;
@@ -39,7 +38,7 @@ module fp_delay #(
         end
 
         always @(posedge clk) begin
-          d_q <= d_in;
+          if (v_in) d_q <= d_in;
         end
       end
       assign out_valid = g_stage[STAGES-1].v_q;
@@ -48,3 +47,4 @@ module fp_delay #(
   endgenerate
 
 endmodule
+`default_nettype wire

@@ -1,13 +1,19 @@
-// fp_lzc: leading-zero counter, combinational, log2-depth tree.
+`default_nettype none
+// fp_lzc: leading-zero counter, combinational, 2 <= WIDTH <= 62.
 //
 // cnt_o is the number of zeros above the most significant set bit of in_i,
-// WIDTH when in_i is all zeros (WIDTH >= 2). The input is padded to a power of
-// two with a single 1 just below its LSB, so the tree needs no all-zero
-// special case and its root is always valid. A tree rather than a priority
-// loop keeps the depth at log2(WIDTH) 2:1 muxes, which matters because the
-// count feeds a normalising shifter in the same pipeline stage (fp_add S3).
+// WIDTH when in_i is all zeros. The input is placed at the top of a P-bit word
+// (P = next power of two above WIDTH) with a single terminating 1 right below
+// it, so the all-zero case needs no special handling.
+//
+// Halving search: count bit k says "the upper half of the current 2^(k+1)-bit
+// window is zero"; the window then moves to the lower half. Every step is one
+// zero-detect and one 2:1 word select on a word of at most 64 bits, so the
+// simulator evaluates about six native-word operations; the hardware is the
+// usual mux-tree LZC (each count bit selects between the zero flags of aligned
+// groups of the input), log2(P) select levels deep. One source for both.
 module fp_lzc #(
-  parameter integer WIDTH = 57  // >= 2
+  parameter integer WIDTH = 57  // 2 .. 62
 ) (
   input  wire [WIDTH-1:0]              in_i,
   output wire [$clog2(WIDTH + 1)-1:0] cnt_o
@@ -16,45 +22,34 @@ module fp_lzc #(
   localparam integer LEVELS = $clog2(WIDTH + 1);
   localparam integer P      = 1 << LEVELS;  // padded width, P >= WIDTH + 1
 
-  // in_i at the top, a terminating 1 right below it, zeros after that.
-  wire [P-1:0] padded = ({{(P - WIDTH){1'b0}}, in_i} << (P - WIDTH)) |
-                        ({{(P - 1){1'b0}}, 1'b1} << (P - WIDTH - 1));
-
-  // Level l has P >> l nodes, each covering 2^l input bits:
-  //   g_vld[l].v[j]  any bit set in the node (not built for the root, which
-  //                  is always valid thanks to the padding bit),
-  //   g_cnt[l].c     l-bit leading-zero count of each node, node j at [j*l +: l].
-  genvar l, j;
   generate
-    for (l = 1; l < LEVELS; l = l + 1) begin : g_vld
-      wire [(P >> l)-1:0] v;
-      for (j = 0; j < (P >> l); j = j + 1) begin : g_node
-        if (l == 1) begin : g_leaf
-          assign v[j] = padded[2*j+1] | padded[2*j];
-        end else begin : g_inner
-          assign v[j] = g_vld[l-1].v[2*j+1] | g_vld[l-1].v[2*j];
-        end
-      end
-    end
-
-    for (l = 1; l <= LEVELS; l = l + 1) begin : g_cnt
-      wire [(P >> l)*l-1:0] c;
-      for (j = 0; j < (P >> l); j = j + 1) begin : g_node
-        if (l == 1) begin : g_leaf
-          assign c[j] = ~padded[2*j+1];
-        end else begin : g_inner
-          // Upper half has a one: count within it; else all of it plus the lower count.
-          assign c[j*l +: l] = g_vld[l-1].v[2*j+1] ?
-                               {1'b0, g_cnt[l-1].c[(2*j+1)*(l-1) +: (l-1)]} :
-                               {1'b1, g_cnt[l-1].c[(2*j)*(l-1) +: (l-1)]};
-        end
-      end
+    if (WIDTH < 2 || WIDTH > 62) begin : g_bad_width
+      $error("fp_lzc: WIDTH must be 2 .. 62 (padded word of at most 64 bits)");
     end
   endgenerate
 
-  // The lower valid of the last valid level would only feed the (unbuilt) root valid.
-  wire unused_lower_v = g_vld[LEVELS-1].v[0];
+  // in_i at the top, a terminating 1 right below it, zeros after that.
+  wire [P-1:0] padded = {in_i, 1'b1, {(P - WIDTH - 1){1'b0}}};
 
-  assign cnt_o = g_cnt[LEVELS].c;
+  // win[k] is the 2^(k+1)-bit window still searched before count bit k is decided.
+  genvar k;
+  generate
+    for (k = LEVELS - 1; k >= 0; k = k - 1) begin : g_step
+      localparam integer HALF = 1 << k;
+      wire [2*HALF-1:0] win;
+      wire              upper_zero = ~|win[2*HALF-1:HALF];
+      if (k == LEVELS - 1) begin : g_top
+        assign win = padded;
+      end else begin : g_next
+        assign win = g_step[k+1].upper_zero ? g_step[k+1].win[2*HALF-1:0] :
+                                              g_step[k+1].win[4*HALF-1:2*HALF];
+      end
+      assign cnt_o[k] = upper_zero;
+    end
+  endgenerate
+
+  // The last window's lower bit is never looked at.
+  wire unused_last = g_step[0].win[0];
 
 endmodule
+`default_nettype wire

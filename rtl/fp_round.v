@@ -1,3 +1,4 @@
+`default_nettype none
 // fp_round: round-to-nearest-even and pack, combinational (last stage of
 // fp_mul and fp_add).
 //
@@ -25,6 +26,12 @@ module fp_round #(
 
   // er - 1 >= 2^EXP_W - 2 means the exponent before rounding is already the
   // all-ones (infinity) code or above.
+  generate
+    if (EXP_W < 3 || FRAC_W < 2 || ER_W < EXP_W + 1) begin : g_bad_param
+      $error("fp_round: needs EXP_W >= 3, FRAC_W >= 2, ER_W >= EXP_W + 1");
+    end
+  endgenerate
+
   localparam [ER_W-1:0] OVF_M1 = {{(ER_W - EXP_W){1'b0}}, {(EXP_W - 1){1'b1}}, 1'b0};
 
   wire [ER_W-1:0] er_m1 = er_i - {{(ER_W - 1){1'b0}}, 1'b1};
@@ -40,3 +47,4 @@ module fp_round #(
   assign y_o = ovf ? {sign_i, {EXP_W{1'b1}}, {FRAC_W{1'b0}}} : {sign_i, mag};
 
 endmodule
+`default_nettype wire
