@@ -38,6 +38,8 @@ OUT_JSON = ROOT / "bench" / "synth.json"
 WORK = ROOT / "build" / "synth"
 
 FP_FILES = ["fp_mul.v", "fp_add.v", "fp_lzc.v", "fp_round.v", "fp_delay.v"]
+# register-wrapped tops (inputs and outputs registered): timed first and last stages
+FP_IO_FILES = FP_FILES + ["fp_mul_io.v", "fp_add_io.v"]
 BINARY32 = {"EXP_W": 8, "FRAC_W": 23}
 
 
@@ -98,6 +100,15 @@ TARGETS: list[Target] = [
     Target("fp_mul_b64_ecp5", "fp_mul", "ecp5", note="binary64 multiplier, P&R",
            files=FP_FILES),
     Target("fp_add_b64_ecp5", "fp_add", "ecp5", note="binary64 adder, P&R", files=FP_FILES),
+    # inputs and outputs registered (fp_*_io): every path of the unit is timed
+    Target("fp_mul_b64_io_ecp5", "fp_mul_io", "ecp5",
+           note="binary64 multiplier, inputs and outputs registered, P&R", files=FP_IO_FILES),
+    Target("fp_add_b64_io_ecp5", "fp_add_io", "ecp5",
+           note="binary64 adder, inputs and outputs registered, P&R", files=FP_IO_FILES),
+    Target("fp_mul_b32_io_ecp5", "fp_mul_io", "ecp5", dict(BINARY32),
+           "binary32 multiplier, inputs and outputs registered, P&R", FP_IO_FILES),
+    Target("fp_add_b32_io_ecp5", "fp_add_io", "ecp5", dict(BINARY32),
+           "binary32 adder, inputs and outputs registered, P&R", FP_IO_FILES),
     Target("lanes_1_ecp5", "cov_engine_lanes", "ecp5", {"ROWS": 1, "COLS": 1},
            "one binary64 MAC lane, P&R", FP_FILES + ["cov_engine_lanes.v"]),
     _engine(1, "ecp5", 64, 613),
@@ -195,11 +206,11 @@ def _run(cmd: list[str], log: Path, timeout: float) -> float:
     return time.monotonic() - t0
 
 
-def _nextpnr_run(wd: Path, freq: float, timeout: float) -> dict:
+def _nextpnr_run(wd: Path, freq: float, timeout: float, seed: int = 1) -> dict:
     report = wd / "pnr_report.json"
     cmd = [_nextpnr(), "--um5g-85k", "--package", "CABGA381", "--out-of-context",
            "--json", str(wd / "netlist.json"), "--freq", str(freq), "--timing-allow-fail",
-           "--seed", "1", "--threads", "1", "--report", str(report)]
+           "--seed", str(seed), "--threads", "1", "--report", str(report)]
     secs = _run(cmd, wd / "nextpnr.log", timeout)
     rep = json.loads(report.read_text())
     fmax = {}
@@ -222,10 +233,11 @@ def _nextpnr_run(wd: Path, freq: float, timeout: float) -> dict:
                      "segments": len(path)})
     return {"pnr_seconds": round(secs, 1), "fmax": fmax, "utilization": util,
             "critical_paths": crit,
-            "device": "LFE5UM5G-85F CABGA381 (out of context)", "seed": 1}
+            "device": "LFE5UM5G-85F CABGA381 (out of context)", "seed": seed}
 
 
-def run_target(t: Target, freq: float = 125.0, timeout: float = 6 * 3600) -> dict:
+def run_target(t: Target, freq: float = 125.0, timeout: float = 6 * 3600,
+               seed: int = 1) -> dict:
     wd = WORK / t.name
     wd.mkdir(parents=True, exist_ok=True)
     (wd / "synth.ys").write_text(_script(t, wd))
@@ -236,7 +248,10 @@ def run_target(t: Target, freq: float = 125.0, timeout: float = 6 * 3600) -> dic
            "rtl": rtl_version(t),
            "synth_seconds": round(secs, 1), "cells": cells, "summary": summarize_cells(cells)}
     if t.flow == "ecp5":
-        res.update(_nextpnr_run(wd, freq, timeout))
+        res.update(_nextpnr_run(wd, freq, timeout, seed))
+    opts = f" --freq {freq:g}" + (f" --seed {seed}" if seed != 1 else "")
+    res["command"] = (f"python bench/synth.py --only {t.name}"
+                      + (opts if t.flow == "ecp5" else ""))
     return res
 
 
@@ -272,6 +287,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--only", action="append", default=[], help="target name (repeatable)")
     ap.add_argument("--list", action="store_true")
     ap.add_argument("--freq", type=float, default=125.0, help="nextpnr target MHz")
+    ap.add_argument("--seed", type=int, default=1, help="nextpnr placer seed")
     ap.add_argument("--out", type=Path, default=OUT_JSON)
     args = ap.parse_args(argv)
     if args.list:
@@ -292,7 +308,7 @@ def main(argv: list[str] | None = None) -> int:
     for t in chosen:
         print(f"[synth] {t.name}: {t.note}", flush=True)
         try:
-            res = run_target(t, args.freq)
+            res = run_target(t, args.freq, seed=args.seed)
         except (RuntimeError, subprocess.TimeoutExpired) as exc:
             failed += 1
             res = {"name": t.name, "error": str(exc)[-2000:]}

@@ -1,2 +1,2 @@
-localparam integer FP_MUL_LATENCY = 9;
-localparam integer FP_ADD_LATENCY = 6;
+localparam integer FP_MUL_LATENCY = 10;
+localparam integer FP_ADD_LATENCY = 7;

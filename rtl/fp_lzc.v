@@ -1,5 +1,6 @@
 `default_nettype none
-// fp_lzc: leading-zero counter, combinational, 2 <= WIDTH <= 62.
+// fp_lzc: leading-zero counter, 2 <= WIDTH <= 62, optionally split by a
+// pipeline register.
 //
 // cnt_o is the number of zeros above the most significant set bit of in_i,
 // WIDTH when in_i is all zeros. The input is placed at the top of a P-bit word
@@ -10,28 +11,39 @@
 // window is zero"; the window then moves to the lower half. Every step is one
 // zero-detect and one 2:1 word select on a word of at most 64 bits, so the
 // simulator evaluates about six native-word operations; the hardware is the
-// usual mux-tree LZC (each count bit selects between the zero flags of aligned
-// groups of the input), log2(P) select levels deep. One source for both.
+// usual mux-tree LZC, one zero-detect and select level per count bit. One
+// source for both.
+//
+// SPLIT = 0: combinational (clk, en_i unused). SPLIT = s > 0: the top s count
+// bits and the remaining window are registered (loaded when en_i is high), the
+// other levels follow the register: cnt_o is valid one cycle after in_i.
 module fp_lzc #(
-  parameter integer WIDTH = 57  // 2 .. 62
+  parameter integer WIDTH = 57,
+  parameter integer SPLIT = 0
 ) (
+  input  wire                          clk,
+  input  wire                          en_i,
   input  wire [WIDTH-1:0]              in_i,
   output wire [$clog2(WIDTH + 1)-1:0] cnt_o
 );
 
   localparam integer LEVELS = $clog2(WIDTH + 1);
   localparam integer P      = 1 << LEVELS;  // padded width, P >= WIDTH + 1
+  localparam integer KB     = LEVELS - SPLIT;  // first level after the register
 
   generate
     if (WIDTH < 2 || WIDTH > 62) begin : g_bad_width
       $error("fp_lzc: WIDTH must be 2 .. 62 (padded word of at most 64 bits)");
+    end
+    if (SPLIT < 0 || SPLIT >= LEVELS) begin : g_bad_split
+      $error("fp_lzc: SPLIT must be 0 .. $clog2(WIDTH + 1) - 1");
     end
   endgenerate
 
   // in_i at the top, a terminating 1 right below it, zeros after that.
   wire [P-1:0] padded = {in_i, 1'b1, {(P - WIDTH - 1){1'b0}}};
 
-  // win[k] is the 2^(k+1)-bit window still searched before count bit k is decided.
+  // g_step[k].win is the 2^(k+1)-bit window searched for count bit k.
   genvar k;
   generate
     for (k = LEVELS - 1; k >= 0; k = k - 1) begin : g_step
@@ -41,10 +53,40 @@ module fp_lzc #(
       if (k == LEVELS - 1) begin : g_top
         assign win = padded;
       end else begin : g_next
-        assign win = g_step[k+1].upper_zero ? g_step[k+1].win[2*HALF-1:0] :
-                                              g_step[k+1].win[4*HALF-1:2*HALF];
+        wire [2*HALF-1:0] sel = g_step[k+1].upper_zero ? g_step[k+1].win[2*HALF-1:0] :
+                                                         g_step[k+1].win[4*HALF-1:2*HALF];
+        if (SPLIT > 0 && k == KB - 1) begin : g_reg
+          reg [2*HALF-1:0] win_q;
+          always @(posedge clk) begin
+            if (en_i) win_q <= sel;
+          end
+          assign win = win_q;
+        end else begin : g_comb
+          assign win = sel;
+        end
       end
-      assign cnt_o[k] = upper_zero;
+    end
+  endgenerate
+
+  generate
+    if (SPLIT > 0) begin : g_cnt_reg
+      reg [SPLIT-1:0] hi_q;
+      genvar j;
+      for (j = 0; j < SPLIT; j = j + 1) begin : g_hi
+        always @(posedge clk) begin
+          if (en_i) hi_q[j] <= g_step[KB+j].upper_zero;
+        end
+      end
+      for (j = 0; j < KB; j = j + 1) begin : g_lo
+        assign cnt_o[j] = g_step[j].upper_zero;
+      end
+      assign cnt_o[LEVELS-1:KB] = hi_q;
+    end else begin : g_cnt_comb
+      genvar j;
+      for (j = 0; j < LEVELS; j = j + 1) begin : g_all
+        assign cnt_o[j] = g_step[j].upper_zero;
+      end
+      wire unused_clk_en = clk ^ en_i;
     end
   endgenerate
 

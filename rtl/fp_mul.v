@@ -5,30 +5,31 @@
 // Binary64 by default; EXP_W = 8, FRAC_W = 23 gives binary32 from the same code.
 // One operation per clock: out_valid is in_valid delayed by exactly FP_MUL_LATENCY
 // (fp_latency.vh) flip-flops and y is registered, so operands presented in
-// cycle t are on y in cycle t + FP_MUL_LATENCY. Nine pipeline registers:
+// cycle t are on y in cycle t + FP_MUL_LATENCY. Ten pipeline registers:
 //
-//   S1 unpack: operand classes, special-case result, exponent sum, leading
-//      zeros of both significands (subnormal inputs).
-//   S2 normalise the significands (left shift by their leading zeros) and cut
+//   S1 unpack: operand classes, special-case result, exponent sum; top half
+//      of the leading-zero counts of both significands (subnormal inputs).
+//   S2 leading-zero counts: bottom half.
+//   S3 normalise the significands (left shift by their leading zeros) and cut
 //      them into three tiles of T bits each (T = 18 for binary64: the 18x18
 //      multiplier tiles of the FPGA); result exponent for a product whose
 //      leading one is its top bit. These are the multiplier input registers.
-//   S3 tile products: nine T x T products (the multiplier output registers);
-//      subnormal-result shift and sticky mask decoded from the exponent.
-//   S4..S7 registered adder tree, two-input adds of at most 3T+3 bits: columns
+//   S4 tile products: nine T x T products (the multiplier output registers);
+//      subnormal-result shift decoded from the exponent.
+//   S5..S8 registered adder tree, two-input adds of at most 3T+3 bits: columns
 //      of equal weight, then the low and high halves, then the carry of the low
-//      half into the high one. S7 holds the product's top MAN_W+2 bits (H) and
+//      half into the high one. S8 holds the product's top MAN_W+2 bits (H) and
 //      the OR of the bits below (sticky only).
-//   S8 normalise: H or H << 1 (the product of two normalised significands has
+//   S9 normalise: H or H << 1 (the product of two normalised significands has
 //      its leading one at the top bit or one below), or a right shift into the
 //      subnormal range; guard and sticky.
-//   S9 round: round to nearest even, pack, overflow to infinity, special-case
+//   S10 round: round to nearest even, pack, overflow to infinity, special-case
 //      select. y is driven straight from this register.
 //
 // No signal is wider than 64 bits, so Verilator evaluates native words. Data
 // registers load only when their stage holds a valid operation (valid-gated
 // enables); only the valid bits are reset. If fp_latency.vh asks for more than
-// nine cycles the extra cycles are delay registers on the output (fp_delay,
+// ten cycles the extra cycles are delay registers on the output (fp_delay,
 // retiming material); fewer is an elaboration error.
 module fp_mul #(
   parameter integer EXP_W  = 11,
@@ -49,7 +50,7 @@ module fp_mul #(
   `include "fp_latency.vh"
   /* verilator lint_on UNUSEDPARAM */
 
-  localparam integer DEPTH  = 9;                      // pipeline registers below
+  localparam integer DEPTH  = 10;                     // pipeline registers below
   localparam integer W      = EXP_W + FRAC_W + 1;
   localparam integer MAN_W  = FRAC_W + 1;             // significand with hidden bit
   localparam integer T      = (MAN_W + 2) / 3;        // tile width
@@ -70,7 +71,7 @@ module fp_mul #(
       $error("fp_mul: FRAC_W + 1 must not be 1 mod 3 (three equal tiles must leave a bit below the guard)");
     end
     if (FP_MUL_LATENCY < DEPTH) begin : g_bad_latency
-      $error("fp_mul: FP_MUL_LATENCY must be at least 9 (the pipeline depth)");
+      $error("fp_mul: FP_MUL_LATENCY must be at least 10 (the pipeline depth)");
     end
   endgenerate
 
@@ -89,10 +90,22 @@ module fp_mul #(
     else     v_q <= {v_q[DEPTH-2:0], in_valid};
   end
 
-  // Fields that ride along unchanged from S1 to S8: sign, special case
+  // Fields that ride along unchanged from S1 to S9: sign, special case
   // (NaN, infinity or zero result), NaN, infinity.
-  localparam integer SIDE = DEPTH - 1;
-  reg [SIDE-1:0] s_q, special_q, nan_q, inf_q;
+  // One packed word per stage.
+  // (plain registers, not an array: Verilator copies these as single words)
+  reg [3:0] side1_q, side2_q, side3_q, side4_q, side5_q, side6_q, side7_q, side8_q, side9_q;
+
+  always @(posedge clk) begin
+    if (v_q[0]) side2_q <= side1_q;
+    if (v_q[1]) side3_q <= side2_q;
+    if (v_q[2]) side4_q <= side3_q;
+    if (v_q[3]) side5_q <= side4_q;
+    if (v_q[4]) side6_q <= side5_q;
+    if (v_q[5]) side7_q <= side6_q;
+    if (v_q[6]) side8_q <= side7_q;
+    if (v_q[7]) side9_q <= side8_q;
+  end
 
   // ---------------------------------------------------------------------------
   // S1: unpack, classify, leading zeros
@@ -122,62 +135,70 @@ module fp_mul #(
   wire [EXP_W-1:0] eb = xb | {{(EXP_W - 1){1'b0}}, b_x0};
 
   // Exponent of the result if the product's leading one is its top bit, for
-  // normalised significands: e0 = ea + eb - bias + 1 (leading zeros come off in S2).
+  // normalised significands: e0 = ea + eb - bias + 1 (leading zeros come off in S3).
   wire [E_W-1:0] e0_d = {3'b000, ea} + {3'b000, eb} - BIAS_M1;
 
+  // The counters hold a pipeline register (S1) after their top LZ_SPLIT levels;
+  // their counts are complete in S2.
+  localparam integer LZ_SPLIT = LZ_W / 2;
   wire [LZ_W-1:0] lza_d, lzb_d;
-  fp_lzc #(.WIDTH(MAN_W)) u_lzc_a (.in_i(ma), .cnt_o(lza_d));
-  fp_lzc #(.WIDTH(MAN_W)) u_lzc_b (.in_i(mb), .cnt_o(lzb_d));
+  // They count the fraction with a zero hidden bit (one more than the fraction's
+  // own leading zeros); a normal operand's count is forced to 0 in S2, which
+  // keeps the exponent zero-detect out of the counter's path.
+  fp_lzc #(.WIDTH(MAN_W), .SPLIT(LZ_SPLIT)) u_lzc_a (
+    .clk(clk), .en_i(in_valid), .in_i({1'b0, fa}), .cnt_o(lza_d));
+  fp_lzc #(.WIDTH(MAN_W), .SPLIT(LZ_SPLIT)) u_lzc_b (
+    .clk(clk), .en_i(in_valid), .in_i({1'b0, fb}), .cnt_o(lzb_d));
 
   reg [MAN_W-1:0] ma1_q, mb1_q;
-  reg [LZ_W-1:0]  lza1_q, lzb1_q;
   reg [E_W-1:0]   e0_1_q;
+  reg             asub1_q, bsub1_q;
 
   always @(posedge clk) begin
     if (in_valid) begin
-      s_q[0]         <= s_d;
-      special_q[0]   <= special_d;
-      nan_q[0]       <= res_nan;
-      inf_q[0]       <= res_inf;
+      side1_q      <= {s_d, special_d, res_nan, res_inf};
       ma1_q          <= ma;
       mb1_q          <= mb;
-      lza1_q         <= lza_d;
-      lzb1_q         <= lzb_d;
       e0_1_q         <= e0_d;
+      asub1_q        <= a_x0;
+      bsub1_q        <= b_x0;
     end
   end
 
-  // The side fields move one stage per valid operation.
-  genvar k;
-  generate
-    for (k = 1; k < SIDE; k = k + 1) begin : g_side
-      always @(posedge clk) begin
-        if (v_q[k-1]) begin
-          s_q[k]       <= s_q[k-1];
-          special_q[k] <= special_q[k-1];
-          nan_q[k]     <= nan_q[k-1];
-          inf_q[k]     <= inf_q[k-1];
-        end
-      end
-    end
-  endgenerate
 
   // ---------------------------------------------------------------------------
-  // S2: normalise the significands, cut into tiles (multiplier inputs)
+  // S2: leading-zero counts complete
   // ---------------------------------------------------------------------------
-  wire [MAN_W-1:0] man = ma1_q << lza1_q;
-  wire [MAN_W-1:0] mbn = mb1_q << lzb1_q;
+  reg [MAN_W-1:0] ma2_q, mb2_q;
+  reg [LZ_W-1:0]  lza2_q, lzb2_q;
+  reg [E_W-1:0]   e0_2_q;
+
+  always @(posedge clk) begin
+    if (v_q[0]) begin
+      ma2_q  <= ma1_q;
+      mb2_q  <= mb1_q;
+      lza2_q <= asub1_q ? lza_d : {LZ_W{1'b0}};
+      lzb2_q <= bsub1_q ? lzb_d : {LZ_W{1'b0}};
+      e0_2_q <= e0_1_q;
+    end
+  end
+
+  // ---------------------------------------------------------------------------
+  // S3: normalise the significands, cut into tiles (multiplier inputs)
+  // ---------------------------------------------------------------------------
+  wire [MAN_W-1:0] man = ma2_q << lza2_q;
+  wire [MAN_W-1:0] mbn = mb2_q << lzb2_q;
   wire [TW:0]      ta  = {{(PAD + 1){1'b0}}, man} << PAD;
   wire [TW:0]      tb  = {{(PAD + 1){1'b0}}, mbn} << PAD;
   wire unused_tab = ta[TW] | tb[TW];
-  wire [E_W-1:0]   etop_d = e0_1_q - {{(E_W - LZ_W){1'b0}}, lza1_q}
-                                   - {{(E_W - LZ_W){1'b0}}, lzb1_q};
+  wire [E_W-1:0]   etop_d = e0_2_q - {{(E_W - LZ_W){1'b0}}, lza2_q}
+                                   - {{(E_W - LZ_W){1'b0}}, lzb2_q};
 
   reg [T-1:0]   a0_q, a1_q, a2_q, b0_q, b1_q, b2_q;
   reg [E_W-1:0] etop2_q;
 
   always @(posedge clk) begin
-    if (v_q[0]) begin
+    if (v_q[1]) begin
       {a2_q, a1_q, a0_q} <= ta[TW-1:0];
       {b2_q, b1_q, b0_q} <= tb[TW-1:0];
       etop2_q            <= etop_d;
@@ -185,9 +206,9 @@ module fp_mul #(
   end
 
   // ---------------------------------------------------------------------------
-  // S3: tile products; subnormal shift decision
+  // S4: tile products; subnormal shift decision
   // ---------------------------------------------------------------------------
-  // A result exponent below 1 (etop <= 1, see S8) means a right shift of
+  // A result exponent below 1 (etop <= 1, see S9) means a right shift of
   // X = {H, 0} by 2 - etop, clamped at X_W (everything into the sticky bit).
   wire            sub_d  = $signed(etop2_q) <= $signed(E_ONE);
   wire [E_W-1:0]  rsh_e  = E_TWO - etop2_q;
@@ -196,12 +217,12 @@ module fp_mul #(
                            rsh_e[SH_W-1:0];
 
   reg [2*T-1:0] p00_q, p01_q, p02_q, p10_q, p11_q, p12_q, p20_q, p21_q, p22_q;
-  reg [E_W-1:0] etop3_q;
-  reg           sub3_q;
-  reg [SH_W-1:0] rsh3_q;
+  // exponent, subnormal flag and shift, packed, S4..S8
+  localparam integer EX_W = E_W + 1 + SH_W;
+  reg [EX_W-1:0] ex4_q, ex5_q, ex6_q, ex7_q, ex8_q;
 
   always @(posedge clk) begin
-    if (v_q[1]) begin
+    if (v_q[2]) begin
       p00_q   <= {{T{1'b0}}, a0_q} * {{T{1'b0}}, b0_q};
       p01_q   <= {{T{1'b0}}, a0_q} * {{T{1'b0}}, b1_q};
       p02_q   <= {{T{1'b0}}, a0_q} * {{T{1'b0}}, b2_q};
@@ -211,79 +232,68 @@ module fp_mul #(
       p20_q   <= {{T{1'b0}}, a2_q} * {{T{1'b0}}, b0_q};
       p21_q   <= {{T{1'b0}}, a2_q} * {{T{1'b0}}, b1_q};
       p22_q   <= {{T{1'b0}}, a2_q} * {{T{1'b0}}, b2_q};
-      etop3_q <= etop2_q;
-      sub3_q  <= sub_d;
-      rsh3_q  <= rsh_d;
+      ex4_q   <= {etop2_q, sub_d, rsh_d};
     end
   end
 
   // ---------------------------------------------------------------------------
-  // S4: column sums, first level (product weight 2^(T*(i+j)) for p_ij)
+  // S5: column sums, first level (product weight 2^(T*(i+j)) for p_ij)
   // ---------------------------------------------------------------------------
   reg [2*T-1:0] c0_4_q, p11_4_q, c4_4_q;
   reg [2*T:0]   c1_4_q, c2a_4_q, c3_4_q;
-  reg [E_W-1:0] etop4_q;
-  reg           sub4_q;
   reg [X_W-1:0] smask4_q;
 
   always @(posedge clk) begin
-    if (v_q[2]) begin
+    if (v_q[3]) begin
       c0_4_q   <= p00_q;
       c1_4_q   <= {1'b0, p01_q} + {1'b0, p10_q};
       c2a_4_q  <= {1'b0, p02_q} + {1'b0, p20_q};
       p11_4_q  <= p11_q;
       c3_4_q   <= {1'b0, p12_q} + {1'b0, p21_q};
       c4_4_q   <= p22_q;
-      etop4_q  <= etop3_q;
-      sub4_q   <= sub3_q;
+      ex5_q    <= ex4_q;
       // bits of X that a subnormal right shift drops into the sticky bit
-      smask4_q <= ~({X_W{1'b1}} << rsh3_q);
+      smask4_q <= ~({X_W{1'b1}} << ex4_q[SH_W-1:0]);
     end
   end
 
   // ---------------------------------------------------------------------------
-  // S5: middle column; low half (columns 0, 1), high half (columns 3, 4)
+  // S6: middle column; low half (columns 0, 1), high half (columns 3, 4)
   // ---------------------------------------------------------------------------
   reg [2*T+1:0] c2_5_q;
   reg [3*T+1:0] l1_5_q;
   reg [3*T:0]   h1_5_q;
-  reg [E_W-1:0] etop5_q;
-  reg           sub5_q;
   reg [X_W-1:0] smask5_q;
 
   always @(posedge clk) begin
-    if (v_q[3]) begin
+    if (v_q[4]) begin
       c2_5_q   <= {1'b0, c2a_4_q} + {2'b00, p11_4_q};
       l1_5_q   <= {{(T + 2){1'b0}}, c0_4_q} + {1'b0, c1_4_q, {T{1'b0}}};
       h1_5_q   <= {{T{1'b0}}, c3_4_q} + {1'b0, c4_4_q, {T{1'b0}}};
-      etop5_q  <= etop4_q;
-      sub5_q   <= sub4_q;
+      ex6_q    <= ex5_q;
       smask5_q <= smask4_q;
     end
   end
 
   // ---------------------------------------------------------------------------
-  // S6: split the middle column between the halves
+  // S7: split the middle column between the halves
   //     P = q_lo + hm * 2^TW, q_lo < 2^(TW+3)
   // ---------------------------------------------------------------------------
   reg [3*T+2:0] qlo6_q;
   reg [3*T+1:0] hm6_q;
-  reg [E_W-1:0] etop6_q;
-  reg           sub6_q;
   reg [X_W-1:0] smask6_q;
 
   always @(posedge clk) begin
-    if (v_q[4]) begin
+    if (v_q[5]) begin
       qlo6_q   <= {1'b0, l1_5_q} + {3'b000, c2_5_q[T-1:0], {(2 * T){1'b0}}};
       hm6_q    <= {1'b0, h1_5_q} + {{(2 * T){1'b0}}, c2_5_q[2*T+1:T]};
-      etop6_q  <= etop5_q;
-      sub6_q   <= sub5_q;
+      ex7_q    <= ex6_q;
       smask6_q <= smask5_q;
     end
   end
 
   // ---------------------------------------------------------------------------
-  // S7: carry of the low half into the high one; top word H and sticky
+  // S8: carry of the low half into the high one; top word H and sticky
   // ---------------------------------------------------------------------------
   // The product is below 2^(2*TW), so the top half fits TW bits.
   wire [3*T+1:0] pt_full = hm6_q + {{(3 * T - 1){1'b0}}, qlo6_q[3*T+2:3*T]};
@@ -294,42 +304,37 @@ module fp_mul #(
 
   reg [H_W-1:0] h7_q;
   reg           stlo7_q;
-  reg [E_W-1:0] etop7_q;
-  reg           sub7_q;
   reg [X_W-1:0] smask7_q;
-  reg [SH_W-1:0] rsh4_q, rsh5_q, rsh6_q, rsh7_q;
 
   always @(posedge clk) begin
-    if (v_q[2]) rsh4_q <= rsh3_q;
-    if (v_q[3]) rsh5_q <= rsh4_q;
-    if (v_q[4]) rsh6_q <= rsh5_q;
-    if (v_q[5]) begin
+    if (v_q[6]) begin
       h7_q     <= h_d;
       stlo7_q  <= stlo_d;
-      etop7_q  <= etop6_q;
-      sub7_q   <= sub6_q;
+      ex8_q    <= ex7_q;
       smask7_q <= smask6_q;
-      rsh7_q   <= rsh6_q;
     end
   end
 
   // ---------------------------------------------------------------------------
-  // S8: normalise / denormalise, guard and sticky
+  // S9: normalise / denormalise, guard and sticky
   // ---------------------------------------------------------------------------
   // X = {H, 0}. Normal result: the significand is H[top:2] if H's top bit is
   // set (exponent etop), else H[top-1:1] (exponent etop - 1): X >> 1 or X >> 0.
   // Result exponent below 1: right shift by 1 - (exponent) more, which is
   // X >> (2 - etop) in both cases, with exponent 1. etop = 1 with H's top bit set
   // is the normal case with exponent 1, and the same shift.
+  wire [E_W-1:0]   etop7  = ex8_q[EX_W-1:SH_W+1];
+  wire             sub7   = ex8_q[SH_W];
+  wire [SH_W-1:0]  rsh7   = ex8_q[SH_W-1:0];
   wire             htop = h7_q[H_W-1];
   wire [X_W-1:0]   xw   = {h7_q, 1'b0};
-  wire [SH_W-1:0]  sh   = sub7_q ? rsh7_q : {{(SH_W - 1){1'b0}}, htop};
+  wire [SH_W-1:0]  sh   = sub7 ? rsh7 : {{(SH_W - 1){1'b0}}, htop};
   wire [X_W-1:0]   xs   = xw >> sh;
-  wire             lost = sub7_q & |(xw & smask7_q);
+  wire             lost = sub7 & |(xw & smask7_q);
   wire [MAN_W-1:0] m_d  = xs[H_W-1:2];
   wire             g_d  = xs[1];
   wire             st_d = xs[0] | lost | stlo7_q;
-  wire [E_W-1:0]   er_d = sub7_q ? E_ONE : (htop ? etop7_q : etop7_q - E_ONE);
+  wire [E_W-1:0]   er_d = sub7 ? E_ONE : (htop ? etop7 : etop7 - E_ONE);
   wire unused_xs_top = xs[X_W-1];
 
   reg [MAN_W-1:0] m8_q;
@@ -337,7 +342,7 @@ module fp_mul #(
   reg [E_W-1:0]   er8_q;
 
   always @(posedge clk) begin
-    if (v_q[6]) begin
+    if (v_q[7]) begin
       m8_q  <= m_d;
       g8_q  <= g_d;
       st8_q <= st_d;
@@ -346,7 +351,7 @@ module fp_mul #(
   end
 
   // ---------------------------------------------------------------------------
-  // S9: round, pack
+  // S10: round, pack
   // ---------------------------------------------------------------------------
   wire [W-1:0] y_fin;
   fp_round #(
@@ -354,7 +359,7 @@ module fp_mul #(
     .FRAC_W(FRAC_W),
     .ER_W  (E_W)
   ) u_round (
-    .sign_i(s_q[7]),
+    .sign_i(side9_q[3]),
     .er_i  (er8_q),
     .m_i   (m8_q),
     .g_i   (g8_q),
@@ -362,11 +367,12 @@ module fp_mul #(
     .y_o   (y_fin)
   );
 
-  wire [W-1:0] special_y = nan_q[7] ? QNAN : {s_q[7], {EXP_W{inf_q[7]}}, {FRAC_W{1'b0}}};
+  wire [3:0]   sd9       = side9_q;
+  wire [W-1:0] special_y = sd9[1] ? QNAN : {sd9[3], {EXP_W{sd9[0]}}, {FRAC_W{1'b0}}};
 
   reg [W-1:0] y9_q;
   always @(posedge clk) begin
-    if (v_q[7]) y9_q <= special_q[7] ? special_y : y_fin;
+    if (v_q[8]) y9_q <= sd9[2] ? special_y : y_fin;
   end
 
   // ---------------------------------------------------------------------------
@@ -378,7 +384,7 @@ module fp_mul #(
   ) u_delay (
     .clk      (clk),
     .rst      (rst),
-    .in_valid (v_q[8]),
+    .in_valid (v_q[9]),
     .in_data  (y9_q),
     .out_valid(out_valid),
     .out_data (y)
