@@ -105,7 +105,29 @@ def _operand(rng: np.random.Generator, n: int, exp_w: int, frac_w: int,
             | frac.astype(np.uint64))
 
 
-def operand_table(path: Path, op: str, fmt: str, duty: float, n: int, seed: int) -> None:
+def valid_pattern(rng: np.random.Generator, n: int, duty: float, pattern: str) -> np.ndarray:
+    """in_valid per cycle: "random" (independent per cycle, the worst case for the host's
+    branch predictor) or "burst" (alternating on/off runs of geometric length, mean on-run
+    16 cycles, as the engine issues groups)."""
+    if duty >= 1.0:
+        return np.ones(n, dtype=np.uint64)
+    if pattern == "random":
+        return (rng.random(n) < duty).astype(np.uint64)
+    mean_on = 16.0
+    mean_off = mean_on * (1.0 - duty) / duty
+    out = np.zeros(n, dtype=np.uint64)
+    i, on = 0, True
+    while i < n:
+        run = int(rng.geometric(1.0 / (mean_on if on else mean_off)))
+        if on:
+            out[i:i + run] = 1
+        i += run
+        on = not on
+    return out
+
+
+def operand_table(path: Path, op: str, fmt: str, duty: float, n: int, seed: int,
+                  pattern: str = "random") -> None:
     exp_w, frac_w = FORMATS[fmt]
     rng = np.random.default_rng(seed)
     a = _operand(rng, n, exp_w, frac_w, op)
@@ -115,7 +137,7 @@ def operand_table(path: Path, op: str, fmt: str, duty: float, n: int, seed: int)
         near = rng.random(n) < 0.15
         flip = np.uint64(1) << np.uint64(exp_w + frac_w)
         b = np.where(near, (a ^ flip) ^ rng.integers(0, 64, n, dtype=np.uint64), b)
-    valid = (rng.random(n) < duty).astype(np.uint64)
+    valid = valid_pattern(rng, n, duty, pattern)
     tab = np.stack([a, b, valid], axis=1).astype("<u8")
     with open(path, "wb") as fh:
         fh.write(np.array([n], dtype="<u8").tobytes())
@@ -134,6 +156,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--ops", default="mul,add")
     ap.add_argument("--fmt", default="b64", choices=sorted(FORMATS))
     ap.add_argument("--duty", default="1,0.5", help="comma-separated in_valid duties")
+    ap.add_argument("--pattern", default="random,burst",
+                    help="in_valid patterns below full duty: random, burst (comma-separated)")
     ap.add_argument("--cycles", type=int, default=2_000_000)
     ap.add_argument("--rounds", type=int, default=5, help="alternating runs per revision")
     ap.add_argument("--table", type=int, default=1 << 16, help="operand table entries")
@@ -152,15 +176,19 @@ def main(argv: list[str] | None = None) -> int:
     print(f"fp simulation speed, {args.fmt}, {args.cycles} cycles per run, best of "
           f"{args.rounds} alternating runs, host {os.uname().nodename} "
           f"({os.cpu_count()} cpus, load {os.getloadavg()[0]:.2f})")
-    print(f"{'unit':8s} {'duty':>5s} {args.base + ' ns/cyc':>16s} {'new ns/cyc':>12s} "
-          f"{'speed-up':>9s}  hashes")
+    print(f"{'unit':8s} {'duty':>5s} {'pattern':8s} {args.base + ' ns/cyc':>16s} "
+          f"{'new ns/cyc':>12s} {'speed-up':>9s}  hashes")
     ok = True
     for op in args.ops.split(","):
         exe_base = build("base", base_files, op, args.fmt)
         exe_new = build("new", new_files, op, args.fmt)
+        runs = []
         for duty in (float(d) for d in args.duty.split(",")):
-            table = WORK / f"operands_{op}_{args.fmt}_{duty:g}.bin"
-            operand_table(table, op, args.fmt, duty, args.table, args.seed)
+            for pattern in (["full"] if duty >= 1.0 else args.pattern.split(",")):
+                runs.append((duty, pattern))
+        for duty, pattern in runs:
+            table = WORK / f"operands_{op}_{args.fmt}_{duty:g}_{pattern}.bin"
+            operand_table(table, op, args.fmt, duty, args.table, args.seed, pattern)
             best = {"base": float("inf"), "new": float("inf")}
             hashes = {}
             for _ in range(args.rounds):
@@ -170,7 +198,7 @@ def main(argv: list[str] | None = None) -> int:
                     hashes[label] = (h, nout)
             same = hashes["base"][0] == hashes["new"][0]
             ok &= same
-            print(f"fp_{op:5s} {duty:5.2f} {best['base']:16.2f} {best['new']:12.2f} "
+            print(f"fp_{op:5s} {duty:5.2f} {pattern:8s} {best['base']:16.2f} {best['new']:12.2f} "
                   f"{best['base'] / best['new']:8.2f}x  {hashes['base'][0]} "
                   f"{'==' if same else '!='} {hashes['new'][0]} ({hashes['new'][1]} outputs)",
                   flush=True)

@@ -263,7 +263,9 @@ def rtl_version(t: Target) -> dict:
     try:
         commit = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"],
                                 capture_output=True, text=True, check=True).stdout.strip()
-        dirty = subprocess.run(["git", "-C", str(ROOT), "status", "--porcelain", "rtl"],
+        # dirty: a source this target read differs from the commit (docs in rtl/ do not count)
+        rel = [str(p.relative_to(ROOT)) for p in t.sources()] + ["rtl/fp_latency.vh"]
+        dirty = subprocess.run(["git", "-C", str(ROOT), "status", "--porcelain", "--", *rel],
                                capture_output=True, text=True, check=True).stdout.strip()
     except (OSError, subprocess.CalledProcessError):
         commit, dirty = "unknown", ""
