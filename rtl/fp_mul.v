@@ -241,7 +241,6 @@ module fp_mul #(
   // ---------------------------------------------------------------------------
   reg [2*T-1:0] c0_4_q, p11_4_q, c4_4_q;
   reg [2*T:0]   c1_4_q, c2a_4_q, c3_4_q;
-  reg [X_W-1:0] smask4_q;
 
   always @(posedge clk) begin
     if (v_q[3]) begin
@@ -252,8 +251,6 @@ module fp_mul #(
       c3_4_q   <= {1'b0, p12_q} + {1'b0, p21_q};
       c4_4_q   <= p22_q;
       ex5_q    <= ex4_q;
-      // bits of X that a subnormal right shift drops into the sticky bit
-      smask4_q <= ~({X_W{1'b1}} << ex4_q[SH_W-1:0]);
     end
   end
 
@@ -263,7 +260,6 @@ module fp_mul #(
   reg [2*T+1:0] c2_5_q;
   reg [3*T+1:0] l1_5_q;
   reg [3*T:0]   h1_5_q;
-  reg [X_W-1:0] smask5_q;
 
   always @(posedge clk) begin
     if (v_q[4]) begin
@@ -271,7 +267,6 @@ module fp_mul #(
       l1_5_q   <= {{(T + 2){1'b0}}, c0_4_q} + {1'b0, c1_4_q, {T{1'b0}}};
       h1_5_q   <= {{T{1'b0}}, c3_4_q} + {1'b0, c4_4_q, {T{1'b0}}};
       ex6_q    <= ex5_q;
-      smask5_q <= smask4_q;
     end
   end
 
@@ -281,14 +276,12 @@ module fp_mul #(
   // ---------------------------------------------------------------------------
   reg [3*T+2:0] qlo6_q;
   reg [3*T+1:0] hm6_q;
-  reg [X_W-1:0] smask6_q;
 
   always @(posedge clk) begin
     if (v_q[5]) begin
       qlo6_q   <= {1'b0, l1_5_q} + {3'b000, c2_5_q[T-1:0], {(2 * T){1'b0}}};
       hm6_q    <= {1'b0, h1_5_q} + {{(2 * T){1'b0}}, c2_5_q[2*T+1:T]};
       ex7_q    <= ex6_q;
-      smask6_q <= smask5_q;
     end
   end
 
@@ -304,14 +297,12 @@ module fp_mul #(
 
   reg [H_W-1:0] h7_q;
   reg           stlo7_q;
-  reg [X_W-1:0] smask7_q;
 
   always @(posedge clk) begin
     if (v_q[6]) begin
       h7_q     <= h_d;
       stlo7_q  <= stlo_d;
       ex8_q    <= ex7_q;
-      smask7_q <= smask6_q;
     end
   end
 
@@ -330,7 +321,8 @@ module fp_mul #(
   wire [X_W-1:0]   xw   = {h7_q, 1'b0};
   wire [SH_W-1:0]  sh   = sub7 ? rsh7 : {{(SH_W - 1){1'b0}}, htop};
   wire [X_W-1:0]   xs   = xw >> sh;
-  wire             lost = sub7 & |(xw & smask7_q);
+  wire [X_W-1:0]   smask = ~({X_W{1'b1}} << rsh7);
+  wire             lost = sub7 & |(xw & smask);
   wire [MAN_W-1:0] m_d  = xs[H_W-1:2];
   wire             g_d  = xs[1];
   wire             st_d = xs[0] | lost | stlo7_q;
