@@ -25,7 +25,14 @@ TESTS = Path(__file__).resolve().parents[1] / "tests" / "rtl"
 sys.path.insert(0, str(TESTS))
 
 import test_cov_engine as tce  # noqa: E402
-from cocotb_cov_engine import expect_in, expect_out, muls_design, muls_issued  # noqa: E402
+
+from fpga_sim.counts import our_multiplications  # noqa: E402
+from fpga_sim.engine_format import (  # noqa: E402
+    PADD_SHARED,
+    in_words,
+    multiplications_issued,
+    out_words,
+)
 
 TARGET = 33_500
 PAPER_CYCLES = 1_951_875  # 0.015615 s at 125 MHz
@@ -65,9 +72,9 @@ def main(argv=None) -> int:
     for r in rows:
         L, n, N = r["lanes"], r["n"], r["N"]
         k = r["k"]
-        bound = math.ceil(muls_issued(N, n, k) / L)
-        bound_d = math.ceil(muls_design(N, n) / L)
-        beats = math.ceil(expect_out(N, n) / r["out_words"])
+        bound = math.ceil(multiplications_issued(N, n, k) / L)
+        bound_d = math.ceil(our_multiplications(n, N) / L)
+        beats = math.ceil(out_words(N, n) / r["out_words"])
         verdict = "bit-exact" + ("" if k == 13 else f", K={k} dv columns (DV_COLS)")
         if r["compute"] > r["model_compute"]:
             verdict += f", output-bound ({beats:,} beats)"
@@ -77,8 +84,8 @@ def main(argv=None) -> int:
             verdict += f", {'PASS' if hit else 'MISS'} vs {TARGET:,} (paper {PAPER_CYCLES:,})"
         print(f"{L:>5} {n:>3} {N:>4} {r['compute']:>9,} {r['model_compute']:>9,} {bound:>9,} "
               f"{bound_d:>9,} {bound / r['compute']:>6.1%} {r['cycles']:>9,} "
-              f"{expect_in(N, n, False):>6,} {beats:>9,} {r['muls']:>9,} "
-              f"{muls_design(N, n):>9,}  {verdict}")
+              f"{in_words(N, n, PADD_SHARED):>6,} {beats:>9,} {r['muls']:>9,} "
+              f"{our_multiplications(n, N):>9,}  {verdict}")
     print()
     print("compute: COMPUTE counter (first operand fetch to last result); model: rtl/README.md")
     print("bound: ceil(muls issued / LANES); bound*: ceil(docs/design.md §2 "

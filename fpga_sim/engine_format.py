@@ -22,6 +22,7 @@ SUPPORTED_LANES = (1, 2, 3, 6, 12, 18, 36)
 IN_WORDS_PER_BEAT = 1  # the input stream is 64-bit
 DEFAULT_OUT_WORDS = 4  # 64-bit words per output beat (OUT_WORDS)
 ENGINE_MAGIC = 0x434F5645  # "COVE"
+OPERAND_PIPELINE_DEPTH = 4  # op -> multiplier issue, GEOMETRY[31:24] (rtl/README.md)
 
 # -- register map (byte offsets) ------------------------------------------------------------
 CTRL, STATUS, ERR_CODE = 0x000, 0x004, 0x008
@@ -134,11 +135,14 @@ def tile_groups(n: int, N: int, lanes: int, G: int, k: int = CAMERA_STATE):
     return groups
 
 
-def compute_model(n: int, N: int, lanes: int, lm: int, la: int, k: int = CAMERA_STATE) -> dict:
+def compute_model(n: int, N: int, lanes: int, lm: int, la: int, k: int = CAMERA_STATE,
+                  opd: int = OPERAND_PIPELINE_DEPTH) -> dict:
     """Cycle model of rtl/README.md (no output back-pressure): the COMPUTE counter,
-    the multiplications and the issue slots. ``lm``/``la``: FP multiplier/adder latency."""
+    the multiplications and the issue slots. ``lm``/``la``: FP multiplier/adder latency;
+    ``opd``: cycles from an op to its multiplier issue (the engine reports it in
+    GEOMETRY[31:24])."""
     G = la
-    PD = 1 + lm + la
+    PD = opd + lm + la
     t = 0
     last_op = -10 ** 9
     prev = None

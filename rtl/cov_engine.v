@@ -2,7 +2,7 @@
 // cov_engine: covariance augmentation engine (top).
 //
 // For a prior P (N x N) and n new features it computes, in binary64 and in the
-// evaluation order of DESIGN.md section 3,
+// evaluation order of docs/design.md section 3,
 //   L_k  = dv_k Pv                 (6 x N, Pv = P[0:13, :])
 //   F_kj = (dv_k P_vv) dv_j'       (k > j)
 //   F_kk = (dv_k P_vv) dv_k' + dd_k Padd_k dd_k'   (lower triangle)

@@ -14,7 +14,6 @@ Environment:
 from __future__ import annotations
 
 import logging
-import math
 import os
 import random
 
@@ -31,19 +30,55 @@ from cocotbext.axi import (
     AxiStreamSource,
 )
 
+# register map, error codes, stream layouts, counter formulas and the cycle model: the
+# engine format module is their one source (the RTL is checked against it here)
+from fpga_sim.counts import our_multiplications
+from fpga_sim.engine_format import (
+    ALL_COLS,
+    CIVERA_COLS,
+    COMPUTE_LO,
+    CTRL,
+    CYCLES_LO,
+    DV_COLS,
+    E_BUSY,
+    E_COLS,
+    E_COLS_NZ,
+    E_LONG,
+    E_N_RANGE,
+    E_N_ZERO,
+    E_OK,
+    E_SHORT,
+    E_STATE,
+    EXPECT_IN,
+    EXPECT_OUT,
+    FLOAT_FORMAT,
+    FP_LATENCY,
+    GEOMETRY,
+    IN_COUNT,
+    LANES,
+    MAGIC,
+    MAX_N,
+    MAX_STATE,
+    MULS_LO,
+    N_FEAT,
+    N_STATE,
+    OUT_COUNT,
+    OUT_WORDS,
+    PADD_MODE,
+    STATUS,
+    VERSION,
+    compute_model,
+    geometry,
+    in_words,
+    input_words,
+)
+from fpga_sim.engine_format import CTRL_CLEAR as CLEAR
+from fpga_sim.engine_format import CTRL_SOFT_RESET as SOFT_RESET
+from fpga_sim.engine_format import CTRL_START as START
+from fpga_sim.engine_format import multiplications_issued as muls_issued
+from fpga_sim.engine_format import out_words as expect_out
+from fpga_sim.engine_format import output_words as expected_words
 from fpga_sim.golden import block_augment
-
-# register map (rtl/README.md)
-CTRL, STATUS, ERR_CODE = 0x000, 0x004, 0x008
-N_FEAT, N_STATE, PADD_MODE, DV_COLS = 0x010, 0x014, 0x018, 0x01C
-CYCLES_LO, COMPUTE_LO, MULS_LO = 0x020, 0x028, 0x030
-IN_COUNT, OUT_COUNT, EXPECT_IN, EXPECT_OUT = 0x038, 0x03C, 0x040, 0x044
-MAGIC, VERSION, LANES, MAX_N, MAX_STATE = 0x080, 0x084, 0x088, 0x08C, 0x090
-FLOAT_FORMAT, OUT_WORDS, FP_LATENCY, GEOMETRY = 0x094, 0x098, 0x09C, 0x0A0
-
-START, SOFT_RESET, CLEAR = 1, 2, 4
-E_OK, E_N_ZERO, E_N_RANGE, E_STATE, E_SHORT, E_LONG, E_BUSY, E_COLS, E_COLS_NZ = range(9)
-ALL_COLS, CIVERA_COLS = 0x1FFF, 0x007F  # Civera: dv columns 7..12 (v, w) are zero
 
 DEFAULT_JOBS = "0:1:s,1:2:f,5:3:s,0:7:f,1:16:s,5:16:f,5:7:s,0:2:s,1:7:sz,5:3:fz"
 
@@ -72,28 +107,6 @@ def make_job(rng: np.random.Generator, m: int, n: int, per_feature: bool):
     return P, dv, dd, padd
 
 
-def input_words(P, dv, dd, padd) -> np.ndarray:
-    """The input packet (rtl/README.md, input stream) as float64 words."""
-    n = dv.shape[0]
-    feats = [np.concatenate([dv[k].ravel(), dd[k].ravel()]) for k in range(n)]
-    return np.concatenate([P[:13].ravel(), *feats, np.asarray(padd).ravel()])
-
-
-def expected_words(out: np.ndarray, N: int, n: int) -> np.ndarray:
-    """The output packet order of rtl/README.md taken from the full matrix."""
-    parts = []
-    for k in range(n):
-        parts.append(out[N + 6 * k:N + 6 * k + 6, :N].T.ravel())  # column by column
-    for k in range(n):
-        for j in range(k + 1):
-            blk = out[N + 6 * k:N + 6 * k + 6, N + 6 * j:N + 6 * j + 6]
-            if j < k:
-                parts.append(blk.T.ravel())
-            else:
-                parts.extend(blk[l:, l] for l in range(6))  # noqa: E741
-    return np.concatenate(parts)
-
-
 def assemble(w: np.ndarray, P: np.ndarray, n: int) -> np.ndarray:
     """The reassembly recipe of rtl/README.md, verbatim."""
     N = P.shape[0]
@@ -120,98 +133,11 @@ def assemble(w: np.ndarray, P: np.ndarray, n: int) -> np.ndarray:
 
 
 def expect_in(N: int, n: int, per_feature: bool) -> int:
-    return 13 * N + 96 * n + (9 * n if per_feature else 9)
-
-
-def expect_out(N: int, n: int) -> int:
-    return 6 * n * N + 18 * n * (n - 1) + 21 * n
-
-
-def muls_issued(N: int, n: int, k: int = 13) -> int:
-    """What the engine issues: DESIGN §2 'ours' minus 240 n (diagonal lower triangles);
-    k = dv columns taken part (13, or fewer with DV_COLS)."""
-    return 6 * k * N * n + 18 * k * n * (n - 1) + 21 * k * n + 117 * n
+    return in_words(N, n, int(per_feature))
 
 
 def muls_design(N: int, n: int) -> int:
-    return 78 * N * n + 468 * n * (n + 1) // 2 + 162 * n
-
-
-def geometry(lanes: int) -> tuple[int, int]:
-    return (lanes, 1) if lanes <= 6 else (6, lanes // 6)
-
-
-def tile_groups(n: int, N: int, lanes: int, G: int, k: int = 13):
-    """The scheduler's groups: list of (phase, steps, [lanes used per tile])."""
-    R, C = geometry(lanes)
-    phases = []
-    # L
-    t = []
-    for _k in range(n):
-        for ct in range(math.ceil(N / C)):
-            for _rt in range(6 // R):
-                t.append(R * sum(1 for c in range(C) if ct * C + c < N))
-    phases.append(("L", t))
-    t = []
-    for _k in range(n):
-        for ct in range(math.ceil(3 / C)):
-            for _rt in range(6 // R):
-                t.append(R * sum(1 for c in range(C) if ct * C + c < 3))
-    phases.append(("T", t))
-
-    def diag_lanes(ct, rt):
-        return sum(1 for c in range(C) for r in range(R) if rt * R + r >= ct * C + c)
-
-    t = []
-    for _k in range(n):
-        for ct in range(6 // C):
-            for rt in range(6 // R):
-                if diag_lanes(ct, rt):
-                    t.append(diag_lanes(ct, rt))
-    phases.append(("D", t))
-    t = []
-    for kk in range(n):
-        for j in range(kk + 1):
-            for ct in range(6 // C):
-                for rt in range(6 // R):
-                    if j < kk:
-                        t.append((R * C, False))
-                    elif diag_lanes(ct, rt):
-                        t.append((diag_lanes(ct, rt), True))
-    groups = []
-    for name, tl in phases:
-        for i in range(0, len(tl), G):
-            g = tl[i:i + G]
-            groups.append((name, k if name == "L" else 3, g))
-    for i in range(0, len(t), G):
-        g = t[i:i + G]
-        steps = k + 1 if any(d for _, d in g) else k
-        groups.append(("F", steps, [u for u, _ in g]))
-    return groups
-
-
-def compute_model(n: int, N: int, lanes: int, lm: int, la: int, k: int = 13,
-                  opd: int = 4) -> dict:
-    """Cycle model of rtl/README.md (no output back-pressure); opd = GEOMETRY[31:24],
-    the cycles from an op to its multiplier issue."""
-    G = la
-    PD = opd + lm + la
-    t = 0
-    last_op = -10 ** 9
-    prev = None
-    muls = 0
-    issue = 0
-    for name, steps, g in tile_groups(n, N, lanes, G, k):
-        start = t
-        if name in ("D", "F") and prev != name:
-            start = max(t, last_op + PD + 1)
-        last_op = start + (steps - 1) * G + len(g) - 1
-        t = start + steps * G
-        issue += steps * G
-        mul_steps = 3 if name in ("T", "D") else k
-        muls += mul_steps * sum(g)
-        prev = name
-    return {"compute": last_op + PD + 2, "muls": muls, "issue": issue}
+    return our_multiplications(n, N)
 
 
 # ---------------------------------------------------------------------------

@@ -55,7 +55,7 @@ def _runner():
     from cocotb_tools.runner import Verilator
 
     class LeanVerilator(Verilator):
-        """No --public-flat-rw (DESIGN §6); only the top's ports are made visible."""
+        """No --public-flat-rw (docs/toolchain.md); only the top's ports are made visible."""
 
         def _build_command(self):
             cmds = super()._build_command()
