@@ -6,9 +6,20 @@ revision's rtl/fp_* files and once from the working tree, then runs the two
 alternately (``--rounds`` times each, best kept) on the same table of random mixed
 operands (normal, near overflow, near underflow, subnormal, zero, infinity, NaN;
 for the adder also near-cancelling pairs), at each input duty (in_valid high in
-that fraction of the cycles, random pattern). Prints ns per simulated cycle of each
-revision, the ratio, and a hash of the outputs (equal hashes: bit-identical
-result streams).
+that fraction of the cycles). Prints ns per simulated cycle of each revision, the
+ratio, and a hash of the outputs (equal hashes: bit-identical result streams).
+
+Below full duty two in_valid patterns are run (``--pattern``): "random", in_valid
+drawn independently every cycle (the worst case for the host's branch predictor:
+each valid-gated stage becomes an unpredictable branch in the C++ model), and
+"burst", alternating on/off runs of geometric length (mean on-run 16 cycles), the
+way the engine issues groups of operations. Both are reported; neither is the
+single definition of "50 % duty".
+
+The time is the loop thread's CPU time (CLOCK_THREAD_CPUTIME_ID), so time spent
+preempted on a shared host is not counted; both revisions are built with the
+same Verilator flags and the same harness (bench/fp_simspeed_main.cpp), which
+also prints the wall-clock figure.
 
     python bench/fp_simspeed.py                          # mul and add, b64, vs 17f3502
     python bench/fp_simspeed.py --base 17f3502 --ops mul --duty 1,0.5 --rounds 7

@@ -7,8 +7,11 @@
 //   simspeed <operands.bin> <cycles>
 //
 // operands.bin: uint64 count, then count x (a, b, valid) as three uint64 each.
-// Prints: "ns_per_cycle <x> hash <h> outputs <n>".
+// Prints: "ns_per_cycle <x> hash <h> outputs <n> wall_ns_per_cycle <w>": x is the
+// thread's CPU time per cycle (CLOCK_THREAD_CPUTIME_ID: time the loop was not
+// running, preempted on a shared host, is not counted), w the wall-clock time.
 #include <chrono>
+#include <ctime>
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
@@ -39,6 +42,8 @@ int main(int argc, char** argv) {
     top.rst = 0;
 
     uint64_t h = 1469598103934665603ULL, outs = 0, k = 0;
+    timespec c0, c1;
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &c0);
     auto t0 = std::chrono::steady_clock::now();
     for (uint64_t c = 0; c < cycles; ++c) {
         const uint64_t* e = &tab[3 * k];
@@ -51,6 +56,7 @@ int main(int argc, char** argv) {
         if (++k == n) k = 0;
     }
     auto t1 = std::chrono::steady_clock::now();
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &c1);
     // Drain (untimed) so both revisions hash every operation, whatever their latency.
     top.in_valid = 0;
     for (int c = 0; c < 64; ++c) {
@@ -58,9 +64,11 @@ int main(int argc, char** argv) {
         if (top.out_valid) { h = (h ^ (uint64_t)top.y) * 1099511628211ULL; ++outs; }
         top.clk = 0; top.eval();
     }
-    double ns = std::chrono::duration<double, std::nano>(t1 - t0).count() / (double)cycles;
-    std::printf("ns_per_cycle %.3f hash %016llx outputs %llu\n", ns, (unsigned long long)h,
-                (unsigned long long)outs);
+    double wall = std::chrono::duration<double, std::nano>(t1 - t0).count() / (double)cycles;
+    double cpu = ((double)(c1.tv_sec - c0.tv_sec) * 1e9 + (double)(c1.tv_nsec - c0.tv_nsec)) /
+                 (double)cycles;
+    std::printf("ns_per_cycle %.3f hash %016llx outputs %llu wall_ns_per_cycle %.3f\n", cpu,
+                (unsigned long long)h, (unsigned long long)outs, wall);
     top.final();
     return 0;
 }
