@@ -44,7 +44,7 @@ from rclpy.signals import SignalHandlerOptions
 
 from cov_accel_node.backends import BACKENDS, make_backend
 from cov_accel_node.handler import RequestHandler
-from cov_accel_node.timing_log import TimingLog, default_log_path
+from cov_accel_node.timing_log import TIMING_QOS, TimingLog, default_log_path
 from fpga_sim import Limits
 from fpga_sim.shapes import CAMERA_STATE
 
@@ -200,8 +200,7 @@ class CovAccelNode(Node):
         self.timing_pub = None
         if cfg["publish_timing"]:
             self.timing_pub = self.create_publisher(
-                AccelTiming, "~/timing",
-                QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
+                AccelTiming, "~/timing", TIMING_QOS)
         self.handler = RequestHandler(self.backend, self.limits, validate=cfg["validate"])
         self.service = self.create_service(ComputeCovariance, "~/compute_covariance",
                                            self._on_request, qos_profile=SERVICE_QOS,

@@ -6,18 +6,24 @@ this writer produces:
 * profile ``ros2``; one schema ``cov_accel_msgs/msg/AccelTiming`` with encoding
   ``ros2msg`` (``cov_accel_node.interfaces``: the .msg text followed by every message
   it depends on, the form rosbag2's message-definition cache writes);
-* one channel ``/cov_accel/timing`` with message encoding ``cdr`` and the type hash
-  in its ``topic_type_hash`` metadata (as rosbag2 Jazzy records it), and one channel
-  per extra topic the caller names (the replay adds its round-trip times);
+* one channel ``/cov_accel/timing`` with message encoding ``cdr`` and, as rosbag2
+  Jazzy's MCAP storage writes them, the metadata ``offered_qos_profiles`` (the QoS of
+  the node's timing publisher, in rosbag2's YAML) and ``topic_type_hash``; one
+  channel per extra topic the caller names (the replay adds its round-trip times);
+* every schema and channel is written in the data section before the first chunk,
+  so a log with no record (a node that answered nothing) is complete too;
 * each record is the CDR serialisation rclpy itself produces
   (``rclpy.serialization.serialize_message``), log time = publish time = the
-  node's stamp of the record.
+  node's stamp of the record;
+* at a clean stop, the ``rosbag2`` metadata record (key ``serialized_metadata``:
+  the bag metadata rosbag2 writes there, ``cov_accel_node.bags.rosbag2_yaml``).
 
 Crash safety: each record goes into its own uncompressed chunk, which is written,
 followed by its message index, and flushed to the operating system before
 ``write`` returns. A crash (even SIGKILL) loses at most the record being
 written; the file then lacks its summary and footer, which ``recover`` (or
-``mcap recover`` / ``ros2 bag reindex``) rebuilds. ``close`` writes the
+``mcap recover``) rebuilds. (``ros2 bag reindex`` cannot: it needs a bag directory
+and only rewrites its metadata.yaml.) ``close`` writes the
 summary (schemas, channels, statistics, chunk indexes) and the footer.
 
 Run ``python -m cov_accel_node.timing_log FILE`` for a table of the records,
@@ -34,14 +40,21 @@ import time
 from collections.abc import Iterator, Mapping
 from pathlib import Path
 
+from mcap.data_stream import RecordBuilder
 from mcap.records import Channel, Message, Schema
 from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, IndexType, Writer
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 
+from cov_accel_node.bags import rosbag2_yaml
 from cov_accel_node.interfaces import ros2msg_definition, type_hash
 
 TIMING_TYPE = "cov_accel_msgs/msg/AccelTiming"
 DEFAULT_TOPIC = "/cov_accel/timing"
+# the QoS of the node's timing publisher (what a recording of the topic would see)
+TIMING_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+# the QoS recorded for an extra topic unless the caller names one (rclpy's default)
+DEFAULT_QOS = QoSProfile(depth=10)
 
 
 def default_log_path(directory: str | os.PathLike | None = None) -> Path:
@@ -55,7 +68,8 @@ class TimingLog:
     ``extra_topics``, topic -> type name); thread-safe."""
 
     def __init__(self, path: str | os.PathLike, topic: str = DEFAULT_TOPIC,
-                 extra_topics: Mapping[str, str] | None = None):
+                 extra_topics: Mapping[str, str] | None = None,
+                 qos: Mapping[str, QoSProfile] | None = None):
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         # 'x': never overwrite an earlier log
@@ -63,6 +77,7 @@ class TimingLog:
         self._lock = threading.Lock()
         self._closed = False
         self.records = 0
+        self._qos = {topic: TIMING_QOS, **(qos or {})}
         try:
             self._start({topic: TIMING_TYPE, **(extra_topics or {})})
         except BaseException:  # e.g. a full disk: do not leave the file open
@@ -81,16 +96,40 @@ class TimingLog:
         self._writer.start(profile="ros2",
                            library=f"cov_accel timing_log, mcap-ros2-support "
                                    f"{ros2_support_version}")
-        self._channels = {}
+        # Schemas and channels go into the data section outside any chunk (the writer
+        # would put them only into the chunk of the first message, and drops a chunk
+        # without messages): the same records are then registered with the writer for
+        # its summary (and its first chunk repeats them, identical, as MCAP allows).
+        direct = RecordBuilder()
+        self._channels: dict[str, int] = {}
+        self._topics: dict[int, dict] = {}
+        schema_ids: dict[str, int] = {}
         for topic, type_name in topics.items():
-            schema_id = self._writer.register_schema(
-                type_name, "ros2msg", ros2msg_definition(type_name).encode())
+            if type_name not in schema_ids:
+                data = ros2msg_definition(type_name).encode()
+                Schema(id=len(schema_ids) + 1, name=type_name, encoding="ros2msg",
+                       data=data).write(direct)
+                schema_ids[type_name] = self._writer.register_schema(type_name, "ros2msg",
+                                                                     data)
+                assert schema_ids[type_name] == len(schema_ids)
+            qos = self._qos.get(topic, DEFAULT_QOS)
             hash_string = type_hash(type_name)
-            metadata = {"topic_type_hash": hash_string} if hash_string else {}
-            self._channels[topic] = self._writer.register_channel(topic, "cdr", schema_id,
-                                                                  metadata)
+            metadata = {"offered_qos_profiles": rosbag2_yaml.offered_qos_profiles([qos]),
+                        "topic_type_hash": hash_string}
+            channel_id = len(self._channels) + 1
+            Channel(id=channel_id, topic=topic, message_encoding="cdr",
+                    schema_id=schema_ids[type_name], metadata=metadata).write(direct)
+            self._channels[topic] = self._writer.register_channel(
+                topic, "cdr", schema_ids[type_name], metadata)
+            assert self._channels[topic] == channel_id
+            self._topics[channel_id] = {"name": topic, "type": type_name, "qos": [qos],
+                                        "type_hash": hash_string, "message_count": 0}
         self._timing_channel = self._channels[next(iter(topics))]
+        self._writer.flush()  # header, written by start()
+        self._stream.write(direct.end())
         self._stream.flush()
+        self._first_ns: int | None = None
+        self._last_ns: int | None = None
 
     def write(self, timing, stamp_ns: int | None = None) -> None:
         """Append one ``AccelTiming`` (a message object) and flush it to the OS."""
@@ -113,6 +152,11 @@ class TimingLog:
                                      publish_time=stamp_ns, sequence=self.records)
             self._writer.flush()  # finishes the chunk, writes its index, flushes
             self.records += 1
+            self._topics[channel]["message_count"] += 1
+            self._first_ns = stamp_ns if self._first_ns is None else min(self._first_ns,
+                                                                         stamp_ns)
+            self._last_ns = stamp_ns if self._last_ns is None else max(self._last_ns,
+                                                                       stamp_ns)
 
     def close(self) -> None:
         """Write the summary and footer and close the file; safe to repeat."""
@@ -121,6 +165,10 @@ class TimingLog:
                 return
             self._closed = True
             try:
+                self._writer.add_metadata(rosbag2_yaml.METADATA_RECORD, {
+                    rosbag2_yaml.METADATA_KEY: rosbag2_yaml.dump(rosbag2_yaml.bag_metadata(
+                        file_name=self.path.name, topics=list(self._topics.values()),
+                        start_ns=self._first_ns, end_ns=self._last_ns))})
                 self._writer.finish()
             finally:
                 self._stream.close()

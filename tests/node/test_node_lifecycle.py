@@ -7,6 +7,8 @@ import signal
 import time
 
 import numpy as np
+import yaml
+from mcap_check import doctor_problems, metadata_records, rosbag2_metadata_problems
 from node_harness import alive, connect
 
 from cov_accel_node.timing_log import read_timings, recover
@@ -40,6 +42,28 @@ def test_sigterm_finishes_log(start_node, ros_context):
     with open(node.timing_log, "rb") as f:
         assert make_reader(f).get_summary().statistics.message_count == 6
     assert [t.request_id for t in read_timings(node.timing_log)] == ids
+    assert doctor_problems(node.timing_log) == []
+
+
+def test_idle_node_leaves_a_complete_log(start_node):
+    """A node stopped before answering anything: the log's data section holds the
+    schema and channel its summary names, and the rosbag2 metadata record."""
+    node = start_node("golden", namespace="idle")
+    deadline = time.monotonic() + 60
+    while "serving /idle/cov_accel/compute_covariance" not in node.output():
+        assert node.proc.poll() is None and time.monotonic() < deadline, node.output()
+        time.sleep(0.1)
+    assert node.stop(signal.SIGTERM) == 0
+    assert "timing log closed" in node.output()
+    assert doctor_problems(node.timing_log) == []
+    assert read_timings(node.timing_log) == []
+    (record,) = [r for r in metadata_records(node.timing_log) if r.name == "rosbag2"]
+    text = record.metadata["serialized_metadata"]
+    assert rosbag2_metadata_problems(text) == []
+    meta = yaml.safe_load(text)
+    assert meta["message_count"] == 0
+    (topic,) = meta["topics_with_message_count"]
+    assert topic["topic_metadata"]["name"] == "/idle/cov_accel/timing"
 
 
 def test_sigkill_keeps_answered_records(start_node, ros_context, tmp_path):
