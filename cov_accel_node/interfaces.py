@@ -3,9 +3,19 @@ REP-2011 type hash of a message or service type, read from the installed interfa
 package (``AMENT_PREFIX_PATH``), and the spellings of type names.
 
 Used by every MCAP writer and reader of the project: the node's timing log, the
-replay's log and the bags (``cov_accel_node.bags``). A definition is the type's fields
-(complex types written ``pkg/T``), then each dependency once, depth first, after a line
-of 80 ``=`` and ``MSG: pkg/T``: what both ``mcap_ros2`` and ``rosbags`` parse.
+replay's log and the bags (``cov_accel_node.bags``). Two forms of a definition:
+
+* ``rosbag2_definition``: the schema text rosbag2 Jazzy records (its
+  ``LocalMessageDefinitionSource``), what every writer of the project stores: the
+  installed .msg file as it is, then each dependency (sorted, each once, depth first)
+  after a blank line, a line of 80 ``=`` and ``MSG: <the name as the field spells it>``;
+  a service-event topic gets the service: ``SRV: pkg/srv/Name``, the .srv text, then its
+  dependencies the same way;
+* ``ros2msg_definition``: the message form of any type, ``_Event``, ``_Request`` and
+  ``_Response`` of a service included (the type's fields with complex types written
+  ``pkg/T``, then each dependency after ``====`` and ``MSG: pkg/T``): what the bag
+  reader compares a stored schema with, field by field, and what ``rosbags`` parses for
+  a service event (it cannot parse the ``SRV:`` form).
 """
 
 from __future__ import annotations
@@ -181,3 +191,67 @@ def type_hash(type_name: str) -> str:
         if entry.get("type_name") == full:
             return str(entry.get("hash_string", ""))
     return ""
+
+
+# -- rosbag2's schema text -----------------------------------------------------------------
+# What rosbag2 Jazzy's LocalMessageDefinitionSource stores as the schema of a channel: the
+# interface file as installed, then each dependency after a blank-line-preceded delimiter
+# (80 '=', then 'MSG: <name as the field spells it>'), depth first, dependencies of one
+# file in sorted order, each once. A service-event channel gets the service: the
+# delimiter 'SRV: pkg/srv/Name' first, the .srv text, then its dependencies.
+
+_FIELD_TYPE = re.compile(r"(?:^|\n)\s*([a-zA-Z0-9_/]+)(?:\[[^\]]*\])?\s+")
+_ROSBAG2_NAME = re.compile(r"^([a-zA-Z0-9_]+)/(?:msg/|srv/)?([a-zA-Z0-9_]+)$")
+_ROSBAG2_PRIMITIVES = PRIMITIVES - {"wstring"}
+
+
+def _rosbag2_dependencies(text: str, package: str) -> list[str]:
+    found = set()
+    for match in _FIELD_TYPE.finditer(text):
+        name = match.group(1)
+        if name in _ROSBAG2_PRIMITIVES:
+            continue
+        found.add(name if "/" in name else f"{package}/{name}")
+    return sorted(found)
+
+
+def _rosbag2_file(name: str, kind: str) -> tuple[str, str]:
+    """(text, package) of the installed .msg / .srv rosbag2 reads for a type name."""
+    match = _ROSBAG2_NAME.match(name)
+    if match is None:
+        raise ValueError(f"not a type name rosbag2 understands: {name!r}")
+    package, base = match.groups()
+    return _interface_file(package, kind, base, kind).read_text(), package
+
+
+def _rosbag2_delimiter(kind: str, name: str) -> str:
+    return f"{SEPARATOR}\n{kind}: {name}\n"
+
+
+def rosbag2_definition(type_name: str) -> str:
+    """The schema text rosbag2 Jazzy records for a topic of ``type_name``: a message type,
+    or a service's ``_Event`` type (a service-event topic), whose schema is the service."""
+    seen: set[str] = set()
+
+    def append(name: str) -> str:
+        text, package = _rosbag2_file(name, "msg")
+        out = text
+        for dep in _rosbag2_dependencies(text, package):
+            if dep not in seen:
+                seen.add(dep)
+                out += "\n" + _rosbag2_delimiter("MSG", dep) + append(dep)
+        return out
+
+    pkg, kind, name = split_type(type_name)
+    if kind != "srv":
+        return append(type_name)
+    if not name.endswith("_Event"):
+        raise ValueError(f"rosbag2 records no topic of type {type_name!r}")
+    service = f"{pkg}/srv/{name[: -len('_Event')]}"
+    text, package = _rosbag2_file(service, "srv")
+    out = _rosbag2_delimiter("SRV", service) + text
+    for dep in _rosbag2_dependencies(text, package):
+        if dep not in seen:
+            seen.add(dep)
+            out += "\n" + _rosbag2_delimiter("MSG", dep) + append(dep)
+    return out

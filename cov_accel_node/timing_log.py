@@ -3,9 +3,11 @@
 What `ros2 bag info`, `ros2 bag play`, Foxglove and `rosbags` expect, and what
 this writer produces:
 
-* profile ``ros2``; one schema ``cov_accel_msgs/msg/AccelTiming`` with encoding
-  ``ros2msg`` (``cov_accel_node.interfaces``: the .msg text followed by every message
-  it depends on, the form rosbag2's message-definition cache writes);
+* written as rosbag2 Jazzy's MCAP storage writes a file
+  (``cov_accel_node.bags.rosbag2_mcap``): profile ``ros2``; one schema
+  ``cov_accel_msgs/msg/AccelTiming`` with encoding ``ros2msg`` and rosbag2's text (the
+  installed .msg file, then every message it depends on after a delimiter line,
+  ``cov_accel_node.interfaces.rosbag2_definition``);
 * one channel ``/cov_accel/timing`` with message encoding ``cdr`` and, as rosbag2
   Jazzy's MCAP storage writes them, the metadata ``offered_qos_profiles`` (the QoS of
   the node's timing publisher, in rosbag2's YAML) and ``topic_type_hash``; one
@@ -40,14 +42,12 @@ import time
 from collections.abc import Iterator, Mapping
 from pathlib import Path
 
-from mcap.data_stream import RecordBuilder
 from mcap.records import Channel, Message, Schema
 from mcap.stream_reader import StreamReader
-from mcap.writer import CompressionType, IndexType, Writer
+from mcap.writer import CompressionType, Writer
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
-from cov_accel_node.bags import rosbag2_yaml
-from cov_accel_node.interfaces import ros2msg_definition, type_hash
+from cov_accel_node.bags.rosbag2_mcap import Rosbag2McapWriter
 
 TIMING_TYPE = "cov_accel_msgs/msg/AccelTiming"
 DEFAULT_TOPIC = "/cov_accel/timing"
@@ -88,48 +88,17 @@ class TimingLog:
             raise
 
     def _start(self, topics: Mapping[str, str]) -> None:
-        self._writer = Writer(self._stream, chunk_size=1 << 20,
-                              compression=CompressionType.NONE, index_types=IndexType.ALL,
-                              enable_crcs=True)
         from mcap_ros2 import __version__ as ros2_support_version
 
-        self._writer.start(profile="ros2",
-                           library=f"cov_accel timing_log, mcap-ros2-support "
-                                   f"{ros2_support_version}")
-        # Schemas and channels go into the data section outside any chunk (the writer
-        # would put them only into the chunk of the first message, and drops a chunk
-        # without messages): the same records are then registered with the writer for
-        # its summary (and its first chunk repeats them, identical, as MCAP allows).
-        direct = RecordBuilder()
+        self._writer = Rosbag2McapWriter(
+            self._stream, self.path.name, chunk_size=1 << 20,
+            library=f"cov_accel timing_log, mcap-ros2-support {ros2_support_version}")
         self._channels: dict[str, int] = {}
-        self._topics: dict[int, dict] = {}
-        schema_ids: dict[str, int] = {}
         for topic, type_name in topics.items():
-            if type_name not in schema_ids:
-                data = ros2msg_definition(type_name).encode()
-                Schema(id=len(schema_ids) + 1, name=type_name, encoding="ros2msg",
-                       data=data).write(direct)
-                schema_ids[type_name] = self._writer.register_schema(type_name, "ros2msg",
-                                                                     data)
-                assert schema_ids[type_name] == len(schema_ids)
-            qos = self._qos.get(topic, DEFAULT_QOS)
-            hash_string = type_hash(type_name)
-            metadata = {"offered_qos_profiles": rosbag2_yaml.offered_qos_profiles([qos]),
-                        "topic_type_hash": hash_string}
-            channel_id = len(self._channels) + 1
-            Channel(id=channel_id, topic=topic, message_encoding="cdr",
-                    schema_id=schema_ids[type_name], metadata=metadata).write(direct)
-            self._channels[topic] = self._writer.register_channel(
-                topic, "cdr", schema_ids[type_name], metadata)
-            assert self._channels[topic] == channel_id
-            self._topics[channel_id] = {"name": topic, "type": type_name, "qos": [qos],
-                                        "type_hash": hash_string, "message_count": 0}
+            self._channels[topic] = self._writer.add_topic(
+                topic, type_name, [self._qos.get(topic, DEFAULT_QOS)])
         self._timing_channel = self._channels[next(iter(topics))]
-        self._writer.flush()  # header, written by start()
-        self._stream.write(direct.end())
-        self._stream.flush()
-        self._first_ns: int | None = None
-        self._last_ns: int | None = None
+        self._writer.flush()
 
     def write(self, timing, stamp_ns: int | None = None) -> None:
         """Append one ``AccelTiming`` (a message object) and flush it to the OS."""
@@ -148,15 +117,9 @@ class TimingLog:
         with self._lock:
             if self._closed:
                 return
-            self._writer.add_message(channel, log_time=stamp_ns, data=data,
-                                     publish_time=stamp_ns, sequence=self.records)
+            self._writer.write(channel, stamp_ns, data, sequence=self.records)
             self._writer.flush()  # finishes the chunk, writes its index, flushes
             self.records += 1
-            self._topics[channel]["message_count"] += 1
-            self._first_ns = stamp_ns if self._first_ns is None else min(self._first_ns,
-                                                                         stamp_ns)
-            self._last_ns = stamp_ns if self._last_ns is None else max(self._last_ns,
-                                                                       stamp_ns)
 
     def close(self) -> None:
         """Write the summary and footer and close the file; safe to repeat."""
@@ -165,10 +128,6 @@ class TimingLog:
                 return
             self._closed = True
             try:
-                self._writer.add_metadata(rosbag2_yaml.METADATA_RECORD, {
-                    rosbag2_yaml.METADATA_KEY: rosbag2_yaml.dump(rosbag2_yaml.bag_metadata(
-                        file_name=self.path.name, topics=list(self._topics.values()),
-                        start_ns=self._first_ns, end_ns=self._last_ns))})
                 self._writer.finish()
             finally:
                 self._stream.close()

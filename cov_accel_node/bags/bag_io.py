@@ -1,18 +1,19 @@
 """Reading and writing rosbag2 bags (MCAP storage) of the ComputeCovariance service.
 
-Writing: ``ServiceBagWriter`` makes the layout ``ros2 bag record`` writes on Jazzy (a
-folder with ``metadata.yaml``, rosbag2 format version 9, and one ``.mcap`` file with
-profile ``ros2``, ``ros2msg`` schemas and ``cdr`` messages), through
-``rosbags.rosbag2.Writer`` with zstd chunk compression. Messages are written as the
-CDR bytes received from DDS (a raw subscription), unchanged.
+Writing: ``ServiceBagWriter`` writes what ``ros2 bag record`` (rosbag2 Jazzy, MCAP
+storage) writes: a folder ``<bag>`` with ``metadata.yaml`` (rosbag2 format version 9,
+its key order, ``ros_distro: jazzy``) and one file ``<bag>_0.mcap`` (profile ``ros2``,
+schemas in rosbag2's text, channel metadata ``offered_qos_profiles`` and
+``topic_type_hash``, ``cdr`` messages, zstd-compressed chunks as rosbag2's ``zstd``
+storage presets write them, the ``rosbag2`` metadata record):
+``cov_accel_node.bags.rosbag2_mcap``. Messages are the CDR bytes received from DDS (a
+raw subscription), unchanged.
 
-The schema of ``cov_accel_msgs/srv/ComputeCovariance_Event`` is the complete ros2msg
-definition of the event message, built from the installed interface files: the
-top-level fields (``service_msgs/msg/ServiceEventInfo info``,
-``..._Request[<=1] request``, ``..._Response[<=1] response``) followed by every
-dependency after a line of 80 ``=`` and ``MSG: <type>``. (rosbag2 Jazzy itself stores
-the ``.srv`` text under an ``SRV:`` delimiter there, which generic readers cannot
-parse, ros2/rosbag2#2365; the reader below accepts that form too.)
+The schema of the service-event topic (``cov_accel_msgs/srv/ComputeCovariance_Event``)
+is, as rosbag2 Jazzy stores it, the *service*: a delimiter line of 80 ``=`` and
+``SRV: cov_accel_msgs/srv/ComputeCovariance``, the ``.srv`` text, then each message it
+depends on after a blank line, the delimiter and ``MSG: <type>``. Bags written before
+(``<bag>.mcap``, the ``_Event`` message text as schema) are read too.
 
 Reading: ``read_service_records`` validates before it trusts anything: the file must
 start with the MCAP magic, every channel must use ``cdr`` and a schema this module
@@ -28,14 +29,17 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
+from cov_accel_node.bags import rosbag2_yaml
+from cov_accel_node.bags.rosbag2_mcap import Rosbag2McapWriter
 from cov_accel_node.interfaces import (
     SEPARATOR,
     base_type,
     field_lines,
     normalize_type,
     ros2msg_definition,
+    rosbag2_definition,  # noqa: F401 - the writers' schema text, for the bag's users
     short_name,
-    type_hash,
+    type_hash,  # noqa: F401 - the stored topic_type_hash, for the bag's users
 )
 
 SERVICE_TYPE = "cov_accel_msgs/srv/ComputeCovariance"
@@ -132,68 +136,46 @@ def check_schema(schema_name: str, encoding: str, data: bytes) -> None:
 
 # -- writing -------------------------------------------------------------------------------
 
-def qos_from_rclpy(profile):
-    """A rosbags ``Qos`` (for metadata.yaml) from an rclpy QoSProfile."""
-    from rosbags.interfaces import (
-        Qos,
-        QosDurability,
-        QosHistory,
-        QosLiveliness,
-        QosReliability,
-        QosTime,
-    )
-
-    def duration(d):
-        ns = int(d.nanoseconds)
-        return QosTime(ns // 1_000_000_000, ns % 1_000_000_000)
-
-    def enum(cls, value):
-        try:
-            return cls(int(value))
-        except ValueError:
-            return cls.UNKNOWN
-
-    return Qos(history=enum(QosHistory, profile.history), depth=int(profile.depth),
-               reliability=enum(QosReliability, profile.reliability),
-               durability=enum(QosDurability, profile.durability),
-               deadline=duration(profile.deadline), lifespan=duration(profile.lifespan),
-               liveliness=enum(QosLiveliness, profile.liveliness),
-               liveliness_lease_duration=duration(profile.liveliness_lease_duration),
-               avoid_ros_namespace_conventions=bool(profile.avoid_ros_namespace_conventions))
-
-
 class ServiceBagWriter:
-    """A rosbag2 (version 9, MCAP, zstd chunks) bag of service events and timing records."""
+    """A rosbag2 bag (version 9, one MCAP file, zstd chunks) of service events."""
 
     def __init__(self, path: str | os.PathLike, compress: bool = True):
-        from rosbags.rosbag2 import StoragePlugin, Writer
-        from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
+        from mcap.writer import CompressionType
 
         self.path = Path(path)
-        self._writer = Writer(self.path, version=9, storage_plugin=StoragePlugin.MCAP)
-        if compress:
-            self._writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
-        self._writer.open()
-        self._connections = {}
+        self.path.mkdir(parents=True)  # a bag is never written over another
+        self.file = self.path / f"{self.path.name}_0.mcap"
+        self._stream = open(self.file, "xb")  # noqa: SIM115 - closed in close()
+        self._writer = Rosbag2McapWriter(
+            self._stream, self.file.name, library="cov_accel bags",
+            compression=CompressionType.ZSTD if compress else CompressionType.NONE)
+        self._custom_data: dict[str, str] = {}
+        self._closed = False
         self.counts: dict[str, int] = {}
 
     def add_topic(self, topic: str, type_name: str, qos_profiles=()) -> None:
-        type_name = normalize_type(type_name)
-        digest = type_hash(type_name) or "RIHS01_" + "0" * 64
-        self._connections[topic] = self._writer.add_connection(
-            topic, type_name, msgdef=ros2msg_definition(type_name), rihs01=digest,
-            serialization_format="cdr", offered_qos_profiles=list(qos_profiles))
+        """A topic and the QoS profiles (rclpy ``QoSProfile``) its publishers offer."""
+        self._writer.add_topic(topic, type_name, qos_profiles)
         self.counts[topic] = 0
 
     def write(self, topic: str, timestamp_ns: int, data: bytes) -> None:
-        self._writer.write(self._connections[topic], int(timestamp_ns), bytes(data))
+        self._writer.write(self._writer.channels[topic], int(timestamp_ns), bytes(data))
         self.counts[topic] += 1
 
     def set_custom_data(self, key: str, value: str) -> None:
-        self._writer.set_custom_data(key, value)
+        self._custom_data[str(key)] = str(value)
 
     def close(self) -> None:
-        self._writer.close()
+        """Finish the MCAP file and write metadata.yaml; safe to repeat."""
+        if self._closed:
+            return
+        self._closed = True
+        try:
+            metadata = self._writer.finish(dict(sorted(self._custom_data.items())))
+        finally:
+            self._stream.close()
+        (self.path / "metadata.yaml").write_text(
+            rosbag2_yaml.dump({"rosbag2_bagfile_information": metadata}))
 
     def mcap_files(self) -> list[Path]:
         return sorted(self.path.glob("*.mcap"))

@@ -27,7 +27,7 @@ from dataclasses import asdict
 from pathlib import Path
 
 from cov_accel_node.backends import rtl_available
-from cov_accel_node.bags.bag_io import EVENT_TOPIC, EVENT_TYPE, ServiceBagWriter, qos_from_rclpy
+from cov_accel_node.bags.bag_io import EVENT_TOPIC, EVENT_TYPE, ServiceBagWriter
 from cov_accel_node.client import CovAccelClient
 from cov_accel_node.node_process import NodeProcess, connect
 from cov_accel_node.slam.ekf import SlamConfig
@@ -108,7 +108,7 @@ def record_sequence(name: str, config: SlamConfig, backend: str, out_dir: Path,
             if time.monotonic() > deadline:
                 raise RuntimeError(f"nobody publishes {EVENT_TOPIC}: is introspection on?")
             caller.spin_once(0.1)
-        offered = [qos_from_rclpy(info.qos_profile)
+        offered = [info.qos_profile
                    for info in caller.node.get_publishers_info_by_topic(EVENT_TOPIC)]
         writer = ServiceBagWriter(bag_path)
         writer.add_topic(EVENT_TOPIC, EVENT_TYPE, offered)

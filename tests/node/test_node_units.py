@@ -19,13 +19,8 @@ import fpga_sim
 from cov_accel_node.backends import BackendError, BackendResult, GoldenBackend, make_backend
 from cov_accel_node.conversions import fill_request, response_matrix
 from cov_accel_node.handler import RequestHandler
-from cov_accel_node.timing_log import (
-    TimingLog,
-    iter_records,
-    read_timings,
-    recover,
-    ros2msg_definition,
-)
+from cov_accel_node.interfaces import ros2msg_definition
+from cov_accel_node.timing_log import TimingLog, iter_records, read_timings, recover
 from fpga_sim import Limits, ValidationError, block_augment
 from fpga_sim import engine_format as fmt
 from fpga_sim.scenarios import random_scenario

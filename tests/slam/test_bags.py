@@ -29,7 +29,8 @@ def test_layout_and_metadata(bag: Path):
     info = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     assert info["version"] == 9 and info["storage_identifier"] == "mcap"
     files = info["relative_file_paths"]
-    assert len(files) == 1 and files[0].endswith(".mcap") and (bag / files[0]).is_file()
+    assert files == [f"{bag.name}_0.mcap"] and (bag / files[0]).is_file()
+    assert info["ros_distro"] == "jazzy"
     (topic,) = info["topics_with_message_count"]
     meta = topic["topic_metadata"]
     assert meta["name"] == EVENT_TOPIC and meta["type"] == EVENT_TYPE
@@ -50,7 +51,12 @@ def test_read_with_rosbags(bag: Path):
     with Reader(bag) as reader:
         (conn,) = reader.connections
         assert conn.topic == EVENT_TOPIC and conn.msgtype == EVENT_TYPE
-        store.register(get_types_from_msg(conn.msgdef.data, conn.msgtype))
+        # rosbag2 stores the service (SRV: block) as the schema of the event topic, which
+        # rosbags' parser does not read (ros2/rosbag2#2365): the types come from the
+        # installed interface files instead, as the _Event message
+        assert conn.msgdef.data.startswith("=" * 80 + "\nSRV: ")
+        store.register(get_types_from_msg(bag_io.ros2msg_definition(EVENT_TYPE),
+                                          conn.msgtype))
         msgtype = normalize_msgtype(conn.msgtype)  # rosbags: pkg/srv/msg/X
         for _, _, raw in reader.messages():
             event = store.deserialize_cdr(raw, msgtype)
@@ -85,7 +91,8 @@ def test_read_with_mcap(bag: Path):
         (channel,) = summary.channels.values()
         assert (schema.name, schema.encoding) == (EVENT_TYPE, "ros2msg")
         assert channel.topic == EVENT_TOPIC and channel.message_encoding == "cdr"
-        assert schema.data.decode().startswith("service_msgs/ServiceEventInfo info\n")
+        assert schema.data.decode().startswith(
+            "=" * 80 + "\nSRV: cov_accel_msgs/srv/ComputeCovariance\n")
         chunks = summary.chunk_indexes
         assert chunks and all(c.compression == "zstd" for c in chunks)
         count = 0
@@ -156,6 +163,18 @@ def test_replay_rejects_a_changed_layout(tmp_path, capsys):
 
     text = bag_io.ros2msg_definition(EVENT_TYPE).replace("float64[] dydhd", "float32[] dydhd")
     path = tmp_path / "changed.mcap"
+    with open(path, "wb") as stream:
+        writer = Writer(stream)
+        writer.start(profile="ros2", library="test")
+        schema = writer.register_schema(EVENT_TYPE, "ros2msg", text.encode())
+        writer.register_channel(EVENT_TOPIC, "cdr", schema)
+        writer.finish()
+    assert replay_main([str(path), "--direct", "--timing-log", "none"]) == 2
+    assert "differ from the installed cov_accel_msgs" in capsys.readouterr().err
+    # the same in rosbag2's form (the service text under SRV:)
+    text = bag_io.rosbag2_definition(EVENT_TYPE).replace("float64[] dydhd", "float32[] dydhd")
+    assert "float32[] dydhd" in text
+    path = tmp_path / "changed_srv.mcap"
     with open(path, "wb") as stream:
         writer = Writer(stream)
         writer.start(profile="ros2", library="test")
