@@ -62,6 +62,14 @@ if [ "$(cat "$VENV/.stamp-package" 2>/dev/null)" != "$pkg_stamp" ]; then
   echo "$pkg_stamp" > "$VENV/.stamp-package"
 fi
 
+# Register cov_accel in the venv's ament index, as colcon's ament_python install does, so
+# `ros2 run cov_accel <executable>` and `ros2 pkg executables cov_accel` find it where
+# ros2cli is installed: the resource marker and share/cov_accel/package.xml; the
+# executables are the console scripts in lib/cov_accel (setup.cfg).
+mkdir -p "$VENV/share/ament_index/resource_index/packages" "$VENV/share/cov_accel"
+: > "$VENV/share/ament_index/resource_index/packages/cov_accel"
+cp package.xml "$VENV/share/cov_accel/package.xml"
+
 "$VENV/bin/python" -c "import cov_accel_msgs.srv, fpga_sim, cov_accel_node" \
   || { log "the environment does not import; remove .venv and run again"; exit 1; }
 log "ready: source scripts/env.sh to use it"
