@@ -17,6 +17,8 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
+        (f"share/{PACKAGE}/config", ["config/cov_accel.yaml"]),
+        (f"share/{PACKAGE}/launch", ["launch/cov_accel.launch.py"]),
         (f"share/{PACKAGE}/rtl", glob("rtl/*.v") + glob("rtl/*.vh")),
         (f"share/{PACKAGE}/hdl", glob("fpga_sim/hdl/*.v")),
     ],

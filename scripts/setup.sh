@@ -69,6 +69,10 @@ fi
 mkdir -p "$VENV/share/ament_index/resource_index/packages" "$VENV/share/cov_accel"
 : > "$VENV/share/ament_index/resource_index/packages/cov_accel"
 cp package.xml "$VENV/share/cov_accel/package.xml"
+# the parameters and launch files, where setup.py's data_files put them in a colcon install
+mkdir -p "$VENV/share/cov_accel/config" "$VENV/share/cov_accel/launch"
+cp config/cov_accel.yaml "$VENV/share/cov_accel/config/"
+cp launch/cov_accel.launch.py "$VENV/share/cov_accel/launch/"
 
 "$VENV/bin/python" -c "import cov_accel_msgs.srv, fpga_sim, cov_accel_node" \
   || { log "the environment does not import; remove .venv and run again"; exit 1; }
