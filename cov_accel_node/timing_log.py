@@ -3,21 +3,29 @@
 What `ros2 bag info`, `ros2 bag play`, Foxglove and `rosbags` expect, and what
 this writer produces:
 
-* profile ``ros2``; one schema ``cov_accel_msgs/msg/AccelTiming`` with encoding
-  ``ros2msg`` (``cov_accel_node.interfaces``: the .msg text followed by every message
-  it depends on, the form rosbag2's message-definition cache writes);
-* one channel ``/cov_accel/timing`` with message encoding ``cdr`` and the type hash
-  in its ``topic_type_hash`` metadata (as rosbag2 Jazzy records it), and one channel
-  per extra topic the caller names (the replay adds its round-trip times);
+* written as rosbag2 Jazzy's MCAP storage writes a file
+  (``cov_accel_node.bags.rosbag2_mcap``): profile ``ros2``; one schema
+  ``cov_accel_msgs/msg/AccelTiming`` with encoding ``ros2msg`` and rosbag2's text (the
+  installed .msg file, then every message it depends on after a delimiter line,
+  ``cov_accel_node.interfaces.rosbag2_definition``);
+* one channel ``/cov_accel/timing`` with message encoding ``cdr`` and, as rosbag2
+  Jazzy's MCAP storage writes them, the metadata ``offered_qos_profiles`` (the QoS of
+  the node's timing publisher, in rosbag2's YAML) and ``topic_type_hash``; one
+  channel per extra topic the caller names (the replay adds its round-trip times);
+* every schema and channel is written in the data section before the first chunk,
+  so a log with no record (a node that answered nothing) is complete too;
 * each record is the CDR serialisation rclpy itself produces
   (``rclpy.serialization.serialize_message``), log time = publish time = the
-  node's stamp of the record.
+  node's stamp of the record;
+* at a clean stop, the ``rosbag2`` metadata record (key ``serialized_metadata``:
+  the bag metadata rosbag2 writes there, ``cov_accel_node.bags.rosbag2_yaml``).
 
 Crash safety: each record goes into its own uncompressed chunk, which is written,
 followed by its message index, and flushed to the operating system before
 ``write`` returns. A crash (even SIGKILL) loses at most the record being
 written; the file then lacks its summary and footer, which ``recover`` (or
-``mcap recover`` / ``ros2 bag reindex``) rebuilds. ``close`` writes the
+``mcap recover``) rebuilds. (``ros2 bag reindex`` cannot: it needs a bag directory
+and only rewrites its metadata.yaml.) ``close`` writes the
 summary (schemas, channels, statistics, chunk indexes) and the footer.
 
 Run ``python -m cov_accel_node.timing_log FILE`` for a table of the records,
@@ -36,12 +44,17 @@ from pathlib import Path
 
 from mcap.records import Channel, Message, Schema
 from mcap.stream_reader import StreamReader
-from mcap.writer import CompressionType, IndexType, Writer
+from mcap.writer import CompressionType, Writer
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 
-from cov_accel_node.interfaces import ros2msg_definition, type_hash
+from cov_accel_node.bags.rosbag2_mcap import Rosbag2McapWriter
 
 TIMING_TYPE = "cov_accel_msgs/msg/AccelTiming"
 DEFAULT_TOPIC = "/cov_accel/timing"
+# the QoS of the node's timing publisher (what a recording of the topic would see)
+TIMING_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+# the QoS recorded for an extra topic unless the caller names one (rclpy's default)
+DEFAULT_QOS = QoSProfile(depth=10)
 
 
 def default_log_path(directory: str | os.PathLike | None = None) -> Path:
@@ -55,7 +68,8 @@ class TimingLog:
     ``extra_topics``, topic -> type name); thread-safe."""
 
     def __init__(self, path: str | os.PathLike, topic: str = DEFAULT_TOPIC,
-                 extra_topics: Mapping[str, str] | None = None):
+                 extra_topics: Mapping[str, str] | None = None,
+                 qos: Mapping[str, QoSProfile] | None = None):
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         # 'x': never overwrite an earlier log
@@ -63,6 +77,7 @@ class TimingLog:
         self._lock = threading.Lock()
         self._closed = False
         self.records = 0
+        self._qos = {topic: TIMING_QOS, **(qos or {})}
         try:
             self._start({topic: TIMING_TYPE, **(extra_topics or {})})
         except BaseException:  # e.g. a full disk: do not leave the file open
@@ -73,24 +88,17 @@ class TimingLog:
             raise
 
     def _start(self, topics: Mapping[str, str]) -> None:
-        self._writer = Writer(self._stream, chunk_size=1 << 20,
-                              compression=CompressionType.NONE, index_types=IndexType.ALL,
-                              enable_crcs=True)
         from mcap_ros2 import __version__ as ros2_support_version
 
-        self._writer.start(profile="ros2",
-                           library=f"cov_accel timing_log, mcap-ros2-support "
-                                   f"{ros2_support_version}")
-        self._channels = {}
+        self._writer = Rosbag2McapWriter(
+            self._stream, self.path.name, chunk_size=1 << 20,
+            library=f"cov_accel timing_log, mcap-ros2-support {ros2_support_version}")
+        self._channels: dict[str, int] = {}
         for topic, type_name in topics.items():
-            schema_id = self._writer.register_schema(
-                type_name, "ros2msg", ros2msg_definition(type_name).encode())
-            hash_string = type_hash(type_name)
-            metadata = {"topic_type_hash": hash_string} if hash_string else {}
-            self._channels[topic] = self._writer.register_channel(topic, "cdr", schema_id,
-                                                                  metadata)
+            self._channels[topic] = self._writer.add_topic(
+                topic, type_name, [self._qos.get(topic, DEFAULT_QOS)])
         self._timing_channel = self._channels[next(iter(topics))]
-        self._stream.flush()
+        self._writer.flush()
 
     def write(self, timing, stamp_ns: int | None = None) -> None:
         """Append one ``AccelTiming`` (a message object) and flush it to the OS."""
@@ -109,8 +117,7 @@ class TimingLog:
         with self._lock:
             if self._closed:
                 return
-            self._writer.add_message(channel, log_time=stamp_ns, data=data,
-                                     publish_time=stamp_ns, sequence=self.records)
+            self._writer.write(channel, stamp_ns, data, sequence=self.records)
             self._writer.flush()  # finishes the chunk, writes its index, flushes
             self.records += 1
 
