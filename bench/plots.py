@@ -14,6 +14,18 @@ from bench.paper import PAPER_64_CYCLES  # noqa: E402
 _LANE_COLORS = {1: "tab:blue", 6: "tab:orange", 36: "tab:green"}
 
 
+
+def _grid_and_legend(ax) -> None:
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7)
+
+
+def _save(fig, path: Path) -> None:
+    """Every plot is written the same way (size, resolution) and its figure released."""
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
 def _color(lanes: int) -> str:
     return _LANE_COLORS.get(lanes, "tab:purple")
 
@@ -45,18 +57,14 @@ def cycles_plot(res: dict, path: Path) -> None:
     ax.set_xlabel("new features n")
     ax.set_ylabel("compute cycles")
     ax.set_title("Engine COMPUTE counter (dotted: ceil(MULS / LANES))")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=7)
+    _grid_and_legend(ax)
     ax2.set_xscale("log", base=2)
     ax2.axhline(1.0, color="grey", lw=0.8)
     ax2.set_xlabel("new features n")
     ax2.set_ylabel("compute cycles / ceil(MULS / LANES)")
     ax2.set_title("Distance from the multiplier bound")
-    ax2.grid(True, which="both", alpha=0.3)
-    ax2.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _grid_and_legend(ax2)
+    _save(fig, path)
 
 
 def multiplications_plot(res: dict, path: Path) -> None:
@@ -77,9 +85,7 @@ def multiplications_plot(res: dict, path: Path) -> None:
     ax.set_title("Multiplications per job")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend()
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path)
 
 
 def walltime_plot(res: dict, path: Path) -> None:
@@ -107,11 +113,8 @@ def walltime_plot(res: dict, path: Path) -> None:
         ax.set_xlabel(f"new features n (N = {N})")
         ax.set_ylabel("seconds (median; bars: quartiles)")
         ax.set_title(f"Wall time on this machine, N = {N}")
-        ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+        _grid_and_legend(ax)
+    _save(fig, path)
 
 
 def table3_plot(res: dict, path: Path) -> None:
@@ -131,9 +134,7 @@ def table3_plot(res: dict, path: Path) -> None:
     for i, s in enumerate(secs):
         ax.text(s, i, f" {s * 1e3:.3g} ms", va="center", fontsize=7)
     ax.grid(True, axis="x", which="both", alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path)
 
 
 def all_plots(res: dict, out: Path) -> list[str]:

@@ -63,18 +63,17 @@ def doctor_problems(path) -> list[str]:
                 problems.append(f"message on unknown channel {record.channel_id}")
             counts[record.channel_id] += 1
     for record in summary:
-        if isinstance(record, Schema):
-            if record.id not in schemas:
-                problems.append(f"Schema with id {record.id} in summary section does not "
-                                f"exist in data section")
-            elif schemas[record.id] != record:
-                problems.append(f"schema {record.id} of the summary differs from the data's")
-        elif isinstance(record, Channel):
-            if record.id not in channels:
-                problems.append(f"Channel with ID {record.id} in summary section does not "
-                                f"exist in data section")
-            elif channels[record.id] != record:
-                problems.append(f"channel {record.id} of the summary differs from the data's")
+        # the data section must hold every schema and channel of the summary, unchanged
+        # (the sentences are mcap doctor's)
+        if isinstance(record, (Schema, Channel)):
+            is_schema = isinstance(record, Schema)
+            seen = schemas if is_schema else channels
+            if record.id not in seen:
+                problems.append(f"{'Schema with id' if is_schema else 'Channel with ID'} "
+                                f"{record.id} in summary section does not exist in data section")
+            elif seen[record.id] != record:
+                problems.append(f"{'schema' if is_schema else 'channel'} {record.id} of the "
+                                f"summary differs from the data's")
         elif type(record).__name__ == "Statistics":
             if record.message_count != sum(counts.values()):
                 problems.append(f"statistics count {record.message_count} messages, the data "

@@ -65,10 +65,8 @@ def test_simulator_is_a_child(rtl):
     assert node.remember_descendants(), "the rtl backend started no simulator process"
 
 
-def test_survives_simulator_death(rtl):
-    """Kill the idle simulator: the next request is answered (an error sentence, or
-    a result if the coprocessor restarts it first) and the one after succeeds."""
-    node, client = rtl
+def kill_simulators(node) -> None:
+    """SIGKILL every process the node started (its simulators); they are expected gone."""
     victims = descendants(node.pid)
     node.known_descendants |= victims
     for pid in victims:
@@ -76,6 +74,13 @@ def test_survives_simulator_death(rtl):
             os.kill(pid, signal.SIGKILL)
         except ProcessLookupError:
             pass
+
+
+def test_survives_simulator_death(rtl):
+    """Kill the idle simulator: the next request is answered (an error sentence, or
+    a result if the coprocessor restarts it first) and the one after succeeds."""
+    node, client = rtl
+    kill_simulators(node)
     time.sleep(0.5)
     rng = np.random.default_rng(5)
     job = random_scenario(rng, 0, 4)
@@ -100,13 +105,7 @@ def test_simulator_killed_mid_job(rtl):
     request = fill_request(ComputeCovariance.Request(), job.P, job.dydxv, job.dydhd, job.padd)
     future = client.call_async(request)
     client.executor.spin_until_future_complete(future, timeout_sec=0.6)
-    victims = descendants(node.pid)
-    node.known_descendants |= victims
-    for pid in victims:
-        try:
-            os.kill(pid, signal.SIGKILL)
-        except ProcessLookupError:
-            pass
+    kill_simulators(node)
     client.executor.spin_until_future_complete(future, timeout_sec=180)
     assert future.done()
     response = future.result()

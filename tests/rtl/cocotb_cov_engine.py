@@ -30,16 +30,13 @@ from cocotbext.axi import (
     AxiStreamSource,
 )
 
-# register map, error codes, stream layouts, counter formulas and the cycle model: the
-# engine format module is their one source (the RTL is checked against it here)
+# register map (reg.*), error codes, stream layouts, counter formulas and the cycle
+# model: the engine format module is their one source (the RTL is checked against it)
+from fpga_sim import engine_format as reg
 from fpga_sim.counts import our_multiplications
 from fpga_sim.engine_format import (
     ALL_COLS,
     CIVERA_COLS,
-    COMPUTE_LO,
-    CTRL,
-    CYCLES_LO,
-    DV_COLS,
     E_BUSY,
     E_COLS,
     E_COLS_NZ,
@@ -49,24 +46,6 @@ from fpga_sim.engine_format import (
     E_OK,
     E_SHORT,
     E_STATE,
-    EXPECT_IN,
-    EXPECT_OUT,
-    FLOAT_FORMAT,
-    FP_LATENCY,
-    GEOMETRY,
-    IN_COUNT,
-    LANES,
-    MAGIC,
-    MAX_N,
-    MAX_STATE,
-    MULS_LO,
-    N_FEAT,
-    N_STATE,
-    OUT_COUNT,
-    OUT_WORDS,
-    PADD_MODE,
-    STATUS,
-    VERSION,
     compute_model,
     geometry,
     in_words,
@@ -165,8 +144,9 @@ class Tb:
         await ClockCycles(self.dut.clk, 5)
         self.dut.rst.value = 0
         await ClockCycles(self.dut.clk, 2)
-        for name, addr in (("lanes", LANES), ("max_n", MAX_N), ("max_state", MAX_STATE),
-                           ("out_words", OUT_WORDS), ("lat", FP_LATENCY), ("geo", GEOMETRY)):
+        for name, addr in (("lanes", reg.LANES), ("max_n", reg.MAX_N),
+                           ("max_state", reg.MAX_STATE), ("out_words", reg.OUT_WORDS),
+                           ("lat", reg.FP_LATENCY), ("geo", reg.GEOMETRY)):
             self.caps[name] = await self.rd(addr)
         self.lm = self.caps["lat"] & 0xFF
         self.la = (self.caps["lat"] >> 8) & 0xFF
@@ -184,14 +164,14 @@ class Tb:
         return (hi << 32) | lo
 
     async def status(self) -> tuple[int, int, int]:
-        s = await self.rd(STATUS)
+        s = await self.rd(reg.STATUS)
         return s & 1, (s >> 1) & 1, (s >> 8) & 0xFF
 
     async def program(self, n: int, N: int, per_feature: bool, dv_cols: int = ALL_COLS):
-        await self.wr(N_FEAT, n)
-        await self.wr(N_STATE, N)
-        await self.wr(PADD_MODE, int(per_feature))
-        await self.wr(DV_COLS, dv_cols)
+        await self.wr(reg.N_FEAT, n)
+        await self.wr(reg.N_STATE, N)
+        await self.wr(reg.PADD_MODE, int(per_feature))
+        await self.wr(reg.DV_COLS, dv_cols)
 
     async def wait_done(self, timeout_us: float = 100_000) -> None:
         await self.src.wait()
@@ -204,32 +184,32 @@ class Tb:
         n, N = dv.shape[0], P.shape[0]
         per_feature = np.asarray(padd).ndim == 3
         await self.program(n, N, per_feature, dv_cols)
-        assert await self.rd(EXPECT_IN) == expect_in(N, n, per_feature)
-        assert await self.rd(EXPECT_OUT) == expect_out(N, n)
-        await self.wr(CTRL, START)
+        assert await self.rd(reg.EXPECT_IN) == expect_in(N, n, per_feature)
+        assert await self.rd(reg.EXPECT_OUT) == expect_out(N, n)
+        await self.wr(reg.CTRL, START)
         busy, done, err = await self.status()
         assert (busy, done, err) == (1, 0, E_OK), (busy, done, err)
         if words is None:
             words = input_words(P, dv, dd, padd)
         await self.src.send(AxiStreamFrame(words.astype("<f8").tobytes()))
         if busy_start:
-            await self.wr(CTRL, START)
+            await self.wr(reg.CTRL, START)
             _, _, err = await self.status()
             assert err == E_BUSY, err
         try:
             frame = await with_timeout(self.sink.recv(), timeout_us, "us")
         except SimTimeoutError:
-            info = {"status": hex(await self.rd(STATUS)), "in": await self.rd(IN_COUNT),
-                    "out": await self.rd(OUT_COUNT), "sink_words": self.sink.count()}
+            info = {"status": hex(await self.rd(reg.STATUS)), "in": await self.rd(reg.IN_COUNT),
+                    "out": await self.rd(reg.OUT_COUNT), "sink_words": self.sink.count()}
             raise AssertionError(f"no output packet: {info}") from None
         got = np.frombuffer(bytes(frame.tdata), dtype="<u8")
         await self.wait_done()
         busy, done, err = await self.status()
         assert (busy, done) == (0, 1)
         assert err == (E_BUSY if busy_start else E_OK), err
-        cnt = {"cycles": await self.rd64(CYCLES_LO), "compute": await self.rd64(COMPUTE_LO),
-               "muls": await self.rd64(MULS_LO), "in": await self.rd(IN_COUNT),
-               "out": await self.rd(OUT_COUNT)}
+        cnt = {"cycles": await self.rd64(reg.CYCLES_LO), "compute": await self.rd64(reg.COMPUTE_LO),
+               "muls": await self.rd64(reg.MULS_LO), "in": await self.rd(reg.IN_COUNT),
+               "out": await self.rd(reg.OUT_COUNT)}
         if check:
             ref = block_augment(P, dv, dd, padd)
             exp = expected_words(ref, N, n).view("<u8")
@@ -262,24 +242,25 @@ async def registers(dut):
     """Reset values and capability registers."""
     tb = Tb(dut)
     await tb.reset()
-    assert await tb.rd(MAGIC) == 0x434F5645
-    assert await tb.rd(VERSION) == 0x00010100
-    assert await tb.rd(DV_COLS) == ALL_COLS
-    assert await tb.rd(FLOAT_FORMAT) == 0x0001340B
-    assert await tb.rd(STATUS) == 0
-    assert await tb.rd(N_FEAT) == 0
-    assert await tb.rd(N_STATE) == 13
-    assert await tb.rd(PADD_MODE) == 0
+    assert await tb.rd(reg.MAGIC) == 0x434F5645
+    assert await tb.rd(reg.VERSION) == 0x00010100
+    assert await tb.rd(reg.DV_COLS) == ALL_COLS
+    assert await tb.rd(reg.FLOAT_FORMAT) == 0x0001340B
+    assert await tb.rd(reg.STATUS) == 0
+    assert await tb.rd(reg.N_FEAT) == 0
+    assert await tb.rd(reg.N_STATE) == 13
+    assert await tb.rd(reg.PADD_MODE) == 0
     lanes = tb.caps["lanes"]
     R, C = geometry(lanes)
-    geo = await tb.rd(GEOMETRY)
+    geo = await tb.rd(reg.GEOMETRY)
     assert geo == (R | C << 8 | tb.la << 16 | tb.opd << 24), hex(geo)
     assert tb.opd == 4, tb.opd
     dut._log.info("caps %s", tb.caps)
-    await tb.wr(N_FEAT, 5)
-    await tb.wr(N_STATE, 19)
-    await tb.wr(PADD_MODE, 1)
-    assert (await tb.rd(N_FEAT), await tb.rd(N_STATE), await tb.rd(PADD_MODE)) == (5, 19, 1)
+    await tb.wr(reg.N_FEAT, 5)
+    await tb.wr(reg.N_STATE, 19)
+    await tb.wr(reg.PADD_MODE, 1)
+    programmed = (await tb.rd(reg.N_FEAT), await tb.rd(reg.N_STATE), await tb.rd(reg.PADD_MODE))
+    assert programmed == (5, 19, 1)
 
 
 @cocotb.test()
@@ -377,7 +358,7 @@ async def output_stalls(dut):
 
 async def expect_reject(tb, n, N, code):
     await tb.program(n, N, False)
-    await tb.wr(CTRL, START)
+    await tb.wr(reg.CTRL, START)
     busy, done, err = await tb.status()
     assert (busy, done, err) == (0, 1, code), (n, N, busy, done, err)
     assert tb.dut.irq.value == 1
@@ -405,7 +386,7 @@ async def error_paths(dut):
     await expect_reject(tb, 1, 12, E_STATE)
     await small_job(tb, rng)
     await tb.program(1, 13, False, dv_cols=0)
-    await tb.wr(CTRL, START)
+    await tb.wr(reg.CTRL, START)
     assert await tb.status() == (0, 1, E_COLS)
     await small_job(tb, rng)
 
@@ -413,7 +394,7 @@ async def error_paths(dut):
     P, dv, dd, padd = make_job(rng, 0, 2, False)
     dv[1, 3, 9] = 0.5
     await tb.program(2, 13, False, dv_cols=CIVERA_COLS)
-    await tb.wr(CTRL, START)
+    await tb.wr(reg.CTRL, START)
     assert (await tb.status())[:2] == (1, 0)
     await tb.src.send(AxiStreamFrame(input_words(P, dv, dd, padd).astype("<f8").tobytes()))
     await tb.wait_done(1000)
@@ -426,24 +407,24 @@ async def error_paths(dut):
     P, dv, dd, padd = make_job(rng, 0, 2, False)
     words = input_words(P, dv, dd, padd)
     await tb.program(2, 13, False)
-    await tb.wr(CTRL, START)
+    await tb.wr(reg.CTRL, START)
     assert (await tb.status())[:2] == (1, 0)
     await tb.src.send(AxiStreamFrame(words[:-5].astype("<f8").tobytes()))
     await tb.wait_done(1000)
     busy, done, err = await tb.status()
     assert (busy, done, err) == (0, 1, E_SHORT)
-    assert await tb.rd(IN_COUNT) == words.size - 5
+    assert await tb.rd(reg.IN_COUNT) == words.size - 5
     await small_job(tb, rng)
 
     # too many words: discarded through tlast
     await tb.program(2, 13, False)
-    await tb.wr(CTRL, START)
+    await tb.wr(reg.CTRL, START)
     extra = np.concatenate([words, np.arange(7.0)])
     await tb.src.send(AxiStreamFrame(extra.astype("<f8").tobytes()))
     await tb.wait_done(1000)
     busy, done, err = await tb.status()
     assert (busy, done, err) == (0, 1, E_LONG)
-    assert await tb.rd(IN_COUNT) == extra.size
+    assert await tb.rd(reg.IN_COUNT) == extra.size
     await ClockCycles(dut.clk, 20)
     assert tb.sink.empty(), "an input error must produce no output"
     await small_job(tb, rng)
@@ -455,29 +436,29 @@ async def error_paths(dut):
 
     # CLEAR clears done and the code
     await expect_reject(tb, 0, 13, E_N_ZERO)
-    await tb.wr(CTRL, CLEAR)
-    assert await tb.rd(STATUS) == 0
+    await tb.wr(reg.CTRL, CLEAR)
+    assert await tb.rd(reg.STATUS) == 0
 
     # soft reset right after START (nothing streamed), then a valid job
     await tb.program(2, 13, False)
-    await tb.wr(CTRL, START)
+    await tb.wr(reg.CTRL, START)
     assert (await tb.status())[0] == 1
-    await tb.wr(CTRL, SOFT_RESET)
-    assert await tb.rd(STATUS) == 0
+    await tb.wr(reg.CTRL, SOFT_RESET)
+    assert await tb.rd(reg.STATUS) == 0
     await small_job(tb, rng)
 
     # soft reset while results wait in a full FIFO (tready held low), then a valid job
     P, dv, dd, padd = make_job(rng, 5, 7, False)
     tb.sink.set_pause_generator(iter(lambda: True, None))
     await tb.program(7, P.shape[0], False)
-    await tb.wr(CTRL, START)
+    await tb.wr(reg.CTRL, START)
     await tb.src.send(AxiStreamFrame(input_words(P, dv, dd, padd).astype("<f8").tobytes()))
     await tb.src.wait()
     await ClockCycles(dut.clk, 3000)
     assert (await tb.status())[0] == 1 and int(dut.m_axis_tvalid.value) == 1
-    await tb.wr(CTRL, SOFT_RESET)
-    assert await tb.rd(STATUS) == 0
-    assert await tb.rd(CYCLES_LO) == 0
+    await tb.wr(reg.CTRL, SOFT_RESET)
+    assert await tb.rd(reg.STATUS) == 0
+    assert await tb.rd(reg.CYCLES_LO) == 0
     tb.no_pauses()
     assert tb.sink.empty()
     P, dv, dd, padd = make_job(rng, 1, 2, False)

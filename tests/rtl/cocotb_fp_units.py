@@ -46,6 +46,14 @@ def config():
     return op, fs.FORMATS[fmt], count, seed
 
 
+async def start_unit(dut):
+    """Clock and reset the unit; its op, format, vector count, seed and latency."""
+    op, f, count, seed = config()
+    Clock(dut.clk, 10, unit="ns").start()
+    await reset(dut)
+    return op, f, count, seed, latency(op)
+
+
 async def reset(dut, cycles: int = 3) -> None:
     dut.rst.value = 1
     dut.in_valid.value = 0
@@ -136,10 +144,7 @@ async def run_schedule(dut, f, schedule, lat, nvec):
 
 @cocotb.test()
 async def stream_checked(dut):
-    op, f, count, seed = config()
-    lat = latency(op)
-    Clock(dut.clk, 10, unit="ns").start()
-    await reset(dut)
+    op, f, count, seed, lat = await start_unit(dut)
 
     da, db = fs.directed_vectors(f, op)
     ra, rb = fs.random_vectors(f, op, count, seed)
@@ -167,10 +172,7 @@ async def stream_checked(dut):
 
 @cocotb.test()
 async def reset_clears_pipeline(dut):
-    op, f, _count, seed = config()
-    lat = latency(op)
-    Clock(dut.clk, 10, unit="ns").start()
-    await reset(dut)
+    op, f, _count, seed, lat = await start_unit(dut)
 
     a, b = fs.random_vectors(f, op, 60, seed + 7)
     # back-to-back stream; reset pulses of one cycle and of two cycles, and a reset

@@ -157,30 +157,30 @@ def test_replay_rejects_unknown_schemas(tmp_path, capsys):
     assert "unknown schema 'std_msgs/msg/String'" in capsys.readouterr().err
 
 
-def test_replay_rejects_a_changed_layout(tmp_path, capsys):
-    """A schema named like ours whose fields differ is refused, not mis-decoded."""
+def _write_event_channel(path, schema_text: str) -> None:
+    """An MCAP file with one service-event channel of the given schema text, no messages."""
     from mcap.writer import Writer
 
-    text = bag_io.ros2msg_definition(EVENT_TYPE).replace("float64[] dydhd", "float32[] dydhd")
-    path = tmp_path / "changed.mcap"
     with open(path, "wb") as stream:
         writer = Writer(stream)
         writer.start(profile="ros2", library="test")
-        schema = writer.register_schema(EVENT_TYPE, "ros2msg", text.encode())
+        schema = writer.register_schema(EVENT_TYPE, "ros2msg", schema_text.encode())
         writer.register_channel(EVENT_TOPIC, "cdr", schema)
         writer.finish()
+
+
+def test_replay_rejects_a_changed_layout(tmp_path, capsys):
+    """A schema named like ours whose fields differ is refused, not mis-decoded."""
+    text = bag_io.ros2msg_definition(EVENT_TYPE).replace("float64[] dydhd", "float32[] dydhd")
+    path = tmp_path / "changed.mcap"
+    _write_event_channel(path, text)
     assert replay_main([str(path), "--direct", "--timing-log", "none"]) == 2
     assert "differ from the installed cov_accel_msgs" in capsys.readouterr().err
     # the same in rosbag2's form (the service text under SRV:)
     text = bag_io.rosbag2_definition(EVENT_TYPE).replace("float64[] dydhd", "float32[] dydhd")
     assert "float32[] dydhd" in text
     path = tmp_path / "changed_srv.mcap"
-    with open(path, "wb") as stream:
-        writer = Writer(stream)
-        writer.start(profile="ros2", library="test")
-        schema = writer.register_schema(EVENT_TYPE, "ros2msg", text.encode())
-        writer.register_channel(EVENT_TOPIC, "cdr", schema)
-        writer.finish()
+    _write_event_channel(path, text)
     assert replay_main([str(path), "--direct", "--timing-log", "none"]) == 2
     assert "differ from the installed cov_accel_msgs" in capsys.readouterr().err
 
