@@ -39,7 +39,7 @@ WORK = ROOT / "build" / "synth"
 
 FP_FILES = ["fp_mul.v", "fp_add.v", "fp_lzc.v", "fp_round.v", "fp_delay.v"]
 # register-wrapped tops (inputs and outputs registered): timed first and last stages
-FP_IO_FILES = FP_FILES + ["fp_unit_io.v"]
+FP_IO_FILES = FP_FILES + ["fp_mul_io.v", "fp_add_io.v"]
 BINARY32 = {"EXP_W": 8, "FRAC_W": 23}
 
 
@@ -102,14 +102,14 @@ TARGETS: list[Target] = [
     Target("fp_mul_b64_ecp5", "fp_mul", "ecp5", note="binary64 multiplier, P&R",
            files=FP_FILES),
     Target("fp_add_b64_ecp5", "fp_add", "ecp5", note="binary64 adder, P&R", files=FP_FILES),
-    # inputs and outputs registered (fp_unit_io): every path of the unit is timed
-    Target("fp_mul_b64_io_ecp5", "fp_unit_io", "ecp5", {"ADDER": 0},
+    # inputs and outputs registered (fp_*_io): every path of the unit is timed
+    Target("fp_mul_b64_io_ecp5", "fp_mul_io", "ecp5",
            note="binary64 multiplier, inputs and outputs registered, P&R", files=FP_IO_FILES),
-    Target("fp_add_b64_io_ecp5", "fp_unit_io", "ecp5", {"ADDER": 1},
+    Target("fp_add_b64_io_ecp5", "fp_add_io", "ecp5",
            note="binary64 adder, inputs and outputs registered, P&R", files=FP_IO_FILES),
-    Target("fp_mul_b32_io_ecp5", "fp_unit_io", "ecp5", {"ADDER": 0, **BINARY32},
+    Target("fp_mul_b32_io_ecp5", "fp_mul_io", "ecp5", dict(BINARY32),
            "binary32 multiplier, inputs and outputs registered, P&R", FP_IO_FILES),
-    Target("fp_add_b32_io_ecp5", "fp_unit_io", "ecp5", {"ADDER": 1, **BINARY32},
+    Target("fp_add_b32_io_ecp5", "fp_add_io", "ecp5", dict(BINARY32),
            "binary32 adder, inputs and outputs registered, P&R", FP_IO_FILES),
     Target("lanes_1_ecp5", "cov_engine_lanes", "ecp5", {"ROWS": 1, "COLS": 1},
            "one binary64 MAC lane, P&R", FP_FILES + ["cov_engine_lanes.v"]),

@@ -2,7 +2,7 @@
 
 CI part (``pytest -m "not slow" tests/rtl/test_fp_units.py``):
 * ``verilator --lint-only -Wall`` on fp_mul and fp_add (with their helpers) and their
-  register-wrapped top fp_unit_io (ADDER 0 / 1), binary64 and binary32;
+  register-wrapped tops fp_mul_io / fp_add_io, binary64 and binary32;
 * the latency parameter checks: an fp_latency.vh below a unit's pipeline depth stops
   elaboration with its $error, a larger one elaborates (fp_delay pads);
 * per unit and format: build with Verilator into build/sim/fp_<op>_<fmt>/ and run the
@@ -74,9 +74,8 @@ def test_latency_parameter_checks(op, tmp_path):
 @pytest.mark.parametrize("op", fs.OPS)
 def test_lint_io_wrapper(op, fmt):
     f = fs.FORMATS[fmt]
-    cmd = ["verilator", "--lint-only", "-Wall", f"-I{fs.RTL}", "--top-module", "fp_unit_io",
-           f"-GADDER={int(op == 'add')}", f"-GEXP_W={f.exp_w}", f"-GFRAC_W={f.frac_w}",
-           str(fs.RTL / "fp_unit_io.v")]
+    cmd = ["verilator", "--lint-only", "-Wall", f"-I{fs.RTL}", "--top-module", f"fp_{op}_io",
+           f"-GEXP_W={f.exp_w}", f"-GFRAC_W={f.frac_w}", str(fs.RTL / f"fp_{op}_io.v")]
     cmd += [str(fs.RTL / s) for s in fs.RTL_SOURCES]
     res = subprocess.run(cmd, check=False, capture_output=True, text=True)
     assert res.returncode == 0, res.stdout + res.stderr

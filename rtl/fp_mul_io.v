@@ -1,0 +1,56 @@
+`default_nettype none
+// fp_mul_io: fp_mul with a register on every input and output, the top used
+// for timing (place and route) and simulation-speed measurements: the unit's
+// first and last stages are then register-to-register paths.
+// Latency: FP_MUL_LATENCY + 2.
+module fp_mul_io #(
+  parameter integer EXP_W  = 11,
+  parameter integer FRAC_W = 52
+) (
+  input  wire                  clk,
+  input  wire                  rst,
+  input  wire                  in_valid,
+  input  wire [EXP_W+FRAC_W:0] a,
+  input  wire [EXP_W+FRAC_W:0] b,
+  output reg                   out_valid,
+  output reg  [EXP_W+FRAC_W:0] y
+);
+
+  reg                  v_q;
+  reg [EXP_W+FRAC_W:0] a_q, b_q;
+  wire                  uv;
+  wire [EXP_W+FRAC_W:0] uy;
+
+  always @(posedge clk) begin
+    if (rst) begin
+      v_q       <= 1'b0;
+      out_valid <= 1'b0;
+    end else begin
+      v_q       <= in_valid;
+      out_valid <= uv;
+    end
+  end
+
+  always @(posedge clk) begin
+    if (in_valid) begin
+      a_q <= a;
+      b_q <= b;
+    end
+    if (uv) y <= uy;
+  end
+
+  fp_mul #(
+    .EXP_W (EXP_W),
+    .FRAC_W(FRAC_W)
+  ) u_mul (
+    .clk      (clk),
+    .rst      (rst),
+    .in_valid (v_q),
+    .a        (a_q),
+    .b        (b_q),
+    .out_valid(uv),
+    .y        (uy)
+  );
+
+endmodule
+`default_nettype wire
