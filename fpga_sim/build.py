@@ -67,10 +67,15 @@ ENGINE_TOP = "cov_engine"
 # Only the ports are made visible to VPI: a public signal inside a module stops Verilator
 # from optimising around it (the whole top module public costs ~60 % more per cycle).
 ENGINE_PORTS = ("clk", "rst", "s_axil_*", "s_axis_*", "m_axis_*", "irq", "busy")
-HARNESS_PORTS = ("clk", "rst", "s_axil_*", "irq", "busy", "in_*", "out_*")
+HARNESS_PORTS = ("clk", "rst", "irq", "busy", "axil_*", "dma_*", "bp_*")
+# The harness generates its clock (a delay loop: Verilator --timing, delays in ps) and
+# moves the streams through DPI-C buffers (cov_sim_dma.cpp) that the cocotb driver fills
+# and drains through ctypes: the executable exports those functions to the embedded Python.
+HARNESS_ARGS = ("--timing", "--timescale", "1ps/1ps")
+HARNESS_LDFLAGS = "-Wl,--export-dynamic-symbol=cov_dma_*"
 
 # Bump when the recipe below changes in a way the key would not otherwise see.
-RECIPE_VERSION = 5
+RECIPE_VERSION = 6
 DEFAULT_VERILATOR_ARGS = ("--x-assign", "fast", "--x-initial", "fast", "-Wno-fatal", "-Wno-lint",
                           "-Wno-style")
 # C++ optimisation of the generated model (OPT_FAST / OPT_SLOW); $COV_ACCEL_SIM_OPT overrides
@@ -122,6 +127,8 @@ class BuildSpec:
     parameters: Mapping[str, int] = field(default_factory=dict)
     public_ports: tuple[str, ...] = ("*",)  # glob(s) of the top's signals made visible to VPI
     verilator_args: tuple[str, ...] = DEFAULT_VERILATOR_ARGS
+    cpp_sources: tuple[Path, ...] = ()  # C++ compiled into the model (DPI-C)
+    ldflags: str = ""  # extra linker flags of the executable
     opt: str = DEFAULT_OPT
 
     def key(self) -> str:
@@ -132,14 +139,14 @@ class BuildSpec:
 
         feed("recipe", str(RECIPE_VERSION).encode())
         feed("toplevel", self.toplevel.encode())
-        for path in self.sources:
+        for path in self.sources + self.cpp_sources:
             feed("source:" + path.name, path.read_bytes())
         for folder in self.includes:
             for path in sorted(folder.glob("*.vh")) + sorted(folder.glob("*.svh")):
                 feed("include:" + path.name, path.read_bytes())
         feed("parameters", json.dumps(dict(sorted(self.parameters.items()))).encode())
         feed("public", json.dumps(list(self.public_ports)).encode())
-        feed("args", json.dumps(list(self.verilator_args) + [self.opt]).encode())
+        feed("args", json.dumps(list(self.verilator_args) + [self.opt, self.ldflags]).encode())
         feed("tools", json.dumps(_tool_versions()).encode())
         return h.hexdigest()[:20]
 
@@ -197,7 +204,10 @@ def engine_spec(config: EngineConfig = EngineConfig(), *, harness: bool = False)
     if harness:
         return BuildSpec(toplevel="cov_sim_harness",
                          sources=sources + (HARNESS_DIR / "cov_sim_harness.v",),
-                         includes=(RTL_DIR,), parameters=params, public_ports=HARNESS_PORTS)
+                         includes=(RTL_DIR,), parameters=params, public_ports=HARNESS_PORTS,
+                         verilator_args=DEFAULT_VERILATOR_ARGS + HARNESS_ARGS,
+                         cpp_sources=(HARNESS_DIR / "cov_sim_dma.cpp",),
+                         ldflags=HARNESS_LDFLAGS)
     return BuildSpec(toplevel=ENGINE_TOP, sources=sources, includes=(RTL_DIR,),
                      parameters=params, public_ports=ENGINE_PORTS)
 
@@ -209,9 +219,11 @@ def _control_file(spec: BuildSpec) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _lean_runner(opt: str, cancel: threading.Event | None = None):
+def _lean_runner(opt: str, cancel: threading.Event | None = None,
+                 cpp_sources: tuple[Path, ...] = (), ldflags: str = ""):
     """A cocotb Verilator runner without ``--public-flat-rw``, with a chosen -O, whose
-    commands end when ``cancel`` is set."""
+    commands end when ``cancel`` is set (plus ``cpp_sources`` and ``ldflags``, which the
+    runner's own command does not take)."""
     from cocotb_tools.runner import Verilator
 
     class LeanVerilator(Verilator):
@@ -225,6 +237,9 @@ def _lean_runner(opt: str, cancel: threading.Event | None = None):
         def _build_command(self):
             cmds = super()._build_command()
             verilate = [a for a in cmds[0] if a != "--public-flat-rw"]
+            verilate += [str(p) for p in cpp_sources]
+            if ldflags:
+                verilate += ["-LDFLAGS", ldflags]
             make = list(cmds[1])
             if "-j" in make:
                 make[make.index("-j") + 1] = str(min(2, os.cpu_count() or 1))
@@ -233,6 +248,9 @@ def _lean_runner(opt: str, cancel: threading.Event | None = None):
                      # enough to be split into several files (precompiled header) fails
                      # with "Vtop__pch.h.fast: linker input file not found".
                      "CFG_CXXFLAGS_PCH_I=-include"]
+            if "--timing" in verilate:
+                # the wheel's verilated.mk also leaves the coroutine flags empty
+                make += ["CFG_CXXFLAGS_STD=-std=gnu++20", "CFG_CXXFLAGS_COROUTINES=-fcoroutines"]
             return [verilate, make]
 
     return LeanVerilator()
@@ -331,7 +349,7 @@ def _run_build(spec: BuildSpec, directory: Path, log: Log,
         f"(log: {log_file})")
     from cocotb_tools.runner import VerilatorControlFile
 
-    runner = _lean_runner(spec.opt, cancel)
+    runner = _lean_runner(spec.opt, cancel, spec.cpp_sources, spec.ldflags)
     runner.log.setLevel("WARNING")
     error: list[BaseException] = []
 

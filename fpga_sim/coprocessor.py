@@ -75,6 +75,7 @@ class CoprocessorResult:
     out_beats: int = 0  # output beats (OUT_WORDS words each)
     sim_cycles: int = 0  # simulated cycles the job took, AXI4-Lite accesses included
     sim_cpu_s: float = 0.0  # CPU time the simulator process spent on the job
+    driver_wakeups: int = 0  # times the cocotb driver was woken for the job
     simulator_pid: int = 0
 
 
@@ -322,7 +323,7 @@ class Coprocessor:
             wall_s=time.perf_counter() - t0, clock_hz=self.clock_hz,
             in_words=reply.in_count, out_words=reply.out_count,
             out_beats=-(-reply.out_count // out_words), sim_cycles=reply.sim_cycles,
-            sim_cpu_s=reply.sim_cpu_s,
+            sim_cpu_s=reply.sim_cpu_s, driver_wakeups=reply.wakeups,
             simulator_pid=worker.pid)
 
     # ---- for tests

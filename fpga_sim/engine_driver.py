@@ -1,19 +1,22 @@
 """Lean cocotb drivers for ``cov_engine`` (register map: ``fpga_sim.engine_format``),
 used by the sim server.
 
-Everything here runs inside the simulator. The clock is cocotb's C++ (GPI) clock;
-Python is woken only when it has something to do:
+Everything here runs inside the simulator, and Python is woken only when it has
+something to do. Two ways to run a job:
 
-* AXI4-Lite: a handful of register accesses per job, a few cycles each.
-* Streams, two ways:
-  - ``direct``: the top is ``cov_engine`` itself. One Python int per beat is
-    written to ``s_axis_tdata`` / read from ``m_axis_tdata``; Python sleeps on
-    ``m_axis_tvalid`` / ``irq`` while no output flows.
-  - ``harness``: the top is ``cov_sim_harness`` (fpga_sim/hdl), a DMA-like gearbox
-    that feeds the engine one word per cycle and packs output beats into wide
-    chunks: one VPI write per IN_CHUNK input words, one read per OUT_BEATS beats.
-  Both keep ``m_axis_tready`` high and offer input every cycle, so the engine's
-  counters are those of an ideal bus either way.
+* ``harness`` (the default): the top is ``cov_sim_harness`` (fpga_sim/hdl), which
+  generates the clock itself and holds an ideal DMA: the whole input goes into its
+  C buffer with one ctypes copy before START, the output comes out of it with one copy
+  after ``irq``. Between START and ``irq`` the driver sleeps; no Python, VPI or cocotb
+  scheduler work happens per simulated cycle. The driver is woken for the few AXI4-Lite
+  accesses of a job (a few cycles each), once by ``irq``, and that is all; ``wakeups``
+  counts them (the tests check it does not grow with the job).
+* ``direct``: the top is ``cov_engine`` itself, clocked by cocotb's clock. One Python int
+  per beat is written to ``s_axis_tdata`` / read from ``m_axis_tdata`` (the old
+  per-beat path: a Python wake-up per cycle while the streams flow).
+
+Both keep ``m_axis_tready`` high and offer input every cycle unless back-pressure is
+asked for (harness only, ``bp_*``), so the engine's counters are those of an ideal bus.
 
 Sampling convention (cocotb 2 + Verilator): after ``await RisingEdge(clk)`` the
 design has not yet evaluated the edge, so a read returns the value the edge
@@ -21,6 +24,9 @@ samples, and a write takes effect after the edge (inertial writes).
 """
 
 from __future__ import annotations
+
+import ctypes
+from dataclasses import dataclass
 
 import numpy as np
 from cocotb.triggers import First, Timer
@@ -61,39 +67,98 @@ class EngineError(RuntimeError):
     """The engine reported an error or did not finish within its cycle budget."""
 
 
+@dataclass(frozen=True)
+class BackPressure:
+    """Harness stream patterns (tests): ``out_stall`` / ``in_gap`` in 1/256 of the cycles."""
+
+    seed: int = 1
+    out_stall: int = 0
+    in_gap: int = 0
+
+    @classmethod
+    def parse(cls, text: str) -> BackPressure:
+        """From ``"out=64,in=32,seed=7"`` (any subset; empty: an ideal bus)."""
+        fields = {"seed": 1, "out": 0, "in": 0}
+        for item in filter(None, (t.strip() for t in text.split(","))):
+            key, _, value = item.partition("=")
+            if key not in fields or not value.isdigit():
+                raise ValueError(f"bad back-pressure item {item!r} (expected out=, in=, seed=)")
+            fields[key] = int(value)
+        if not (0 <= fields["out"] <= 255 and 0 <= fields["in"] <= 255):
+            raise ValueError("back-pressure out= and in= are in 0..255 (1/256 of the cycles)")
+        return cls(fields["seed"] & 0xFFFFFFFF, fields["out"], fields["in"])
+
+
+class _Dma:
+    """The harness's C buffers (fpga_sim/hdl/cov_sim_dma.cpp), exported by the
+    simulator executable this Python runs in."""
+
+    def __init__(self):
+        lib = ctypes.CDLL(None)
+        try:
+            self._load, self._expect, self._fetch = (
+                lib.cov_dma_load, lib.cov_dma_expect, lib.cov_dma_fetch)
+        except AttributeError:
+            raise EngineError("the simulator does not export the harness's DMA buffers "
+                              "(cov_dma_*); rebuild the model") from None
+        self._load.argtypes = [ctypes.c_void_p, ctypes.c_uint64]
+        self._load.restype = None
+        self._expect.argtypes = [ctypes.c_uint64]
+        self._expect.restype = None
+        self._fetch.argtypes = [ctypes.c_void_p, ctypes.c_uint64]
+        self._fetch.restype = ctypes.c_uint64
+
+    def load(self, words: np.ndarray) -> int:
+        raw = np.ascontiguousarray(words, dtype="<f8")
+        self._load(raw.ctypes.data, len(raw))
+        return len(raw)
+
+    def expect(self, capacity: int) -> None:
+        self._expect(capacity)
+
+    def fetch(self, count: int) -> tuple[np.ndarray, int]:
+        """(the first ``count`` output words, words written past the capacity)."""
+        out = np.empty(count, dtype="<f8")
+        dropped = self._fetch(out.ctypes.data, count)
+        return out.astype(np.float64), int(dropped)
+
+
 def _raw(handle):
     return handle._handle  # the GPI object: one C call per read/write, no LogicArray
 
 
 class EngineDriver:
-    def __init__(self, dut, period_ps: int):
+    def __init__(self, dut, period_ps: int, back_pressure: BackPressure = BackPressure()):
         self.dut = dut
         self.period_ps = period_ps
         self.clk_rise = dut.clk.rising_edge
-        self.harness = _has(dut, "in_hold")
+        self.harness = has_signal(dut, "dma_arm_toggle")
+        self.back_pressure = back_pressure
+        self.wakeups = 0  # awaits that returned: what the job cost in Python wake-ups
         self.irq = dut.irq
         self._irq = _raw(dut.irq)
         self.caps: dict[str, int] = {}
         names = ["awaddr", "awprot", "awvalid", "awready", "wdata", "wstrb", "wvalid", "wready",
                  "bvalid", "bready", "araddr", "arprot", "arvalid", "arready", "rdata", "rvalid",
                  "rready"]
-        self.ax = {n: getattr(dut, f"s_axil_{n}") for n in names}
         if self.harness:
-            self.in_hold = _raw(dut.in_hold)
-            self.in_hold_bits = len(dut.in_hold)
-            self.in_chunk = self.in_hold_bits // 64
-            self.in_hold_words = dut.in_hold_words
-            self.in_hold_last = dut.in_hold_last
-            self.in_hold_toggle = dut.in_hold_toggle
-            self.in_taken = dut.in_taken_toggle
-            self.out_chunk = _raw(dut.out_chunk)
-            self.out_chunk_bytes = len(dut.out_chunk) // 8
-            self.out_chunk_beats = _raw(dut.out_chunk_beats)
-            self.out_chunk_last = _raw(dut.out_chunk_last)
-            self.out_toggle = dut.out_toggle
-            self._toggle = 0
-            self._written = 0
+            self.axil_addr = _raw(dut.axil_addr)
+            self.axil_wdata = _raw(dut.axil_wdata)
+            self.axil_write = _raw(dut.axil_write)
+            self.axil_req = dut.axil_req_toggle
+            self.axil_ack = dut.axil_ack_toggle
+            self.axil_rdata = _raw(dut.axil_rdata)
+            self.axil_resp = _raw(dut.axil_resp)
+            self._req = 0
+            self.dma = _Dma()
+            self.dma_arm = dut.dma_arm_toggle
+            self.dma_in_words = dut.dma_in_words
+            self.dma_in_sent = _raw(dut.dma_in_sent)
+            self.dma_out_beats = _raw(dut.dma_out_beats)
+            self.dma_out_last = _raw(dut.dma_out_last)
+            self._arm = 0
         else:
+            self.ax = {n: getattr(dut, f"s_axil_{n}") for n in names}
             self.s_tdata = _raw(dut.s_axis_tdata)
             self.s_tvalid = _raw(dut.s_axis_tvalid)
             self.s_tlast = _raw(dut.s_axis_tlast)
@@ -107,24 +172,44 @@ class EngineDriver:
     def now_cycles(self) -> int:
         return int(get_sim_time("ps")) // self.period_ps
 
+    async def tick(self) -> None:
+        """One rising clock edge (AXI4-Lite handshakes and reset only)."""
+        self.wakeups += 1
+        await self.clk_rise
+
+    async def wait_for(self, *triggers):
+        """The first of ``triggers`` to fire (the driver's only other kind of wait)."""
+        self.wakeups += 1
+        return await First(*triggers)
+
     async def cycles(self, count: int) -> None:
         for _ in range(count):
-            await self.clk_rise
+            await self.tick()
+
+    @staticmethod
+    async def measure_period(clk) -> int:
+        """The period of a clock the simulation generates, in ps (two rising edges)."""
+        await clk.rising_edge
+        first = get_sim_time("ps")
+        await clk.rising_edge
+        return int(get_sim_time("ps") - first)
 
     async def reset(self) -> None:
         dut = self.dut
         dut.rst.value = 1
-        for name in ("awvalid", "wvalid", "arvalid", "bready", "rready", "awaddr", "araddr",
-                     "wdata", "awprot", "arprot"):
-            self.ax[name].value = 0
-        self.ax["wstrb"].value = 0xF
         if self.harness:
-            dut.in_hold_words.value = 0
-            dut.in_hold_last.value = 0
-            dut.in_hold_toggle.value = 0
-            self._toggle = 0
-            self._written = 0
+            dut.axil_req_toggle.value = self._req
+            bp = self.back_pressure
+            dut.dma_in_words.value = 0
+            dut.dma_arm_toggle.value = self._arm
+            dut.bp_seed.value = bp.seed
+            dut.bp_out_stall.value = bp.out_stall
+            dut.bp_in_gap.value = bp.in_gap
         else:
+            for name in ("awvalid", "wvalid", "arvalid", "bready", "rready", "awaddr", "araddr",
+                         "wdata", "awprot", "arprot"):
+                self.ax[name].value = 0
+            self.ax["wstrb"].value = 0xF
             dut.s_axis_tvalid.value = 0
             dut.s_axis_tlast.value = 0
             dut.s_axis_tdata.value = 0
@@ -134,6 +219,9 @@ class EngineDriver:
         await self.cycles(2)
 
     async def write(self, addr: int, data: int) -> None:
+        if self.harness:
+            await self._harness_access(addr, data, write=True)
+            return
         ax = self.ax
         ax["awaddr"].value = addr
         ax["wdata"].value = data & 0xFFFFFFFF
@@ -142,7 +230,7 @@ class EngineDriver:
         ax["bready"].value = 1
         aw = w = False
         for _ in range(1000):
-            await self.clk_rise
+            await self.tick()
             if not aw and int(ax["awready"].value):
                 aw = True
                 ax["awvalid"].value = 0
@@ -154,27 +242,46 @@ class EngineDriver:
         else:
             raise EngineError(f"AXI4-Lite write to 0x{addr:03x} was not accepted")
         for _ in range(1000):
-            await self.clk_rise
+            await self.tick()
             if int(ax["bvalid"].value):
                 break
         else:
             raise EngineError(f"AXI4-Lite write to 0x{addr:03x} got no response")
         ax["bready"].value = 0
 
+    async def _harness_access(self, addr: int, data: int, write: bool) -> int:
+        """One access through the harness's AXI4-Lite master: one wake-up."""
+        self.axil_addr.set_signal_val_int(0, addr)
+        self.axil_wdata.set_signal_val_int(0, data & 0xFFFFFFFF)
+        self.axil_write.set_signal_val_int(0, int(write))
+        self._req ^= 1
+        self.axil_req.value = self._req
+        ack = self.axil_ack.value_change
+        fired = await self.wait_for(ack, Timer(2000 * self.period_ps, unit="ps"))
+        what = f"AXI4-Lite {'write to' if write else 'read of'} 0x{addr:03x}"
+        if fired is not ack:
+            raise EngineError(f"{what} got no response")
+        resp = self.axil_resp.get_signal_val_long()
+        if resp != 0:
+            raise EngineError(f"{what} answered {('OKAY', 'EXOKAY', 'SLVERR', 'DECERR')[resp]}")
+        return self.axil_rdata.get_signal_val_long()
+
     async def read(self, addr: int) -> int:
+        if self.harness:
+            return await self._harness_access(addr, 0, write=False)
         ax = self.ax
         ax["araddr"].value = addr
         ax["arvalid"].value = 1
         ax["rready"].value = 1
         for _ in range(1000):
-            await self.clk_rise
+            await self.tick()
             if int(ax["arready"].value):
                 ax["arvalid"].value = 0
                 break
         else:
             raise EngineError(f"AXI4-Lite read of 0x{addr:03x} was not accepted")
         for _ in range(1000):
-            await self.clk_rise
+            await self.tick()
             if int(ax["rvalid"].value):
                 data = int(ax["rdata"].value)
                 ax["rready"].value = 0
@@ -204,33 +311,29 @@ class EngineDriver:
                       out_count: int) -> tuple[np.ndarray, dict[str, int]]:
         """Program, stream in, collect, read counters. Returns (output words, counters)."""
         start_cycle = self.now_cycles()
+        start_wakeups = self.wakeups
         await self.write(N_FEAT, n)
         await self.write(N_STATE, N)
         await self.write(PADD_MODE, padd_mode)
+        beats = out_beats(N, n, self.caps["out_words"])
         if self.harness:
-            # The first chunk waits in the harness, tvalid high, before START: the
-            # input then flows from the first cycle of the input phase, as from a DMA.
-            chunks = self._chunks(words)
-            self._write_chunk(*chunks[0])
+            # The DMA is armed before START, its first beat waiting with tvalid high:
+            # the input then flows from the first cycle of the input phase.
+            self._arm_dma(words, beats)
         await self.write(CTRL, CTRL_START)
         status = await self.read(STATUS)
         if status & STATUS_DONE:
             code = (status >> 8) & 0xFF
             raise EngineError(f"the engine rejected the job: error {code} "
                               f"({ERROR_NAMES.get(code, '?')})")
-        beats = out_beats(N, n, self.caps["out_words"])
         # a backstop: the client's own timeout normally fires first
         budget = cycle_budget(N, n, padd_mode, self.caps["lanes"], self.caps["out_words"])
         if self.harness:
-            await self._send_harness(chunks, budget)
-            out = await self._collect_harness(beats, budget)
+            out = await self._run_harness(len(words), beats, budget)
         else:
             await self._send_direct(words, budget)
             out = await self._collect_direct(beats, budget)
-        if not int(self.irq.value):
-            fired = await First(self.irq.rising_edge, Timer(1000 * self.period_ps, unit="ps"))
-            if fired is not self.irq.rising_edge and not int(self.irq.value):
-                raise EngineError("the engine did not raise irq after its last output beat")
+            await self._wait_irq()
         status = await self.read(STATUS)
         code = (status >> 8) & 0xFF
         if code not in (E_OK, E_BUSY):
@@ -244,6 +347,7 @@ class EngineDriver:
             "out_count": await self.read(OUT_COUNT),
         }
         counters["sim_cycles"] = self.now_cycles() - start_cycle
+        counters["wakeups"] = self.wakeups - start_wakeups
         words_out = out[:out_count]
         if len(words_out) != out_count:
             raise EngineError(f"the engine sent {len(out)} output words, expected {out_count}")
@@ -254,6 +358,47 @@ class EngineDriver:
         await self.reset()
         await self.write(CTRL, CTRL_SOFT_RESET)
         await self.cycles(4)
+
+    async def _wait_irq(self) -> None:
+        if not int(self.irq.value):
+            irq_rise = self.irq.rising_edge
+            fired = await self.wait_for(irq_rise, Timer(1000 * self.period_ps, unit="ps"))
+            if fired is not irq_rise and not int(self.irq.value):
+                raise EngineError("the engine did not raise irq after its last output beat")
+
+    # ----------------------------------------------------- harness streams
+    def _arm_dma(self, words: np.ndarray, beats: int) -> None:
+        count = self.dma.load(words)
+        self.dma.expect(beats * self.caps["out_words"])
+        self.dma_in_words.value = count
+        self._arm ^= 1
+        self.dma_arm.value = self._arm
+
+    async def _run_harness(self, in_count: int, beats: int, budget: int) -> np.ndarray:
+        """Sleep until irq (the engine's completion: the cycle after the beat with tlast,
+        or an input error), then take the whole output from the DMA buffer."""
+        irq_rise = self.irq.rising_edge
+        fired = irq_rise
+        if not self._irq.get_signal_val_long():  # it may have risen during the STATUS read
+            fired = await self.wait_for(irq_rise, Timer(budget * self.period_ps, unit="ps"))
+        sent = self.dma_in_sent.get_signal_val_long()
+        got = self.dma_out_beats.get_signal_val_long()
+        if fired is not irq_rise:
+            raise EngineError(f"the engine did not finish within its cycle budget "
+                              f"({sent} of {in_count} input words taken, {got} of {beats} "
+                              f"output beats)")
+        if not self.dma_out_last.get_signal_val_long():
+            if sent < in_count:
+                raise EngineError(f"the engine stopped taking input after {sent} of "
+                                  f"{in_count} words and raised irq")
+            raise EngineError(f"the engine raised irq after {got} of {beats} output beats")
+        if got != beats:
+            raise EngineError(f"the engine sent {got} output beats, expected {beats}")
+        out, dropped = self.dma.fetch(beats * self.caps["out_words"])
+        if dropped:
+            raise EngineError(f"the engine sent {dropped} output words more than "
+                              f"{beats} beats hold")
+        return out
 
     # ----------------------------------------------------- direct streams
     async def _send_direct(self, words: np.ndarray, budget: int) -> None:
@@ -268,6 +413,7 @@ class EngineDriver:
         idle = 0
         while True:
             await clk_rise
+            self.wakeups += 1
             if tready.get_signal_val_long():
                 i += 1
                 if i == count:
@@ -294,6 +440,7 @@ class EngineDriver:
         start = self.now_cycles()
         while True:
             await clk_rise
+            self.wakeups += 1
             if tvalid.get_signal_val_long():
                 append(int(tdata.get_signal_val_binstr(), 2))
                 if tlast.get_signal_val_long():
@@ -304,75 +451,16 @@ class EngineDriver:
                                       f"{out_beats} output beats")
                 if self.now_cycles() - start > budget:
                     raise EngineError("the engine did not finish within its cycle budget")
-                await First(tvalid_rise, irq_rise, Timer(budget * self.period_ps, unit="ps"))
+                timeout = Timer(budget * self.period_ps, unit="ps")
+                await self.wait_for(tvalid_rise, irq_rise, timeout)
         if len(beats) != out_beats:
             raise EngineError(f"the engine sent {len(beats)} output beats, expected {out_beats}")
         beat_bytes = 8 * self.caps["out_words"]
         raw = b"".join(b.to_bytes(beat_bytes, "little") for b in beats)
         return np.frombuffer(raw, dtype="<f8").astype(np.float64)
 
-    # ---------------------------------------------------- harness streams
-    def _chunks(self, words: np.ndarray) -> list[tuple[int, int, bool]]:
-        """(value, words, last) per input chunk; word 0 of a chunk in bits [63:0]."""
-        raw = np.ascontiguousarray(words, dtype="<f8").tobytes()
-        step = 8 * self.in_chunk
-        count = len(raw)
-        return [(int.from_bytes(raw[i:i + step], "little"), len(raw[i:i + step]) // 8,
-                 i + step >= count) for i in range(0, count, step)]
 
-    def _write_chunk(self, value: int, words: int, last: bool) -> None:
-        self.in_hold.set_signal_val_binstr(0, format(value, f"0{self.in_hold_bits}b"))
-        self.in_hold_words.value = words
-        self.in_hold_last.value = int(last)
-        self._toggle ^= 1
-        self.in_hold_toggle.value = self._toggle
-        self._written += 1
-
-    async def _send_harness(self, chunks: list[tuple[int, int, bool]], budget: int) -> None:
-        """Write chunks 1.. (chunk 0 is already held). Chunk k may be written once
-        the harness has taken k chunks of this job; in_taken_toggle flips per take."""
-        taken = self.in_taken.value_change
-        for chunk in chunks[1:]:
-            # the hold register is free once every chunk written so far was taken
-            while int(self.in_taken.value) != self._written_parity():
-                timeout = Timer(budget * self.period_ps, unit="ps")
-                fired = await First(taken, self.irq.rising_edge, timeout)
-                if fired is not taken:
-                    raise EngineError("the engine stopped taking input")
-            self._write_chunk(*chunk)
-
-    def _written_parity(self) -> int:
-        # in_taken_toggle after the harness has taken every chunk written so far
-        return self._written & 1
-
-    async def _collect_harness(self, out_beats: int, budget: int) -> np.ndarray:
-        pieces: list[bytes] = []
-        beat_bytes = 8 * self.caps["out_words"]
-        toggle_change = self.out_toggle.value_change
-        irq_rise = self.irq.rising_edge
-        got = 0
-        while True:
-            timeout = Timer(budget * self.period_ps, unit="ps")
-            fired = await First(toggle_change, irq_rise, timeout)
-            if fired is toggle_change:
-                beats = self.out_chunk_beats.get_signal_val_long()
-                value = int(self.out_chunk.get_signal_val_binstr(), 2)
-                pieces.append(value.to_bytes(self.out_chunk_bytes, "little")[:beats * beat_bytes])
-                got += beats
-                if self.out_chunk_last.get_signal_val_long():
-                    break
-            elif fired is irq_rise:
-                raise EngineError(f"the engine raised irq after {got} of {out_beats} "
-                                  f"output beats")
-            else:
-                raise EngineError(f"the engine did not finish within its cycle budget "
-                                  f"({got} of {out_beats} output beats)")
-        if got != out_beats:
-            raise EngineError(f"the engine sent {got} output beats, expected {out_beats}")
-        return np.frombuffer(b"".join(pieces), dtype="<f8").astype(np.float64)
-
-
-def _has(dut, name: str) -> bool:
+def has_signal(dut, name: str) -> bool:
     try:
         getattr(dut, name)
     except AttributeError:

@@ -21,8 +21,9 @@ All integers and floats are little-endian; arrays are raw IEEE-754 binary64
 * JOB (client -> server): ``u32 N, u32 n, u32 padd_mode, u32 0, u64 count`` then
   ``count`` float64: the engine's input stream (``fpga_sim.engine_format``).
 * RESULT (server -> client): ``u64 cycles, compute, muls, in_count, out_count,
-  sim_cycles, f64 sim_wall_s, f64 sim_cpu_s, u64 count`` then ``count`` float64: the output
-  stream words in stream order.
+  sim_cycles, f64 sim_wall_s, f64 sim_cpu_s, u64 wakeups, u64 count`` then ``count``
+  float64: the output stream words in stream order. ``wakeups``: how many times the
+  cocotb driver was woken for the job (a handful with the harness, whatever the size).
 * ERROR (server -> client, or client -> client side): ``u32 code, u32 fatal``
   then a UTF-8 sentence. ``fatal`` = 1 means the server could not keep the
   framing in step and is dropping the connection (it connects again).
@@ -48,14 +49,14 @@ SOCKET_ENV = "COV_ACCEL_SIM_SOCKET"  # path of the Unix socket to connect to
 PERIOD_ENV = "COV_ACCEL_SIM_PERIOD_PS"  # clock period
 
 MAGIC = b"CVAB"
-PROTOCOL_VERSION = 1
+PROTOCOL_VERSION = 2
 MAX_FRAME = 64 * 1024 * 1024  # bytes after the length prefix
 
 _LEN = struct.Struct("<I")
 _HEADER = struct.Struct("<4sHHII")
 _HELLO = struct.Struct("<11I")
 _JOB = struct.Struct("<IIIIQ")
-_RESULT = struct.Struct("<QQQQQQddQ")
+_RESULT = struct.Struct("<QQQQQQddQQ")
 _ERROR = struct.Struct("<II")
 
 
@@ -129,6 +130,7 @@ class JobReply:
     sim_cycles: int
     sim_wall_s: float
     sim_cpu_s: float  # CPU time of the simulator process for the job
+    wakeups: int  # times the cocotb driver was woken during the job
     words: np.ndarray  # float64, the output stream
 
 
@@ -168,7 +170,7 @@ def encode_result(seq: int, reply: JobReply) -> bytes:
     words = _f64(reply.words)
     return encode(Kind.RESULT, seq, _RESULT.pack(
         reply.cycles, reply.compute_cycles, reply.multiplications, reply.in_count,
-        reply.out_count, reply.sim_cycles, reply.sim_wall_s, reply.sim_cpu_s,
+        reply.out_count, reply.sim_cycles, reply.sim_wall_s, reply.sim_cpu_s, reply.wakeups,
         len(words) // 8) + words)
 
 

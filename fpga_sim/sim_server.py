@@ -8,8 +8,11 @@ for each JOB it programs the engine over AXI4-Lite, streams the input in, collec
 the output stream, reads the counters and replies with RESULT (or ERROR).
 
 Blocking on the socket inside the coroutine is deliberate: nothing else runs in
-the simulator, and simulated time does not move while it waits. The clock is
-cocotb's C++ clock; the drivers (``fpga_sim.engine_driver``) sleep on events.
+the simulator, and simulated time does not move while it waits. With the harness
+(the default) the clock is generated inside the simulation and the driver
+(``fpga_sim.engine_driver``) sleeps from START to ``irq``; the bare engine (direct
+streams) is clocked by cocotb's C++ clock. ``$COV_ACCEL_SIM_BACKPRESSURE``
+(``"out=64,in=32,seed=7"``, tests) gives the harness stream patterns.
 """
 
 from __future__ import annotations
@@ -23,11 +26,12 @@ from cocotb.clock import Clock
 
 from fpga_sim import engine_format as fmt
 from fpga_sim import protocol as wire
-from fpga_sim.engine_driver import EngineDriver, EngineError
+from fpga_sim.engine_driver import BackPressure, EngineDriver, EngineError, has_signal
 from fpga_sim.shapes import CAMERA_STATE
 
 SOCKET_ENV = wire.SOCKET_ENV
 PERIOD_ENV = wire.PERIOD_ENV
+BACKPRESSURE_ENV = "COV_ACCEL_SIM_BACKPRESSURE"
 
 
 class _Reconnect(Exception):
@@ -37,9 +41,13 @@ class _Reconnect(Exception):
 @cocotb.test()
 async def serve(dut):
     path = os.environ[SOCKET_ENV]
-    period_ps = int(os.environ.get(PERIOD_ENV, "8000"))
-    Clock(dut.clk, period_ps, unit="ps").start()
-    driver = EngineDriver(dut, period_ps)
+    back_pressure = BackPressure.parse(os.environ.get(BACKPRESSURE_ENV, ""))
+    if has_signal(dut, "dma_arm_toggle"):
+        period_ps = await EngineDriver.measure_period(dut.clk)  # the harness's own clock
+    else:
+        period_ps = int(os.environ.get(PERIOD_ENV, "8000"))
+        Clock(dut.clk, period_ps, unit="ps").start()
+    driver = EngineDriver(dut, period_ps, back_pressure)
     await driver.reset()
     caps = await driver.read_caps()
     hello = wire.Hello(engine_magic=caps["magic"], engine_version=caps["version"],
@@ -141,4 +149,4 @@ async def _job(frame: wire.Frame, driver: EngineDriver, hello: wire.Hello, dut) 
         multiplications=counters["multiplications"], in_count=counters["in_count"],
         out_count=counters["out_count"], sim_cycles=counters["sim_cycles"],
         sim_wall_s=time.perf_counter() - start, sim_cpu_s=time.process_time() - cpu_start,
-        words=words))
+        wakeups=counters["wakeups"], words=words))

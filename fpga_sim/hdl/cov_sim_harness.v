@@ -1,162 +1,247 @@
 `default_nettype none
-// Simulation-only harness around cov_engine: a DMA-like stream gearbox.
+// Simulation-only harness around cov_engine: the clock and an ideal DMA.
 //
-// Not part of the hardware design. It stands where a DMA engine would be on the
-// FPGA: it feeds the engine's 64-bit input stream one word per cycle whenever
-// s_axis_tready is high, and accepts every output beat (m_axis_tready tied high),
-// so the engine's counters are those of an ideal bus. What it changes is only
-// how the cocotb driver talks to it: in chunks of IN_CHUNK / OUT_CHUNK words
-// (one wide VPI write or read per chunk) instead of one Python wake-up per beat.
+// Not part of the hardware design; the engine inside is the synthesised RTL, unchanged.
+// It stands where the FPGA's clock and DMA engine would be, so that the cocotb driver
+// (fpga_sim/engine_driver.py) is woken only at job boundaries, never once per cycle:
 //
-// Input: the driver writes in_hold (word 0 in bits [63:0]), in_hold_words and
-// in_hold_last, then flips in_hold_toggle. When the word being streamed is the
-// last one of the current chunk (or nothing is being streamed), the harness moves
-// the held chunk into its shift register and flips in_taken_toggle: the driver may
-// then write the next chunk. No bubble between chunks.
+// * Clock: generated here (Verilator --timing), CLK_PERIOD_PS per cycle. Nothing
+//   outside the model takes part in a clock edge.
+// * Registers: the driver posts one access at a time (axil_*); a small AXI4-Lite master
+//   here performs it on the engine's s_axil port (the driver sequence of rtl/README.md is
+//   the driver's: it decides every access) and answers with a toggle, so an access costs
+//   the driver one wake-up, not one per handshake cycle.
+// * Input DMA: the driver puts the whole job's input into a C buffer
+//   (fpga_sim/hdl/cov_sim_dma.cpp, reached from Python through ctypes), writes
+//   dma_in_words and flips dma_arm_toggle. From the next cycle the source offers
+//   IN_WORDS words a beat, read from the buffer with DPI-C, tkeep 0 for the unused words
+//   of the last beat, tlast on it. It holds a beat until the engine takes it (AXI4-Stream).
+// * Output DMA: every beat the engine sends is accepted (m_axis_tready high) and its
+//   OUT_WORDS words are written to the C output buffer in stream order; dma_out_beats
+//   counts the beats, dma_out_last is set by the beat with tlast. The driver sleeps on
+//   the engine's irq (set the cycle after that beat, or by an input error) and reads
+//   the buffer once.
+// * Back-pressure (tests only): with bp_out_stall = s, m_axis_tready is low in about
+//   s/256 of the cycles; with bp_in_gap = g, the source leaves a gap (no beat offered) in
+//   about g/256 of them. Both come from one 32-bit LFSR seeded by bp_seed at reset.
+//   0 / 0 (the default) is an ideal bus, so the engine's counters are those of one.
 //
-// Output: beats are packed densely into out_chunk (beat b in bits
-// [64*OUT_WORDS*b +: 64*OUT_WORDS]); when OUT_CHUNK/OUT_WORDS beats are in, or the
-// beat with tlast arrived, out_chunk, out_chunk_beats and out_chunk_last are
-// updated and out_toggle flips. The simulator does not advance while the Python
-// driver handles a change, so it reads every chunk before the next one is formed.
+// A job's DMA is armed before START and is idle after the last input beat; arming again
+// restarts both pointers (and clears dma_out_beats / dma_out_last).
 module cov_sim_harness #(
     parameter integer LANES = 36,
     parameter integer MAX_N = 64,
     parameter integer MAX_STATE = 613,
     parameter integer OUT_WORDS = 4,
+    parameter integer IN_WORDS = 1,
     parameter integer OFIFO_WORDS = 512,
-    parameter integer IN_CHUNK = 64,    // input words per chunk
-    parameter integer OUT_BEATS = 64    // output beats per chunk
+    parameter integer CLK_PERIOD_PS = 8000
 ) (
-    input  wire        clk,
     input  wire        rst,
-    // AXI4-Lite, passed straight to the engine
-    input  wire [11:0] s_axil_awaddr,
-    input  wire [2:0]  s_axil_awprot,
-    input  wire        s_axil_awvalid,
-    output wire        s_axil_awready,
-    input  wire [31:0] s_axil_wdata,
-    input  wire [3:0]  s_axil_wstrb,
-    input  wire        s_axil_wvalid,
-    output wire        s_axil_wready,
-    output wire [1:0]  s_axil_bresp,
-    output wire        s_axil_bvalid,
-    input  wire        s_axil_bready,
-    input  wire [11:0] s_axil_araddr,
-    input  wire [2:0]  s_axil_arprot,
-    input  wire        s_axil_arvalid,
-    output wire        s_axil_arready,
-    output wire [31:0] s_axil_rdata,
-    output wire [1:0]  s_axil_rresp,
-    output wire        s_axil_rvalid,
-    input  wire        s_axil_rready,
+    // register accesses: the driver writes axil_addr / axil_wdata / axil_write and flips
+    // axil_req_toggle; the harness runs the AXI4-Lite transaction on the engine's port and
+    // flips axil_ack_toggle when the response is in (axil_rdata, axil_resp)
+    input  wire [11:0] axil_addr,
+    input  wire [31:0] axil_wdata,
+    input  wire        axil_write,
+    input  wire        axil_req_toggle,
+    output reg         axil_ack_toggle,
+    output reg  [31:0] axil_rdata,
+    output reg  [1:0]  axil_resp,
     output wire        irq,
     output wire        busy,
-    // input chunks
-    input  wire [64*IN_CHUNK-1:0] in_hold,
-    input  wire [15:0]            in_hold_words,
-    input  wire                   in_hold_last,
-    input  wire                   in_hold_toggle,
-    output reg                    in_taken_toggle,
-    output reg  [31:0]            in_words_sent,
-    // output chunks
-    output reg  [64*OUT_WORDS*OUT_BEATS-1:0] out_chunk,
-    output reg  [15:0]                       out_chunk_beats,
-    output reg                               out_chunk_last,
-    output reg                               out_toggle,
-    output reg  [31:0]                       out_beats_seen
+    // DMA control (one write each per job)
+    input  wire [31:0] dma_in_words,
+    input  wire        dma_arm_toggle,
+    output reg  [31:0] dma_in_sent,    // input words the engine took
+    output reg  [31:0] dma_out_beats,  // output beats accepted
+    output reg         dma_out_last,   // the beat with tlast was accepted
+    // back-pressure / gap patterns (tests)
+    input  wire [31:0] bp_seed,
+    input  wire [7:0]  bp_out_stall,
+    input  wire [7:0]  bp_in_gap
 );
-    localparam integer BW = 64 * OUT_WORDS;
+    import "DPI-C" function longint unsigned cov_dma_in_word(input int unsigned index);
+    import "DPI-C" function void cov_dma_out_word(input int unsigned index,
+                                                   input longint unsigned value);
 
-    wire [63:0] s_axis_tdata;
-    wire        s_axis_tvalid;
-    wire        s_axis_tready;
-    wire        s_axis_tlast;
-    wire [BW-1:0]          m_axis_tdata;
-    wire [8*OUT_WORDS-1:0] m_axis_tkeep;
-    wire                   m_axis_tvalid;
-    wire                   m_axis_tlast;
+    localparam integer IW = 64 * IN_WORDS;
+    localparam integer OW = 64 * OUT_WORDS;
+
+    generate
+        if (IN_WORDS != 1 && IN_WORDS != 2 && IN_WORDS != 4) begin : g_bad_in_words
+            $error("IN_WORDS must be 1, 2 or 4");
+        end
+    endgenerate
+
+    // ---------------------------------------------------------------- clock
+    reg clk;
+    initial begin
+        clk = 1'b0;
+        forever #(CLK_PERIOD_PS / 2) clk = ~clk;
+    end
+
+    // ----------------------------------------------------------------- engine
+    reg  [11:0] ax_addr_q;
+    reg  [31:0] ax_wdata_q;
+    reg         ax_awvalid_q, ax_wvalid_q, ax_bready_q, ax_arvalid_q, ax_rready_q;
+    wire        ax_awready, ax_wready, ax_bvalid, ax_arready, ax_rvalid;
+    wire [1:0]  ax_bresp, ax_rresp;
+    wire [31:0] ax_rdata;
+    reg  [IW-1:0]          s_tdata_q;
+    reg  [8*IN_WORDS-1:0]  s_tkeep_q;
+    reg                    s_tvalid_q;
+    reg                    s_tlast_q;
+    wire                   s_tready;
+    wire [OW-1:0]          m_tdata;
+    wire [8*OUT_WORDS-1:0] m_tkeep;
+    wire                   m_tvalid;
+    wire                   m_tlast;
+    reg                    m_tready_q;
 
     cov_engine #(
         .LANES(LANES), .MAX_N(MAX_N), .MAX_STATE(MAX_STATE),
         .OUT_WORDS(OUT_WORDS), .OFIFO_WORDS(OFIFO_WORDS)
-    ) engine (
+    ) u_engine (
         .clk(clk), .rst(rst),
-        .s_axil_awaddr(s_axil_awaddr), .s_axil_awprot(s_axil_awprot),
-        .s_axil_awvalid(s_axil_awvalid), .s_axil_awready(s_axil_awready),
-        .s_axil_wdata(s_axil_wdata), .s_axil_wstrb(s_axil_wstrb),
-        .s_axil_wvalid(s_axil_wvalid), .s_axil_wready(s_axil_wready),
-        .s_axil_bresp(s_axil_bresp), .s_axil_bvalid(s_axil_bvalid),
-        .s_axil_bready(s_axil_bready),
-        .s_axil_araddr(s_axil_araddr), .s_axil_arprot(s_axil_arprot),
-        .s_axil_arvalid(s_axil_arvalid), .s_axil_arready(s_axil_arready),
-        .s_axil_rdata(s_axil_rdata), .s_axil_rresp(s_axil_rresp),
-        .s_axil_rvalid(s_axil_rvalid), .s_axil_rready(s_axil_rready),
-        .s_axis_tdata(s_axis_tdata), .s_axis_tvalid(s_axis_tvalid),
-        .s_axis_tready(s_axis_tready), .s_axis_tlast(s_axis_tlast),
-        .m_axis_tdata(m_axis_tdata), .m_axis_tkeep(m_axis_tkeep),
-        .m_axis_tvalid(m_axis_tvalid), .m_axis_tready(1'b1), .m_axis_tlast(m_axis_tlast),
+        .s_axil_awaddr(ax_addr_q), .s_axil_awprot(3'd0),
+        .s_axil_awvalid(ax_awvalid_q), .s_axil_awready(ax_awready),
+        .s_axil_wdata(ax_wdata_q), .s_axil_wstrb(4'hF),
+        .s_axil_wvalid(ax_wvalid_q), .s_axil_wready(ax_wready),
+        .s_axil_bresp(ax_bresp), .s_axil_bvalid(ax_bvalid),
+        .s_axil_bready(ax_bready_q),
+        .s_axil_araddr(ax_addr_q), .s_axil_arprot(3'd0),
+        .s_axil_arvalid(ax_arvalid_q), .s_axil_arready(ax_arready),
+        .s_axil_rdata(ax_rdata), .s_axil_rresp(ax_rresp),
+        .s_axil_rvalid(ax_rvalid), .s_axil_rready(ax_rready_q),
+        .s_axis_tdata(s_tdata_q[63:0]), .s_axis_tvalid(s_tvalid_q),
+        .s_axis_tready(s_tready), .s_axis_tlast(s_tlast_q),
+        .m_axis_tdata(m_tdata), .m_axis_tkeep(m_tkeep),
+        .m_axis_tvalid(m_tvalid), .m_axis_tready(m_tready_q), .m_axis_tlast(m_tlast),
         .irq(irq), .busy(busy)
     );
 
-    // ---------------------------------------------------------------- input
-    reg [64*IN_CHUNK-1:0] cur;
-    reg [15:0]            cur_words;  // words left in cur
-    reg                   cur_last;
-    reg                   seen_toggle;
-    wire hold_full = (in_hold_toggle != seen_toggle);
-    wire fire = s_axis_tvalid && s_axis_tready;
-    wire cur_done = (cur_words == 16'd0) || (cur_words == 16'd1 && fire);
-
-    assign s_axis_tdata  = cur[63:0];
-    assign s_axis_tvalid = (cur_words != 16'd0);
-    assign s_axis_tlast  = cur_last && (cur_words == 16'd1);
-
+    // ------------------------------------------------------ AXI4-Lite master
+    reg ax_req_seen_q;
+    reg ax_busy_q;
     always @(posedge clk) begin
         if (rst) begin
-            cur_words <= 16'd0;
-            cur_last <= 1'b0;
-            seen_toggle <= in_hold_toggle;
-            in_taken_toggle <= 1'b0;
-            in_words_sent <= 32'd0;
+            ax_req_seen_q <= axil_req_toggle;
+            ax_busy_q <= 1'b0;
+            ax_awvalid_q <= 1'b0;
+            ax_wvalid_q <= 1'b0;
+            ax_bready_q <= 1'b0;
+            ax_arvalid_q <= 1'b0;
+            ax_rready_q <= 1'b0;
+        end else if (!ax_busy_q) begin
+            if (axil_req_toggle != ax_req_seen_q) begin
+                ax_req_seen_q <= axil_req_toggle;
+                ax_busy_q <= 1'b1;
+                ax_addr_q <= axil_addr;
+                ax_wdata_q <= axil_wdata;
+                ax_awvalid_q <= axil_write;
+                ax_wvalid_q <= axil_write;
+                ax_bready_q <= axil_write;
+                ax_arvalid_q <= !axil_write;
+                ax_rready_q <= !axil_write;
+            end
         end else begin
-            if (fire) in_words_sent <= in_words_sent + 32'd1;
-            if (cur_done && hold_full) begin
-                cur <= in_hold;
-                cur_words <= in_hold_words;
-                cur_last <= in_hold_last;
-                seen_toggle <= in_hold_toggle;
-                in_taken_toggle <= ~in_taken_toggle;
-            end else if (fire) begin
-                cur <= cur >> 64;
-                cur_words <= cur_words - 16'd1;
+            if (ax_awvalid_q && ax_awready) ax_awvalid_q <= 1'b0;
+            if (ax_wvalid_q && ax_wready) ax_wvalid_q <= 1'b0;
+            if (ax_arvalid_q && ax_arready) ax_arvalid_q <= 1'b0;
+            if (ax_bready_q && ax_bvalid) begin
+                ax_bready_q <= 1'b0;
+                ax_busy_q <= 1'b0;
+                axil_resp <= ax_bresp;
+                axil_rdata <= 32'd0;
+                axil_ack_toggle <= ~axil_ack_toggle;
+            end
+            if (ax_rready_q && ax_rvalid) begin
+                ax_rready_q <= 1'b0;
+                ax_busy_q <= 1'b0;
+                axil_resp <= ax_rresp;
+                axil_rdata <= ax_rdata;
+                axil_ack_toggle <= ~axil_ack_toggle;
+            end
+        end
+    end
+    initial axil_ack_toggle = 1'b0;
+
+    // ------------------------------------------------- back-pressure pattern
+    reg [31:0] lfsr_q;
+    wire [31:0] lfsr_d = {lfsr_q[30:0], lfsr_q[31] ^ lfsr_q[21] ^ lfsr_q[1] ^ lfsr_q[0]};
+    wire in_gap_c = (lfsr_q[7:0] < bp_in_gap);
+    always @(posedge clk) begin
+        if (rst) begin
+            lfsr_q <= (bp_seed == 32'd0) ? 32'h1 : bp_seed;
+            m_tready_q <= 1'b1;
+        end else begin
+            lfsr_q <= lfsr_d;
+            m_tready_q <= (lfsr_q[15:8] >= bp_out_stall);
+        end
+    end
+
+    // ------------------------------------------------------------- input DMA
+    reg [31:0] in_total_q;  // words of the armed job
+    reg [31:0] in_pos_q;    // next word to fetch
+    reg        arm_seen_q;
+    wire arm_c  = (dma_arm_toggle != arm_seen_q);
+    wire take_c = s_tvalid_q && s_tready;
+    wire load_c = (!s_tvalid_q || s_tready) && (in_pos_q < in_total_q) && !in_gap_c;
+
+    integer w;
+    always @(posedge clk) begin
+        if (rst) begin
+            in_total_q <= 32'd0;
+            in_pos_q <= 32'd0;
+            arm_seen_q <= dma_arm_toggle;
+            s_tvalid_q <= 1'b0;
+            s_tlast_q <= 1'b0;
+            dma_in_sent <= 32'd0;
+        end else if (arm_c) begin
+            in_total_q <= dma_in_words;
+            in_pos_q <= 32'd0;
+            arm_seen_q <= dma_arm_toggle;
+            s_tvalid_q <= 1'b0;
+            s_tlast_q <= 1'b0;
+            dma_in_sent <= 32'd0;
+        end else begin
+            if (take_c) dma_in_sent <= dma_in_sent + IN_WORDS;
+            if (load_c) begin
+                // DPI reads in the clocked block: once per beat, in cycle order
+                for (w = 0; w < IN_WORDS; w = w + 1) begin
+                    if (in_pos_q + w < in_total_q) begin
+                        s_tdata_q[64*w +: 64] <= cov_dma_in_word(in_pos_q + w);
+                        s_tkeep_q[8*w +: 8] <= 8'hFF;
+                    end else begin
+                        s_tdata_q[64*w +: 64] <= 64'd0;
+                        s_tkeep_q[8*w +: 8] <= 8'h00;
+                    end
+                end
+                s_tlast_q <= (in_pos_q + IN_WORDS >= in_total_q);
+                s_tvalid_q <= 1'b1;
+                in_pos_q <= in_pos_q + IN_WORDS;
+            end else if (take_c) begin
+                s_tvalid_q <= 1'b0;
+                s_tlast_q <= 1'b0;
             end
         end
     end
 
-    // --------------------------------------------------------------- output
-    reg [64*OUT_WORDS*OUT_BEATS-1:0] acc;
-    reg [15:0] acc_beats;
+    // ------------------------------------------------------------ output DMA
+    integer m;
     always @(posedge clk) begin
-        if (rst) begin
-            acc_beats <= 16'd0;
-            out_chunk_beats <= 16'd0;
-            out_chunk_last <= 1'b0;
-            out_toggle <= 1'b0;
-            out_beats_seen <= 32'd0;
-        end else if (m_axis_tvalid) begin
-            out_beats_seen <= out_beats_seen + 32'd1;
-            if (m_axis_tlast || acc_beats == OUT_BEATS - 1) begin
-                out_chunk <= acc;
-                out_chunk[acc_beats*BW +: BW] <= m_axis_tdata;
-                out_chunk_beats <= acc_beats + 16'd1;
-                out_chunk_last <= m_axis_tlast;
-                out_toggle <= ~out_toggle;
-                acc_beats <= 16'd0;
-            end else begin
-                acc[acc_beats*BW +: BW] <= m_axis_tdata;
-                acc_beats <= acc_beats + 16'd1;
+        if (rst || arm_c) begin
+            dma_out_beats <= 32'd0;
+            dma_out_last <= 1'b0;
+        end else if (m_tvalid && m_tready_q) begin
+            for (m = 0; m < OUT_WORDS; m = m + 1) begin
+                if (m_tkeep[8*m]) begin
+                    cov_dma_out_word(dma_out_beats * OUT_WORDS + m, m_tdata[64*m +: 64]);
+                end
             end
+            dma_out_beats <= dma_out_beats + 32'd1;
+            if (m_tlast) dma_out_last <= 1'b1;
         end
     end
 endmodule

@@ -32,17 +32,19 @@ def test_job_and_result_roundtrip():
     job = wire.decode_job(frame)
     assert (job.state_dim, job.num_features, job.padd_mode) == (13, 1, 0)
     assert job.words.view(np.uint64).tolist() == words.view(np.uint64).tolist()
-    reply = wire.JobReply(10, 5, 99, 4, 3, 12, 0.25, 0.125, words[:3])
+    reply = wire.JobReply(10, 5, 99, 4, 3, 12, 0.25, 0.125, 41, words[:3])
     got = wire.decode_result(_roundtrip(wire.encode_result(9, reply)))
-    fields = (got.cycles, got.compute_cycles, got.multiplications, got.sim_wall_s, got.sim_cpu_s)
-    assert fields == (10, 5, 99, 0.25, 0.125)
+    fields = (got.cycles, got.compute_cycles, got.multiplications, got.sim_wall_s, got.sim_cpu_s,
+              got.wakeups)
+    assert fields == (10, 5, 99, 0.25, 0.125, 41)
     assert got.words.view(np.uint64).tolist() == words[:3].view(np.uint64).tolist()
 
 
 def test_frames_are_little_endian_raw_float64():
     data = wire.encode_job(1, wire.JobRequest(13, 1, 0, np.array([1.0])))
     length, magic, version, kind, seq, _ = struct.unpack_from("<I4sHHII", data)
-    assert (length, magic, version, kind, seq) == (len(data) - 4, b"CVAB", 1, 2, 1)
+    assert (length, magic, version, kind, seq) == (len(data) - 4, b"CVAB",
+                                                   wire.PROTOCOL_VERSION, 2, 1)
     assert data[-8:] == struct.pack("<d", 1.0)
 
 
@@ -54,7 +56,7 @@ def test_error_roundtrip():
 @pytest.mark.parametrize("body, text", [
     (b"XXXX" + b"\0" * 12, "bad magic"),
     (struct.pack("<4sHHII", b"CVAB", 9, 2, 0, 0), "protocol version"),
-    (struct.pack("<4sHHII", b"CVAB", 1, 99, 0, 0), "unknown frame kind"),
+    (struct.pack("<4sHHII", b"CVAB", wire.PROTOCOL_VERSION, 99, 0, 0), "unknown frame kind"),
 ])
 def test_bad_header(body, text):
     with pytest.raises(wire.ProtocolError, match=text):

@@ -1,0 +1,64 @@
+"""The simulation loop without Python per cycle: the harness's own clock and DMA.
+
+The driver counts every time it is woken (``CoprocessorResult.driver_wakeups``); with the
+harness that is the job's register accesses plus one ``irq``, the same for a job of a
+thousand cycles and one of forty thousand. Back-pressure and input gaps
+(``$COV_ACCEL_SIM_BACKPRESSURE``) keep every job bit-exact and only add cycles.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from bridge_jobs import SMALL_LIMITS, assert_bit_identical, random_job
+
+from fpga_sim import engine_format as fmt
+from fpga_sim.coprocessor import Coprocessor
+from fpga_sim.engine_driver import BackPressure
+from fpga_sim.sim_server import BACKPRESSURE_ENV
+
+# N_FEAT, N_STATE, PADD_MODE, START, STATUS (before), STATUS (after), 3 x 64-bit counters
+# (6 reads), IN_COUNT, OUT_COUNT, and the irq
+REGISTER_ACCESSES = 14
+WAKEUPS_PER_JOB = REGISTER_ACCESSES + 1
+
+
+def test_driver_is_woken_per_job_not_per_cycle(small_cop):
+    rng = np.random.default_rng(14)
+    small, big = random_job(rng, 0, 1), random_job(rng, 20, 16)
+    r_small, r_big = small_cop.compute(*small), small_cop.compute(*big)
+    assert_bit_identical(r_big.covariance, big)
+    assert r_big.sim_cycles > 30_000 and r_small.sim_cycles < 3_000
+    assert r_small.driver_wakeups == r_big.driver_wakeups == WAKEUPS_PER_JOB
+    # a per-cycle clock or stream in Python would wake the driver ~sim_cycles times
+    assert r_big.sim_cycles / r_big.driver_wakeups > 1_000
+
+
+@pytest.mark.parametrize("pattern", ["out=128,seed=3", "in=96,seed=4", "out=200,in=200,seed=5"])
+def test_back_pressure_and_gaps_stay_bit_exact(pattern, small_cop):
+    rng = np.random.default_rng(sum(map(ord, pattern)))
+    jobs = [random_job(rng, m, n, per_feature_padd=bool(i % 2))
+            for i, (m, n) in enumerate([(0, 1), (3, 5), (20, 16), (1, 2)])]
+    ideal = [small_cop.compute(*job).total_cycles for job in jobs]
+    with Coprocessor(lanes=6, limits=SMALL_LIMITS, timeout_s=60.0, log=lambda m: None,
+                     extra_env={BACKPRESSURE_ENV: pattern}) as cop:
+        stalled = []
+        for job in jobs:
+            r = cop.compute(*job)
+            assert_bit_identical(r.covariance, job)
+            N, n = job[0].shape[0], job[1].shape[0]
+            assert r.out_words == fmt.out_words(N, n)
+            assert r.driver_wakeups == WAKEUPS_PER_JOB
+            stalled.append(r.total_cycles)
+    # the stalls reached the engine (input gaps lengthen every job's input phase)
+    assert sum(stalled) > sum(ideal)
+    if "in=" in pattern:
+        assert all(s > i for s, i in zip(stalled, ideal, strict=True))
+
+
+def test_back_pressure_parse():
+    assert BackPressure.parse("") == BackPressure(1, 0, 0)
+    assert BackPressure.parse("out=64, in=32,seed=7") == BackPressure(7, 64, 32)
+    for bad in ("out=256", "stall=3", "in=-1", "out"):
+        with pytest.raises(ValueError):
+            BackPressure.parse(bad)
