@@ -38,6 +38,7 @@ from fpga_sim.engine_format import (
     CTRL_SOFT_RESET,
     CTRL_START,
     CYCLES_LO,
+    DV_COLS,
     E_BUSY,
     E_OK,
     ENGINE_MAGIC,
@@ -135,6 +136,7 @@ class EngineDriver:
         self.harness = has_signal(dut, "dma_arm_toggle")
         self.back_pressure = back_pressure
         self.wakeups = 0  # awaits that returned: what the job cost in Python wake-ups
+        self.dv_cols: int | None = None  # written to DV_COLS before each job when set
         self.irq = dut.irq
         self._irq = _raw(dut.irq)
         self.caps: dict[str, int] = {}
@@ -315,6 +317,8 @@ class EngineDriver:
         await self.write(N_FEAT, n)
         await self.write(N_STATE, N)
         await self.write(PADD_MODE, padd_mode)
+        if self.dv_cols is not None:
+            await self.write(DV_COLS, self.dv_cols)
         beats = out_beats(N, n, self.caps["out_words"])
         if self.harness:
             # The DMA is armed before START, its first beat waiting with tvalid high:

@@ -32,6 +32,9 @@ from fpga_sim.shapes import CAMERA_STATE
 SOCKET_ENV = wire.SOCKET_ENV
 PERIOD_ENV = wire.PERIOD_ENV
 BACKPRESSURE_ENV = "COV_ACCEL_SIM_BACKPRESSURE"
+# A DV_COLS mask written before every job (bench.speed's stand-in while the Coprocessor
+# does not set it per job): only for jobs whose other dv columns are all zero.
+DV_COLS_ENV = "COV_ACCEL_SIM_DV_COLS"
 
 
 class _Reconnect(Exception):
@@ -48,6 +51,8 @@ async def serve(dut):
         period_ps = int(os.environ.get(PERIOD_ENV, "8000"))
         Clock(dut.clk, period_ps, unit="ps").start()
     driver = EngineDriver(dut, period_ps, back_pressure)
+    if os.environ.get(DV_COLS_ENV):
+        driver.dv_cols = int(os.environ[DV_COLS_ENV], 0)
     await driver.reset()
     caps = await driver.read_caps()
     hello = wire.Hello(engine_magic=caps["magic"], engine_version=caps["version"],

@@ -1,0 +1,198 @@
+"""Simulation speed of the engine: two source trees, the same jobs, one run, alternated.
+
+Each side is a Coprocessor (bench/simspeed_worker.py in its own process, with its own
+simulator) built from one tree; the jobs go to the two sides in turn, ``--rounds`` times
+each, and the best round of each side is kept. Printed per configuration: CPU ns per
+simulated cycle of each side (the simulator process's CPU time for the job over the
+cycles it simulated, AXI4-Lite accesses included), the ratio, simulated cycles per CPU
+second, and a hash of each side's output matrices (equal: bit-identical results).
+
+Two comparisons:
+
+* RTL (default): ``rtl/`` of a git revision (``--base``, default 17f3502, the first
+  engine) against the working tree's ``rtl/``, both inside this tree's simulator stack
+  (sim harness, driver, build flags): what the engine's RTL structure costs per cycle.
+* harness (``--harness-base REV``): ``fpga_sim/`` of REV (its harness, driver, server and
+  build recipe) against this tree's, both simulating the working tree's ``rtl/``: the
+  fixed per-cycle cost outside the RTL, before and after (the default REV 685035b is the
+  last with the chunked stream harness and cocotb's clock).
+
+    python -m bench.engine_simspeed                            # RTL, LANES 36, 6, 1
+    python -m bench.engine_simspeed --lanes 36 --rounds 5
+    python -m bench.engine_simspeed --harness-base 685035b --lanes 1
+
+Trees are assembled under build/simspeed_engine/ (git archive of the revision); the
+models go to the usual build cache (one build per tree and configuration).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from fpga_sim.scenarios import bridge_job
+
+ROOT = Path(__file__).resolve().parents[1]
+WORK = ROOT / "build" / "simspeed_engine"
+WORKER = Path(__file__).resolve().parent / "simspeed_worker.py"
+RTL_BASE = "17f3502"
+HARNESS_BASE = "685035b"
+# per LANES: (n, N) of the job, and OUT_WORDS (the Coprocessor defaults)
+JOBS = {36: (64, 13), 6: (16, 133), 1: (8, 49)}
+OUT_WORDS = 4
+
+
+@dataclass
+class Side:
+    name: str
+    tree: Path
+    proc: subprocess.Popen | None = None
+    ns_per_cycle: list[float] = field(default_factory=list)
+    hashes: set[str] = field(default_factory=set)
+    cycles: int = 0
+
+    def start(self, lanes: int, out_words: int) -> None:
+        env = dict(os.environ, PYTHONPATH=str(self.tree))
+        self.proc = subprocess.Popen(
+            [sys.executable, str(WORKER), "--lanes", str(lanes), "--max-n", "64",
+             "--max-state", "613", "--out-words", str(out_words)],
+            cwd=self.tree, env=env, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+        ready = json.loads(self._line())
+        if not ready["fpga_sim"].startswith(str(self.tree)):
+            raise RuntimeError(f"{self.name}: the worker imported {ready['fpga_sim']}, not the "
+                               f"tree {self.tree}")
+
+    def _line(self) -> str:
+        assert self.proc is not None and self.proc.stdout is not None
+        line = self.proc.stdout.readline()
+        if not line:
+            raise RuntimeError(f"{self.name}: the worker exited ({self.proc.wait()})")
+        return line
+
+    def run(self, job_path: Path) -> dict:
+        assert self.proc is not None and self.proc.stdin is not None
+        self.proc.stdin.write(f"{job_path}\n")
+        self.proc.stdin.flush()
+        reply = json.loads(self._line())
+        self.ns_per_cycle.append(reply["sim_cpu_s"] / reply["sim_cycles"] * 1e9)
+        self.hashes.add(reply["hash"])
+        self.cycles = reply["cycles"]
+        return reply
+
+    def stop(self) -> None:
+        if self.proc is not None:
+            if self.proc.stdin is not None:
+                self.proc.stdin.close()
+            self.proc.wait(timeout=60)
+            self.proc = None
+
+
+def _git(*args: str) -> bytes:
+    return subprocess.run(["git", "-C", str(ROOT), *args], capture_output=True,
+                          check=True).stdout
+
+
+def _tree(name: str, fpga_sim_rev: str | None, rtl_rev: str | None) -> Path:
+    """A source tree: fpga_sim/ and rtl/ each from a git revision or the working tree."""
+    tree = WORK / name
+    shutil.rmtree(tree, ignore_errors=True)
+    tree.mkdir(parents=True)
+    for folder, rev in (("fpga_sim", fpga_sim_rev), ("rtl", rtl_rev)):
+        if rev is None:
+            shutil.copytree(ROOT / folder, tree / folder,
+                            ignore=shutil.ignore_patterns("__pycache__"))
+        else:
+            archive = _git("archive", "--format=tar", rev, folder)
+            subprocess.run(["tar", "-x", "-C", str(tree)], input=archive, check=True)
+    return tree
+
+
+def _describe(rev: str | None) -> str:
+    if rev is None:
+        dirty = " (with uncommitted changes)" if _git("status", "--porcelain").strip() else ""
+        return f"working tree at {_git('rev-parse', '--short', 'HEAD').decode().strip()}{dirty}"
+    return _git("rev-parse", "--short", rev).decode().strip()
+
+
+def compare(base: Side, new: Side, lanes: int, rounds: int, seed: int) -> dict:
+    n, N = JOBS[lanes]
+    rng = np.random.default_rng(seed)
+    P, dydxv, dydhd, padd = bridge_job(rng, N, n)
+    with tempfile.TemporaryDirectory() as tmp:
+        job_path = Path(tmp) / "job.npz"
+        np.savez(job_path, P=P, dydxv=dydxv, dydhd=dydhd, padd=padd)
+        for side in (base, new):
+            side.ns_per_cycle.clear()
+            side.hashes.clear()
+            side.start(lanes, OUT_WORDS)
+        try:
+            for side in (base, new):
+                side.run(job_path)  # warm-up (page faults, first-call costs)
+                side.ns_per_cycle.clear()
+            for _ in range(rounds):
+                for side in (base, new):
+                    side.run(job_path)
+        finally:
+            for side in (base, new):
+                side.stop()
+    best_base, best_new = min(base.ns_per_cycle), min(new.ns_per_cycle)
+    identical = base.hashes == new.hashes and len(new.hashes) == 1
+    print(f"LANES {lanes:2d}, n = {n}, N = {N} ({new.cycles} engine cycles): "
+          f"{base.name} {best_base:7.1f} ns/cycle, {new.name} {best_new:7.1f} ns/cycle "
+          f"(best of {rounds}; medians {np.median(base.ns_per_cycle):.1f} / "
+          f"{np.median(new.ns_per_cycle):.1f}) -> {best_base / best_new:.2f}x; "
+          f"{1e9 / best_new / 1e6:.2f} M cycles per CPU second; outputs "
+          f"{'identical' if identical else 'DIFFER'} ({', '.join(sorted(new.hashes))})",
+          flush=True)
+    return {"lanes": lanes, "n": n, "N": N, "base_ns": best_base, "new_ns": best_new,
+            "ratio": best_base / best_new, "identical": identical}
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m bench.engine_simspeed", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--base", default=RTL_BASE, help="git revision of the base rtl/")
+    parser.add_argument("--harness-base", metavar="REV", default=None,
+                        help="compare fpga_sim/ of REV with this tree's instead (same rtl/)")
+    parser.add_argument("--lanes", default="36,6,1", help="comma-separated LANES")
+    parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument("--seed", type=int, default=2013)
+    args = parser.parse_args(argv)
+    lanes_list = [int(v) for v in args.lanes.split(",")]
+    if any(lanes not in JOBS for lanes in lanes_list):
+        parser.error(f"--lanes must be among {sorted(JOBS)}")
+    if args.harness_base is None:
+        base = Side(f"rtl {_describe(args.base)}", _tree("base", None, args.base))
+        what = f"RTL: {_describe(args.base)} against the {_describe(None)}, this tree's harness"
+    else:
+        base = Side(f"stack {_describe(args.harness_base)}",
+                    _tree("base", args.harness_base, None))
+        what = (f"sim stack (fpga_sim/): {_describe(args.harness_base)} against the "
+                f"{_describe(None)}, the working tree's rtl/")
+    new = Side("this tree", _tree("new", None, None))
+    print(what)
+    t0 = time.perf_counter()
+    rows = [compare(base, new, lanes, args.rounds, args.seed) for lanes in lanes_list]
+    load = ", ".join(f"{v:.1f}" for v in os.getloadavg())
+    print(f"({time.perf_counter() - t0:.0f} s, builds included; load average {load} on "
+          f"{os.cpu_count()} cores; CPU time of the simulator processes)")
+    print("| LANES | job | base ns/cycle | new ns/cycle | ratio | identical |")
+    print("|---|---|---|---|---|---|")
+    for r in rows:
+        print(f"| {r['lanes']} | n = {r['n']}, N = {r['N']} | {r['base_ns']:.1f} | "
+              f"{r['new_ns']:.1f} | {r['ratio']:.2f}x | {r['identical']} |")
+    return 0 if all(r["identical"] for r in rows) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

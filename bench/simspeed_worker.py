@@ -1,0 +1,48 @@
+"""One side of bench.engine_simspeed: a Coprocessor from one source tree, serving jobs.
+
+Run as a script with ``PYTHONPATH=<tree>`` (its own ``fpga_sim`` and ``rtl/``, so an old
+revision's simulator stack works unchanged):
+
+    python bench/simspeed_worker.py --lanes 36 --max-n 64 --max-state 613 --out-words 4
+
+It prints one JSON line when ready, then for every line ``<path of a .npz job>`` on stdin
+one JSON line with the job's figures and a hash of the covariance. Uses only the
+Coprocessor API every revision since the harness has (``compute`` and the result's
+``sim_cycles`` / ``sim_cpu_s`` / ``sim_wall_s`` / ``total_cycles``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import sys
+
+import numpy as np
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser()
+    for name in ("--lanes", "--max-n", "--max-state", "--out-words"):
+        parser.add_argument(name, type=int, required=True)
+    args = parser.parse_args()
+    import fpga_sim
+    from fpga_sim.coprocessor import Coprocessor
+    from fpga_sim.validation import Limits
+
+    limits = Limits(max_n=args.max_n, max_state=args.max_state)
+    with Coprocessor(lanes=args.lanes, limits=limits, out_words=args.out_words,
+                     timeout_s=600.0, log=lambda m: print(m, file=sys.stderr)) as cop:
+        print(json.dumps({"ready": True, "fpga_sim": fpga_sim.__file__}), flush=True)
+        for line in sys.stdin:
+            job = np.load(line.strip())
+            r = cop.compute(job["P"], job["dydxv"], job["dydhd"], job["padd"])
+            print(json.dumps({
+                "sim_cycles": r.sim_cycles, "sim_cpu_s": r.sim_cpu_s,
+                "sim_wall_s": r.sim_wall_s, "wall_s": r.wall_s, "cycles": r.total_cycles,
+                "hash": hashlib.sha256(r.covariance.tobytes()).hexdigest()[:16]}), flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,177 @@
+"""The rtl backend's speed where a SLAM loop needs it (issue 14, item 4), in one run.
+
+    python -m bench.speed                       # all three figures
+    python -m bench.speed --repeats 9 --slam-frames 40
+
+1. n = 64, N = 13 on a LANES = 36 engine: the Coprocessor round trip (validation, socket,
+   simulation, assembly) against ``conventional_augment`` (Civera's J P J', numpy/BLAS)
+   on the same request. Target: below it.
+2. A SLAM request, N = 613, n = 8 with Civera's zero dv columns 7..12, on the LANES = 6
+   engine (the intended default profile), the zero columns skipped (DV_COLS): round trip
+   against ``conventional_augment``, target below it and at most 33 ms (one 30 Hz frame).
+3. The SLAM demo (``cov_accel_node.slam``, its EKF and the node's request handler and rtl
+   backend in this process: the demo's ``--direct``) at ``--rate 30`` with the map full
+   (the state grows to MAX_STATE = 613 and stays there, features deleted as they age):
+   frames per second achieved over the full-map frames. Target: at least 25 Hz.
+
+Figures 1 and 2 are medians of ``--repeats`` runs after a warm-up, the two sides
+alternated; every Coprocessor answer is checked bit for bit against ``block_augment``.
+The machine's load average is printed: on a shared machine the absolute figures are
+upper bounds of what a quiet one gives, the ratios are the same-run comparison.
+"""
+
+from __future__ import annotations
+
+import argparse
+import inspect
+import os
+import statistics
+import sys
+import time
+
+import numpy as np
+
+from fpga_sim import engine_format as fmt
+from fpga_sim.coprocessor import Coprocessor
+from fpga_sim.golden import block_augment
+from fpga_sim.reference import conventional_augment
+from fpga_sim.scenarios import bridge_job
+from fpga_sim.sim_server import DV_COLS_ENV
+
+FRAME_S = 1 / 30
+SLAM_LANES = 6
+SLAM_MAX_STATE = 613
+
+
+def _skip_zero_columns_kwargs() -> tuple[dict, dict, str]:
+    """(Coprocessor kwargs, extra_env, how) that make the engine skip Civera's zero
+    columns: the Coprocessor's own per-job mask if it has one, else a fixed DV_COLS of
+    0x7F for every job (only Civera-sparse jobs run through it, and every answer is
+    checked against block_augment)."""
+    if "skip_zero_columns" in inspect.signature(Coprocessor).parameters:
+        return {"skip_zero_columns": True}, {}, "Coprocessor(skip_zero_columns=True)"
+    return {}, {DV_COLS_ENV: hex(fmt.CIVERA_COLS)}, f"DV_COLS = {fmt.CIVERA_COLS:#x} fixed"
+
+
+def _exact(a: np.ndarray, b: np.ndarray) -> bool:
+    return np.array_equal(a.view(np.uint64), b.view(np.uint64))
+
+
+def round_trip_case(title: str, cop: Coprocessor, job, repeats: int) -> dict:
+    golden = block_augment(*job)
+    conventional_augment(*job)
+    result = cop.compute(*job)  # warm-ups
+    t_conv, t_cop, runs = [], [], []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        conventional_augment(*job)
+        t_conv.append(time.perf_counter() - t0)
+        result = cop.compute(*job)
+        runs.append(result)
+        t_cop.append(result.wall_s)
+        if not _exact(result.covariance, golden):
+            raise SystemExit(f"{title}: the Coprocessor's answer differs from block_augment")
+    conv, trip = statistics.median(t_conv), statistics.median(t_cop)
+    r = runs[len(runs) // 2]
+    print(f"{title}\n  round trip {trip * 1e3:.2f} ms (min {min(t_cop) * 1e3:.2f}), "
+          f"conventional_augment {conv * 1e3:.2f} ms (min {min(t_conv) * 1e3:.2f}) -> "
+          f"round trip / conventional = {trip / conv:.2f}; engine {r.total_cycles} cycles "
+          f"({r.compute_cycles} compute), simulator CPU {r.sim_cpu_s * 1e3:.2f} ms "
+          f"({r.sim_cpu_s / max(r.sim_cycles, 1) * 1e9:.0f} ns per simulated cycle), "
+          f"bit-identical", flush=True)
+    return {"trip_s": trip, "conv_s": conv, "ratio": trip / conv, "cycles": r.total_cycles}
+
+
+def slam_demo_fps(frames: int, env: dict, seed: int) -> dict:
+    """The demo at 30 Hz, rtl backend at LANES 6; fps over the frames with the map full."""
+    from cov_accel_node.client import DirectCaller
+    from cov_accel_node.slam.ekf import SlamConfig
+    from cov_accel_node.slam.run import run_slam
+
+    # a big first frame fills most of the map; 8 features a frame after that
+    config = SlamConfig(frames=frames, features_per_frame=8, first_frame_features=64,
+                        max_state=SLAM_MAX_STATE, seed=seed)
+    answers: list[tuple[float, int, int]] = []  # (time, N, n) per answer
+
+    def on_answer(frame, request, response):
+        answers.append((time.monotonic(), int(request.state_dim), int(request.num_features)))
+
+    saved = {k: os.environ.get(k) for k in env}
+    os.environ.update(env)  # the simulator inherits it
+    try:
+        caller = DirectCaller("rtl", lanes=SLAM_LANES)
+        try:
+            stats = run_slam(config, caller, 30.0, True, None, on_answer)
+        finally:
+            caller.close()
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+    full = [t for t, N, n in answers if N + 6 * n >= SLAM_MAX_STATE - 6]
+    fps = (len(full) - 1) / (full[-1] - full[0]) if len(full) > 1 else float("nan")
+    print(f"SLAM demo, rtl backend LANES {SLAM_LANES}, --rate 30, map full "
+          f"({len(full)} of {stats['frames']} frames at N + 6n = {SLAM_MAX_STATE}): "
+          f"{fps:.1f} frames/s (target >= 25); request latency p50 "
+          f"{stats['latency_p50_s'] * 1e3:.1f} ms, p95 {stats['latency_p95_s'] * 1e3:.1f} ms "
+          f"(all frames); bit-for-bit vs block_augment "
+          f"{stats['golden_compared'] - stats['golden_mismatches']}/{stats['golden_compared']};"
+          f" {'OK' if stats['ok'] else 'NOT OK'}", flush=True)
+    return {"fps": fps, "ok": stats["ok"], "full_frames": len(full)}
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m bench.speed", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--repeats", type=int, default=7)
+    parser.add_argument("--slam-frames", type=int, default=30)
+    parser.add_argument("--seed", type=int, default=2014)
+    parser.add_argument("--skip", default="", help="comma-separated cases to leave out: "
+                        "dense36, slam6, demo")
+    args = parser.parse_args(argv)
+    skip = set(filter(None, args.skip.split(",")))
+    rng = np.random.default_rng(args.seed)
+    sparse_kwargs, sparse_env, how = _skip_zero_columns_kwargs()
+    quiet = {"log": lambda m: None}
+    out = {}
+    t0 = time.perf_counter()
+    if "dense36" not in skip:
+        with Coprocessor(lanes=36, timeout_s=120.0, **quiet) as cop:
+            out["dense36"] = round_trip_case(
+                "1. n = 64, N = 13, LANES 36 (all 13 dv columns)", cop,
+                bridge_job(rng, 13, 64), args.repeats)
+    if "slam6" not in skip:
+        with Coprocessor(lanes=SLAM_LANES, timeout_s=120.0, extra_env=sparse_env,
+                         **sparse_kwargs, **quiet) as cop:
+            out["slam6"] = round_trip_case(
+                f"2. SLAM request N = 613, n = 8, Civera's zero columns skipped ({how}), "
+                f"LANES {SLAM_LANES}", cop, bridge_job(rng, 613, 8), args.repeats)
+    if "demo" not in skip:
+        out["demo"] = slam_demo_fps(args.slam_frames, sparse_env, args.seed)
+    load = ", ".join(f"{v:.1f}" for v in os.getloadavg())
+    print(f"\n({time.perf_counter() - t0:.0f} s; load average {load} on {os.cpu_count()} cores)")
+    print("| figure | measured | target | met |")
+    print("|---|---|---|---|")
+    if "dense36" in out:
+        d = out["dense36"]
+        print(f"| n = 64, N = 13, LANES 36: round trip / conventional_augment | "
+              f"{d['trip_s'] * 1e3:.1f} / {d['conv_s'] * 1e3:.1f} ms = {d['ratio']:.2f} | "
+              f"< 1 | {d['ratio'] < 1} |")
+    if "slam6" in out:
+        d = out["slam6"]
+        print(f"| N = 613, n = 8 sparse, LANES 6: round trip / conventional_augment | "
+              f"{d['trip_s'] * 1e3:.1f} / {d['conv_s'] * 1e3:.1f} ms = {d['ratio']:.2f} | "
+              f"< 1 | {d['ratio'] < 1} |")
+        print(f"| N = 613, n = 8 sparse, LANES 6: round trip | {d['trip_s'] * 1e3:.1f} ms | "
+              f"<= {FRAME_S * 1e3:.0f} ms | {d['trip_s'] <= FRAME_S} |")
+    if "demo" in out:
+        d = out["demo"]
+        print(f"| SLAM demo, rtl, --rate 30, map full | {d['fps']:.1f} frames/s | >= 25 | "
+              f"{d['fps'] >= 25} |")
+    return 0 if out.get("demo", {"ok": True})["ok"] else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
