@@ -94,22 +94,22 @@ class EngineConfig:
     max_n: int = 64
     max_state: int = 613
     out_words: int = 4  # 64-bit words per output beat
-    in_words: int = 1  # 64-bit words per input beat (the engine has a 64-bit input)
+    in_words: int = 1  # 64-bit words per input beat (IN_WORDS: 1, 2 or 4)
     ofifo_words: int | None = None  # None: the RTL default
 
     def parameters(self) -> dict[str, int]:
-        if self.in_words != 1:
-            raise ValueError("the engine's input stream is 64-bit (one word per beat); "
-                             "in_words must be 1")
+        if self.in_words not in (1, 2, 4):
+            raise ValueError(f"in_words (IN_WORDS, 64-bit words per input beat) must be "
+                             f"1, 2 or 4, got {self.in_words}")
         params = {"LANES": self.lanes, "MAX_N": self.max_n, "MAX_STATE": self.max_state,
-                  "OUT_WORDS": self.out_words}
+                  "OUT_WORDS": self.out_words, "IN_WORDS": self.in_words}
         if self.ofifo_words is not None:
             params["OFIFO_WORDS"] = self.ofifo_words
         return params
 
     def describe(self) -> str:
         return (f"LANES={self.lanes} MAX_N={self.max_n} MAX_STATE={self.max_state} "
-                f"OUT_WORDS={self.out_words}")
+                f"OUT_WORDS={self.out_words} IN_WORDS={self.in_words}")
 
 
 @dataclass(frozen=True)
@@ -379,6 +379,7 @@ def main(argv: Iterable[str] | None = None) -> int:
     parser.add_argument("--max-n", type=int, default=defaults.max_n)
     parser.add_argument("--max-state", type=int, default=defaults.max_state)
     parser.add_argument("--out-words", type=int, default=defaults.out_words)
+    parser.add_argument("--in-words", type=int, default=defaults.in_words)
     parser.add_argument("--direct", action="store_true",
                         help="the bare engine as the top (Coprocessor(harness=False)); default: "
                              "the sim harness around it, as the Coprocessor uses")
@@ -388,7 +389,7 @@ def main(argv: Iterable[str] | None = None) -> int:
     parser.add_argument("--json", action="store_true", help="print the result as JSON")
     args = parser.parse_args(list(argv) if argv is not None else None)
     config = EngineConfig(lanes=args.lanes, max_n=args.max_n, max_state=args.max_state,
-                          out_words=args.out_words)
+                          out_words=args.out_words, in_words=args.in_words)
     model = build_engine(config, harness=not args.direct, cache=args.cache, force=args.force)
     if args.json:
         out = asdict(model)

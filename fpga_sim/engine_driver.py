@@ -6,11 +6,12 @@ Python is woken only when it has something to do:
 
 * AXI4-Lite: a handful of register accesses per job, a few cycles each.
 * Streams, two ways:
-  - ``direct``: the top is ``cov_engine`` itself. One Python int per beat is
+  - ``direct``: the top is ``cov_engine`` itself. One Python int per beat
+    (IN_WORDS words, ``tkeep`` marking the last beat's words) is
     written to ``s_axis_tdata`` / read from ``m_axis_tdata``; Python sleeps on
     ``m_axis_tvalid`` / ``irq`` while no output flows.
   - ``harness``: the top is ``cov_sim_harness`` (fpga_sim/hdl), a DMA-like gearbox
-    that feeds the engine one word per cycle and packs output beats into wide
+    that feeds the engine one IN_WORDS-word beat per cycle and packs output beats into wide
     chunks: one VPI write per IN_CHUNK input words, one read per OUT_BEATS beats.
   Both keep ``m_axis_tready`` high and offer input every cycle, so the engine's
   counters are those of an ideal bus either way.
@@ -27,11 +28,13 @@ from cocotb.triggers import First, Timer
 from cocotb.utils import get_sim_time
 
 from fpga_sim.engine_format import (
+    ALL_COLS,
     COMPUTE_LO,
     CTRL,
     CTRL_SOFT_RESET,
     CTRL_START,
     CYCLES_LO,
+    DV_COLS,
     E_BUSY,
     E_OK,
     ENGINE_MAGIC,
@@ -39,6 +42,7 @@ from fpga_sim.engine_format import (
     FP_LATENCY,
     GEOMETRY,
     IN_COUNT,
+    IN_WORDS,
     LANES,
     MAGIC,
     MAX_N,
@@ -95,6 +99,8 @@ class EngineDriver:
             self._written = 0
         else:
             self.s_tdata = _raw(dut.s_axis_tdata)
+            self.s_tkeep = _raw(dut.s_axis_tkeep)
+            self.s_bits = len(dut.s_axis_tdata)
             self.s_tvalid = _raw(dut.s_axis_tvalid)
             self.s_tlast = _raw(dut.s_axis_tlast)
             self.s_tready = _raw(dut.s_axis_tready)
@@ -128,6 +134,7 @@ class EngineDriver:
             dut.s_axis_tvalid.value = 0
             dut.s_axis_tlast.value = 0
             dut.s_axis_tdata.value = 0
+            dut.s_axis_tkeep.value = 0
             dut.m_axis_tready.value = 1
         await self.cycles(4)
         dut.rst.value = 0
@@ -191,8 +198,9 @@ class EngineDriver:
         for name, addr in (("magic", MAGIC), ("version", VERSION), ("lanes", LANES),
                            ("max_n", MAX_N), ("max_state", MAX_STATE),
                            ("out_words", OUT_WORDS), ("fp_latency", FP_LATENCY),
-                           ("geometry", GEOMETRY)):
+                           ("geometry", GEOMETRY), ("in_words", IN_WORDS)):
             caps[name] = await self.read(addr)
+        caps["in_words"] = caps["in_words"] or 1  # engines before 2.0: 64-bit input
         if caps["magic"] != ENGINE_MAGIC:
             raise EngineError(f"engine MAGIC reads 0x{caps['magic']:08x}, "
                               f"expected 0x{ENGINE_MAGIC:08x}")
@@ -201,12 +209,15 @@ class EngineDriver:
 
     # ------------------------------------------------------------- a job
     async def run_job(self, N: int, n: int, padd_mode: int, words: np.ndarray,
-                      out_count: int) -> tuple[np.ndarray, dict[str, int]]:
-        """Program, stream in, collect, read counters. Returns (output words, counters)."""
+                      out_count: int, dv_cols: int = ALL_COLS
+                      ) -> tuple[np.ndarray, dict[str, int]]:
+        """Program, stream in, collect, read counters. Returns (output words, counters).
+        ``dv_cols``: the DV_COLS mask (the dv columns that take part)."""
         start_cycle = self.now_cycles()
         await self.write(N_FEAT, n)
         await self.write(N_STATE, N)
         await self.write(PADD_MODE, padd_mode)
+        await self.write(DV_COLS, dv_cols)
         if self.harness:
             # The first chunk waits in the harness, tvalid high, before START: the
             # input then flows from the first cycle of the input phase, as from a DMA.
@@ -257,11 +268,21 @@ class EngineDriver:
 
     # ----------------------------------------------------- direct streams
     async def _send_direct(self, words: np.ndarray, budget: int) -> None:
-        values = np.ascontiguousarray(words, dtype="<f8").view("<u8").tolist()
+        # one value per beat: IN_WORDS words, word w in bits [64w+63:64w]
+        per = self.s_bits // 64
+        raw = np.ascontiguousarray(words, dtype="<f8").tobytes()
+        step = 8 * per
+        values = [int.from_bytes(raw[i:i + step], "little") for i in range(0, len(raw), step)]
+        last_words = (len(raw) // 8 - 1) % per + 1
         count = len(values)
         tdata, tvalid, tlast, tready = self.s_tdata, self.s_tvalid, self.s_tlast, self.s_tready
+        tkeep = self.s_tkeep
+        full_keep = (1 << (8 * per)) - 1
+        last_keep = (1 << (8 * last_words)) - 1
+        bits = f"0{self.s_bits}b"
         clk_rise = self.clk_rise
-        tdata.set_signal_val_binstr(0, format(values[0], "064b"))
+        tdata.set_signal_val_binstr(0, format(values[0], bits))
+        tkeep.set_signal_val_int(0, last_keep if count == 1 else full_keep)
         tlast.set_signal_val_int(0, int(count == 1))
         tvalid.set_signal_val_int(0, 1)
         i = 0
@@ -272,15 +293,16 @@ class EngineDriver:
                 i += 1
                 if i == count:
                     break
-                tdata.set_signal_val_binstr(0, format(values[i], "064b"))
+                tdata.set_signal_val_binstr(0, format(values[i], bits))
                 if i == count - 1:
                     tlast.set_signal_val_int(0, 1)
+                    tkeep.set_signal_val_int(0, last_keep)
             else:
                 idle += 1
                 if idle > budget or self._irq.get_signal_val_long():
                     tvalid.set_signal_val_int(0, 0)
                     raise EngineError(f"the engine stopped taking input after {i} of "
-                                      f"{count} words")
+                                      f"{count} beats")
         tvalid.set_signal_val_int(0, 0)
         tlast.set_signal_val_int(0, 0)
 

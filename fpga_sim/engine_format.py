@@ -19,8 +19,10 @@ from fpga_sim.shapes import CAMERA_STATE, FEATURE_DIM, MEASUREMENT_DIM
 
 # lane grid LANES x 1 up to 6 lanes, 6 x LANES/6 above (both must tile a 6 x 6 block)
 SUPPORTED_LANES = (1, 2, 3, 6, 12, 18, 36)
-IN_WORDS_PER_BEAT = 1  # the input stream is 64-bit
+SUPPORTED_IN_WORDS = (1, 2, 4)  # 64-bit words per input beat (IN_WORDS)
+DEFAULT_IN_WORDS = 1
 DEFAULT_OUT_WORDS = 4  # 64-bit words per output beat (OUT_WORDS)
+ENGINE_VERSION = 0x00020000  # 2.0: IN_WORDS, the input order that overlaps input and compute
 ENGINE_MAGIC = 0x434F5645  # "COVE"
 OPERAND_PIPELINE_DEPTH = 4  # op -> multiplier issue, GEOMETRY[31:24] (rtl/README.md)
 
@@ -34,6 +36,7 @@ IN_COUNT, OUT_COUNT = 0x038, 0x03C
 EXPECT_IN, EXPECT_OUT = 0x040, 0x044
 MAGIC, VERSION, LANES, MAX_N, MAX_STATE = 0x080, 0x084, 0x088, 0x08C, 0x090
 FLOAT_FORMAT, OUT_WORDS, FP_LATENCY, GEOMETRY = 0x094, 0x098, 0x09C, 0x0A0
+IN_WORDS = 0x0A4
 
 CTRL_START, CTRL_SOFT_RESET, CTRL_CLEAR = 1, 2, 4
 STATUS_BUSY, STATUS_DONE, STATUS_ERROR = 1, 2, 4
@@ -57,7 +60,7 @@ PADD_WORDS = MEASUREMENT_DIM * MEASUREMENT_DIM  # 9 per Padd
 
 
 def in_words(N: int, n: int, padd_mode: int) -> int:
-    """Input stream words: Pv, then dv and dd per feature, then one Padd or n."""
+    """Input stream words: Pv, dv and dd per feature, one Padd or n (input_words)."""
     padd = PADD_WORDS * n if padd_mode == PADD_PER_FEATURE else PADD_WORDS
     return CAMERA_STATE * N + (DV_WORDS + DD_WORDS) * n + padd
 
@@ -69,6 +72,34 @@ def out_words(N: int, n: int) -> int:
 
 def out_beats(N: int, n: int, words_per_beat: int = DEFAULT_OUT_WORDS) -> int:
     return math.ceil(out_words(N, n) / words_per_beat)
+
+
+def in_beats(N: int, n: int, padd_mode: int, words_per_beat: int = DEFAULT_IN_WORDS) -> int:
+    return math.ceil(in_words(N, n, padd_mode) / words_per_beat)
+
+
+def record_words(padd_mode: int) -> int:
+    """Words of one feature record (dv_k, dd_k and, per feature, Padd_k)."""
+    return DV_WORDS + DD_WORDS + (PADD_WORDS if padd_mode == PADD_PER_FEATURE else 0)
+
+
+def input_marks(N: int, n: int, padd_mode: int) -> dict:
+    """Stream positions (word index of the last word) the L phase waits for:
+    ``record_end[k]`` of feature record k, ``pv_col_end[c]`` of Pv column c, and
+    ``last`` of the whole input (rtl/README.md, Input stream)."""
+    head = PADD_WORDS if padd_mode == PADD_SHARED else 0
+    rec = record_words(padd_mode)
+    pv0 = head + rec
+    record_end = [head + rec - 1] + [pv0 + CAMERA_STATE * N + k * rec - 1 for k in range(1, n)]
+    pv_col_end = [pv0 + CAMERA_STATE * (c + 1) - 1 for c in range(N)]
+    return {"record_end": record_end, "pv_col_end": pv_col_end,
+            "last": in_words(N, n, padd_mode) - 1}
+
+
+def ob_tiles(lanes: int, la: int, ofifo_words: int = 512) -> int:
+    """Result tile buffer depth OB_TILES (rtl/README.md, Parameters)."""
+    need = max(math.ceil(ofifo_words / lanes), 4 * la, 512)
+    return 1 << (need - 1).bit_length()
 
 
 def padd_mode_of(padd: np.ndarray) -> int:
@@ -88,15 +119,19 @@ def geometry(lanes: int) -> tuple[int, int]:
     return (lanes, 1) if lanes <= 6 else (6, lanes // 6)
 
 
-def tile_groups(n: int, N: int, lanes: int, G: int, k: int = CAMERA_STATE):
-    """The scheduler's groups: list of (phase, steps, [lanes used per tile])."""
+def tile_groups(n: int, N: int, lanes: int, G: int, k: int = CAMERA_STATE,
+                with_tiles: bool = False):
+    """The scheduler's groups: list of (phase, steps, [lanes used per tile]); with
+    ``with_tiles`` a fourth item, (feature, column end) of the group's last tile."""
     R, C = geometry(lanes)
     phases = []
     t = []
-    for _k in range(n):  # L
+    lpos = []
+    for kk in range(n):  # L
         for ct in range(math.ceil(N / C)):
             for _rt in range(6 // R):
                 t.append(R * sum(1 for c in range(C) if ct * C + c < N))
+                lpos.append((kk, (ct + 1) * C))
     phases.append(("L", t))
     t = []
     for _k in range(n):  # T
@@ -127,20 +162,31 @@ def tile_groups(n: int, N: int, lanes: int, G: int, k: int = CAMERA_STATE):
     groups = []
     for name, tl in phases:
         for i in range(0, len(tl), G):
-            groups.append((name, k if name == "L" else 3, tl[i:i + G]))
+            last = lpos[min(i + G, len(tl)) - 1] if name == "L" else None
+            groups.append((name, k if name == "L" else 3, tl[i:i + G], last))
     for i in range(0, len(t), G):
         g = t[i:i + G]
         steps = k + 1 if any(d for _, d in g) else k
-        groups.append(("F", steps, [u for u, _ in g]))
-    return groups
+        groups.append(("F", steps, [u for u, _ in g], None))
+    return groups if with_tiles else [grp[:3] for grp in groups]
 
 
 def compute_model(n: int, N: int, lanes: int, lm: int, la: int, k: int = CAMERA_STATE,
-                  opd: int = OPERAND_PIPELINE_DEPTH) -> dict:
+                  opd: int = OPERAND_PIPELINE_DEPTH, *, in_words: int | None = None,
+                  padd_mode: int = PADD_SHARED, ofifo_words: int = 512) -> dict:
     """Cycle model of rtl/README.md (no output back-pressure): the COMPUTE counter,
     the multiplications and the issue slots. ``lm``/``la``: FP multiplier/adder latency;
     ``opd``: cycles from an op to its multiplier issue (the engine reports it in
-    GEOMETRY[31:24])."""
+    GEOMETRY[31:24]).
+
+    ``in_words`` (IN_WORDS): model the overlap with an input that arrives without gaps,
+    ``in_words`` words a beat: an L group starts at the earliest 2 cycles after the
+    beat with the last word its last tile needs, every other group 2 cycles after the
+    input's last beat. Then ``start`` is the first group's start in cycles after the
+    input's first beat, ``input_bound`` the cycles groups waited for input, and
+    ``exact`` False when the results computed before the input's end would not fit the
+    result tile buffer (the output is held until then): the counter is larger then.
+    None: all input in before the first group (the compute-bound figure)."""
     G = la
     PD = opd + lm + la
     t = 0
@@ -148,17 +194,52 @@ def compute_model(n: int, N: int, lanes: int, lm: int, la: int, k: int = CAMERA_
     prev = None
     muls = 0
     issue = 0
-    for name, steps, g in tile_groups(n, N, lanes, G, k):
+    groups = tile_groups(n, N, lanes, G, k, with_tiles=True)
+    ready = _group_ready(groups, n, N, padd_mode, in_words)
+    t0 = ready[0]
+    release = (input_marks(N, n, padd_mode)["last"] // in_words + 2 - t0
+               if in_words else -10 ** 9)
+    held = 0
+    exact = True
+    waited = 0
+    depth = ob_tiles(lanes, la, ofifo_words)
+    for (name, steps, g, _last), rdy in zip(groups, ready, strict=True):
         start = t
         if name in ("D", "F") and prev != name:
             start = max(t, last_op + PD + 1)
+        if rdy - t0 > start:
+            waited += rdy - t0 - start
+            start = rdy - t0
+        if name in ("L", "F") and start < release:
+            held += len(g)
+            exact = exact and held <= depth
         last_op = start + (steps - 1) * G + len(g) - 1
         t = start + steps * G
         issue += steps * G
         mul_steps = 3 if name in ("T", "D") else k
         muls += mul_steps * sum(g)
         prev = name
-    return {"compute": last_op + PD + 2, "muls": muls, "issue": issue}
+    return {"compute": last_op + PD + 2, "muls": muls, "issue": issue, "start": t0,
+            "input_bound": waited, "exact": exact}
+
+
+def _group_ready(groups, n: int, N: int, padd_mode: int, in_words: int | None) -> list[int]:
+    """Per group the cycle (after the input's first beat) it may start at the earliest."""
+    if not in_words:
+        return [0] * len(groups)
+    marks = input_marks(N, n, padd_mode)
+    last = marks["last"] // in_words + 2
+    ready = []
+    for name, _steps, _g, tile in groups:
+        if name != "L":
+            ready.append(last)
+            continue
+        feat, col_end = tile
+        word = marks["record_end"][feat]
+        if feat == 0:
+            word = max(word, marks["pv_col_end"][min(col_end, N) - 1])
+        ready.append(word // in_words + 2)
+    return ready
 
 
 def cycle_budget(N: int, n: int, padd_mode: int, lanes: int,
@@ -171,11 +252,12 @@ def cycle_budget(N: int, n: int, padd_mode: int, lanes: int,
 
 
 def ideal_cycles(multiplications: int, lanes: int, N: int, n: int, padd_mode: int,
-                 words_per_beat: int = DEFAULT_OUT_WORDS) -> tuple[int, int]:
+                 words_per_beat: int = DEFAULT_OUT_WORDS,
+                 in_words_per_beat: int = DEFAULT_IN_WORDS) -> tuple[int, int]:
     """(compute, total) cycles of docs/design.md §4's lower bound: ceil(mults / lanes)
     compute cycles; the inputs streamed in first, the output overlapping the compute."""
     compute = math.ceil(multiplications / lanes)
-    beats_in = math.ceil(in_words(N, n, padd_mode) / IN_WORDS_PER_BEAT)
+    beats_in = in_beats(N, n, padd_mode, in_words_per_beat)
     return compute, beats_in + max(compute, out_beats(N, n, words_per_beat))
 
 
@@ -183,11 +265,22 @@ def ideal_cycles(multiplications: int, lanes: int, N: int, n: int, padd_mode: in
 
 def input_words(P: np.ndarray, dydxv: np.ndarray, dydhd: np.ndarray,
                 padd: np.ndarray) -> np.ndarray:
-    """The input stream of a job: Pv row by row, per feature dv_k then dd_k, then Padd."""
+    """The input stream of a job (rtl/README.md, Input stream): the shared Padd
+    (row-major), feature record 0, Pv column by column, feature records 1..n-1; a record
+    is dv_k and dd_k column by column, then (per-feature mode) Padd_k row-major."""
     n = dydxv.shape[0]
-    features = np.concatenate([dydxv.reshape(n, DV_WORDS), dydhd.reshape(n, DD_WORDS)], axis=1)
-    return np.concatenate([P[:CAMERA_STATE].ravel(), features.ravel(),
-                           np.asarray(padd).ravel()]).astype(np.float64, copy=False)
+    padd = np.asarray(padd)
+    parts = [dydxv.transpose(0, 2, 1).reshape(n, DV_WORDS),
+             dydhd.transpose(0, 2, 1).reshape(n, DD_WORDS)]
+    head = np.empty(0)
+    if padd.ndim == 3:
+        parts.append(padd.reshape(n, PADD_WORDS))
+    else:
+        head = padd.ravel()
+    records = np.concatenate(parts, axis=1)
+    pv = P[:CAMERA_STATE].T.ravel()  # column-major
+    return np.concatenate([head, records[0], pv, records[1:].ravel()]).astype(
+        np.float64, copy=False)
 
 
 @functools.lru_cache(maxsize=8)

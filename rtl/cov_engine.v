@@ -31,6 +31,7 @@ module cov_engine #(
   parameter integer MAX_N       = 64,
   parameter integer MAX_STATE   = 613,
   parameter integer OUT_WORDS   = 4,
+  parameter integer IN_WORDS    = 1,      // 64-bit words per input beat: 1, 2 or 4
   parameter integer OFIFO_WORDS = 512     // result buffer size in words (see OB_TILES)
 ) (
   input  wire                    clk,
@@ -56,7 +57,8 @@ module cov_engine #(
   output wire                    s_axil_rvalid,
   input  wire                    s_axil_rready,
 
-  input  wire [63:0]             s_axis_tdata,
+  input  wire [IN_WORDS*64-1:0]  s_axis_tdata,
+  input  wire [IN_WORDS*8-1:0]   s_axis_tkeep,
   input  wire                    s_axis_tvalid,
   output wire                    s_axis_tready,
   input  wire                    s_axis_tlast,
@@ -84,6 +86,9 @@ module cov_engine #(
     if ((OUT_WORDS != 1) && (OUT_WORDS != 2) && (OUT_WORDS != 4) && (OUT_WORDS != 8))
       begin : g_bad_out_words
       $error("cov_engine: OUT_WORDS must be 1, 2, 4 or 8");
+    end
+    if ((IN_WORDS != 1) && (IN_WORDS != 2) && (IN_WORDS != 4)) begin : g_bad_in_words
+      $error("cov_engine: IN_WORDS must be 1, 2 or 4");
     end
     if ((MAX_N < 1) || (MAX_N > 65535)) begin : g_bad_max_n
       $error("cov_engine: MAX_N must be in 1 .. 65535");
@@ -114,23 +119,25 @@ module cov_engine #(
   localparam integer CTW  = $clog2(MAX_STATE + 1) + 1;
   // result tile buffer: OFIFO_WORDS / LANES tiles (at least 4 groups), power of two
   localparam integer OB_MIN   = (OFIFO_WORDS + LANES - 1) / LANES;
-  localparam integer OB_NEED  = (OB_MIN > 4 * LA) ? OB_MIN : 4 * LA;
+  // the output is held until the input ended cleanly (rtl/README.md, Input stream):
+  // the buffer keeps what the L phase computes meanwhile, at least 512 tiles (one
+  // block RAM deep in either family)
+  localparam integer OB_NEED0 = (OB_MIN > 4 * LA) ? OB_MIN : 4 * LA;
+  localparam integer OB_NEED  = (OB_NEED0 > 512) ? OB_NEED0 : 512;
   localparam integer OB_TILES = 1 << $clog2(OB_NEED);
   localparam integer FW   = $clog2(OB_TILES) + 1;
   localparam integer OCW  = $clog2(OUT_WORDS + 1);
 
-  localparam integer PVC  = (MAX_STATE + C - 1) / C;   // Pv words per row per bank
   localparam integer SW   = (13 + C - 1) / C;          // S_k words per row per bank
   localparam integer TW   = (3 + C - 1) / C;
   localparam integer DW   = 6 / C;
 
-  localparam integer PV_D = 13 * PVC;
   localparam integer DV_D = 13 * MAX_N;
   localparam integer DD_D = 3 * MAX_N;
   localparam integer S_D  = SW * MAX_N;
   localparam integer T_D  = TW * MAX_N;
   localparam integer D_D  = DW * MAX_N;
-  localparam integer PV_A = $clog2(PV_D);
+  localparam integer PV_PW = $clog2(13 * MAX_STATE + 1);   // Pv stream offsets
   localparam integer DV_A = $clog2(DV_D);
   localparam integer DD_A = $clog2(DD_D);
   localparam integer S_A  = (S_D > 1) ? $clog2(S_D) : 1;
@@ -181,7 +188,7 @@ module cov_engine #(
 
   cov_engine_regs #(
     .ADDR_W(12), .LANES(LANES), .MAX_N(MAX_N), .MAX_STATE(MAX_STATE),
-    .OUT_WORDS(OUT_WORDS), .LANE_ROWS(R), .LANE_COLS(C),
+    .OUT_WORDS(OUT_WORDS), .IN_WORDS(IN_WORDS), .LANE_ROWS(R), .LANE_COLS(C),
     .FP_MUL_LAT(LM), .FP_ADD_LAT(LA), .OP_DEPTH(OPD)
   ) u_regs (
     .clk (clk), .rst (rst),
@@ -219,15 +226,6 @@ module cov_engine #(
   reg  [55:0]   col_list_q;   // entry s at [4s +: 4]: the s-th column of DV_COLS
   reg  [3:0]    cl_idx_q;     // column list builder: next column to look at
   reg           cols_nz_q;    // a word of a skipped dv column was not +-0.0
-
-  // input position (see the input stream section)
-  localparam [1:0] SEC_PV = 2'd0, SEC_DV = 2'd1, SEC_DD = 2'd2, SEC_PA = 2'd3;
-  reg [1:0]    sec_q;
-  reg [3:0]    in_r_q;
-  reg [15:0]   in_c_q;         // column (Pv), or j
-  reg [15:0]   in_cq_q;        // Pv column / C
-  reg [7:0]    in_cb_q;        // Pv column % C
-  reg [KW-1:0] in_k_q;
   wire [7:0] cfg_err = (cfg_n == 16'd0)                      ? E_N_ZERO :
                        (cfg_n > MAX_N[15:0])                 ? E_N_RANGE :
                        ((cfg_state < 16'd13) ||
@@ -235,16 +233,23 @@ module cov_engine #(
                        (cfg_dv_cols == 13'd0)                ? E_COLS : E_OK;
   wire job_start = ctrl_start && (state_q == S_IDLE) && (cfg_err == E_OK);
 
-  wire in_fire   = s_axis_tvalid && s_axis_tready;
-  wire in_last;          // the word at the input is the last expected one
   wire out_last;         // the beat with tlast is handed over
   wire sched_done;
+  wire grp_start;
 
-  wire in_wr = in_fire && (state_q == S_INPUT);
-  // a dv word in a column DV_COLS leaves out must be +0.0 or -0.0
-  wire word_nz = (sec_q == SEC_DV) && !dv_cols_q[in_c_q[3:0]] && (s_axis_tdata[62:0] != 63'd0);
+  // the input side (cov_engine_in) hands over one registered beat a cycle
+  wire       bt_in, bt_in_last, bt_in_complete, bt_in_extra, bt_in_nz;
+  wire [2:0] bt_in_words;
+  wire       in_wr = bt_in && (state_q == S_INPUT);
+  // input errors end the job at once; the L groups already computing are dropped
+  // (scheduler, op pipeline and result path flushed), nothing was sent
+  wire in_err_short = in_wr && bt_in_last && !bt_in_complete;
+  wire in_err_long  = in_wr && !in_err_short && (bt_in_extra || (bt_in_complete && !bt_in_last));
+  wire in_err_nz    = in_wr && !in_err_short && !in_err_long && bt_in_complete &&
+                      (cols_nz_q || bt_in_nz);
+  wire in_ok        = in_wr && !in_err_short && !in_err_long && !in_err_nz && bt_in_complete;
+  wire in_abort     = in_err_short || in_err_long || in_err_nz;
 
-  assign s_axis_tready = (state_q == S_INPUT) || (state_q == S_DISCARD);
   assign irq  = done_q;
   assign busy = busy_q;
 
@@ -265,7 +270,9 @@ module cov_engine #(
       cols_nz_q  <= 1'b0;
     end else begin
       if (busy_q) cycles_q <= cycles_q + 64'd1;
-      if (comp_q) compute_q <= compute_q + 64'd1;
+      // COMPUTE runs from the first group start (possibly during the input)
+      if (comp_q || grp_start) compute_q <= compute_q + 64'd1;
+      if (grp_start) comp_q <= 1'b1;
       if (ctrl_clear && !ctrl_start) begin
         done_q <= 1'b0;
         err_q  <= E_OK;
@@ -290,37 +297,28 @@ module cov_engine #(
           end
         end
       end
+      if (bt_in && ((state_q == S_INPUT) || (state_q == S_DISCARD)))
+        in_count_q <= in_count_q + {29'd0, bt_in_words};
       case (state_q)
-        S_INPUT: if (in_fire) begin
-          in_count_q <= in_count_q + 32'd1;
-          if (word_nz) cols_nz_q <= 1'b1;
-          if (s_axis_tlast && !in_last) begin
-            err_q   <= E_SHORT;
+        S_INPUT: begin
+          if (in_wr && bt_in_nz) cols_nz_q <= 1'b1;
+          if (in_abort) comp_q <= 1'b0;
+          if (in_err_short || in_err_nz || (in_err_long && bt_in_last)) begin
+            err_q   <= in_err_short ? E_SHORT : in_err_nz ? E_COLS_NZ : E_LONG;
             done_q  <= 1'b1;
             busy_q  <= 1'b0;
             state_q <= S_IDLE;
-          end else if (in_last) begin
-            if (s_axis_tlast && (cols_nz_q || word_nz)) begin
-              err_q   <= E_COLS_NZ;
-              done_q  <= 1'b1;
-              busy_q  <= 1'b0;
-              state_q <= S_IDLE;
-            end else if (s_axis_tlast) begin
-              state_q <= S_RUN;
-              comp_q  <= 1'b1;
-            end else begin
-              err_q   <= E_LONG;
-              state_q <= S_DISCARD;
-            end
+          end else if (in_err_long) begin
+            err_q   <= E_LONG;
+            state_q <= S_DISCARD;
+          end else if (in_ok) begin
+            state_q <= S_RUN;
           end
         end
-        S_DISCARD: if (in_fire) begin
-          in_count_q <= in_count_q + 32'd1;
-          if (s_axis_tlast) begin
-            done_q  <= 1'b1;
-            busy_q  <= 1'b0;
-            state_q <= S_IDLE;
-          end
+        S_DISCARD: if (bt_in && bt_in_last) begin
+          done_q  <= 1'b1;
+          busy_q  <= 1'b0;
+          state_q <= S_IDLE;
         end
         S_RUN: begin
           if (sched_done) comp_q <= 1'b0;
@@ -334,11 +332,6 @@ module cov_engine #(
       endcase
     end
   end
-
-  // ---------------------------------------------------------------------------
-  // input stream -> operand buffers
-  // ---------------------------------------------------------------------------
-
 
   // the K columns of DV_COLS in increasing order, one column a cycle over the 13
   // cycles after START (compute starts hundreds of cycles later, after the input)
@@ -360,97 +353,12 @@ module cov_engine #(
     end
   end
 
-  // last expected input word, from the input position (no word-count product)
-  assign in_last = (sec_q == SEC_PA) && (in_r_q == 4'd2) && (in_c_q == 16'd2) &&
-                   (!pf_q || (in_k_q == n_q - {{(KW - 1){1'b0}}, 1'b1}));
-
-  always @(posedge clk) begin
-    if (core_rst || job_start) begin
-      sec_q   <= SEC_PV;
-      in_r_q  <= 4'd0;
-      in_c_q  <= 16'd0;
-      in_cq_q <= 16'd0;
-      in_cb_q <= 8'd0;
-      in_k_q  <= {KW{1'b0}};
-    end else if (in_wr) begin
-      case (sec_q)
-        SEC_PV: begin
-          if (in_c_q == nst_q - 16'd1) begin
-            in_c_q  <= 16'd0;
-            in_cq_q <= 16'd0;
-            in_cb_q <= 8'd0;
-            if (in_r_q == 4'd12) begin
-              in_r_q <= 4'd0;
-              sec_q  <= SEC_DV;
-            end else begin
-              in_r_q <= in_r_q + 4'd1;
-            end
-          end else begin
-            in_c_q <= in_c_q + 16'd1;
-            if (in_cb_q == C[7:0] - 8'd1) begin
-              in_cb_q <= 8'd0;
-              in_cq_q <= in_cq_q + 16'd1;
-            end else begin
-              in_cb_q <= in_cb_q + 8'd1;
-            end
-          end
-        end
-        SEC_DV: begin
-          if (in_c_q == 16'd12) begin
-            in_c_q <= 16'd0;
-            if (in_r_q == 4'd5) begin
-              in_r_q <= 4'd0;
-              sec_q  <= SEC_DD;
-            end else begin
-              in_r_q <= in_r_q + 4'd1;
-            end
-          end else begin
-            in_c_q <= in_c_q + 16'd1;
-          end
-        end
-        SEC_DD: begin
-          if (in_c_q == 16'd2) begin
-            in_c_q <= 16'd0;
-            if (in_r_q == 4'd5) begin
-              in_r_q <= 4'd0;
-              if (in_k_q == n_q - {{(KW - 1){1'b0}}, 1'b1}) begin
-                in_k_q <= {KW{1'b0}};
-                sec_q  <= SEC_PA;
-              end else begin
-                in_k_q <= in_k_q + {{(KW - 1){1'b0}}, 1'b1};
-                sec_q  <= SEC_DV;
-              end
-            end else begin
-              in_r_q <= in_r_q + 4'd1;
-            end
-          end else begin
-            in_c_q <= in_c_q + 16'd1;
-          end
-        end
-        default: begin  // SEC_PA, row-major 3 x 3
-          if (in_c_q == 16'd2) begin
-            in_c_q <= 16'd0;
-            if (in_r_q == 4'd2) begin
-              in_r_q <= 4'd0;
-              in_k_q <= in_k_q + {{(KW - 1){1'b0}}, 1'b1};
-            end else begin
-              in_r_q <= in_r_q + 4'd1;
-            end
-          end else begin
-            in_c_q <= in_c_q + 16'd1;
-          end
-        end
-      endcase
-    end
-  end
-
   // ---------------------------------------------------------------------------
   // scheduler
   // ---------------------------------------------------------------------------
   reg  [FW-1:0]  oused_q;     // result tile slots reserved (freed when read out)
   wire [FW-1:0]  ofree = OB_TILES[FW-1:0] - oused_q;
   wire           ob_rd;
-  wire           grp_start;
   wire [FW-1:0]  grp_words;
   wire           op_valid, op_first, op_last, op_byp, op_diag;
   wire [1:0]     op_phase, sched_phase;
@@ -466,13 +374,29 @@ module cov_engine #(
   wire [KW-1:0] sched_n     = job_start ? cfg_n[KW-1:0] : n_q;
   wire [15:0]   sched_state = job_start ? cfg_state : nst_q;
 
+  // Group start gate. After the input: every group. During the input (overlap):
+  // L groups whose last tile (feature nk, columns < ncole) has its data in, i.e.
+  // feature record nk and, for feature 0, the Pv columns (rtl/README.md).
+  wire [1:0]    nxt_phase;
+  wire [KW-1:0] nxt_k;
+  wire [15:0]   nxt_cole;
+  wire [KW:0]   wm_feat;
+  wire [15:0]   wm_pv_cols;
+  wire          wm_pv_done;
+  wire wm_ok = ({1'b0, nxt_k} < wm_feat) &&
+               ((nxt_k != {KW{1'b0}}) || wm_pv_done || (wm_pv_cols >= nxt_cole));
+  wire sched_go = (state_q == S_RUN) ||
+                  ((state_q == S_INPUT) && (nxt_phase == PH_L) && wm_ok);
+  wire flush = core_rst || in_abort;   // drop everything computed for the job
+
   cov_engine_sched #(
     .ROWS(R), .COLS(C), .OPD(OPD),
     .KW(KW), .CTW(CTW), .FW(FW)
   ) u_sched (
-    .clk (clk), .rst (core_rst),
+    .clk (clk), .rst (flush),
     .start_i (job_start), .n_i (sched_n), .state_i (sched_state), .kcols_i (kcols_q),
-    .go_i (state_q == S_RUN),
+    .go_i (sched_go),
+    .nxt_phase_o (nxt_phase), .nxt_k_o (nxt_k), .nxt_cole_o (nxt_cole),
     .ofree_i (ofree),
     .grp_start_o (grp_start), .grp_words_o (grp_words),
     .op_valid_o (op_valid), .op_phase_o (op_phase), .op_step_o (op_step),
@@ -484,7 +408,7 @@ module cov_engine #(
 
 
   always @(posedge clk) begin
-    if (core_rst || job_start) oused_q <= {FW{1'b0}};
+    if (flush || job_start) oused_q <= {FW{1'b0}};
     else oused_q <= oused_q + (grp_start ? grp_words : {FW{1'b0}})
                             - {{(FW - 1){1'b0}}, ob_rd};
   end
@@ -503,7 +427,7 @@ module cov_engine #(
   reg [OPD-1:0]      p_first_sr, p_byp_sr;
   reg [(OPD-1)*4-1:0] p_word_sr;
   always @(posedge clk) begin
-    if (core_rst) p_valid_sr <= {PD{1'b0}};
+    if (flush) p_valid_sr <= {PD{1'b0}};
     else          p_valid_sr <= {p_valid_sr[PD-2:0], op_valid};
     p_phase_sr <= {p_phase_sr[(PD-1)*2-1:0], op_phase};
     p_last_sr  <= {p_last_sr[PD-2:0], op_last};
@@ -580,7 +504,8 @@ module cov_engine #(
   wire [31:0] s_div32   = {28'd0, op_col / C[3:0]};
   wire [31:0] dv_feat32 = (op_phase == PH_L) ? op_k32 : op_j32;
   // stage-0 read addresses
-  wire [31:0] pv_ra32 = op_step32 * PVC + op_ct32;
+  // Pv, column-major in its buffer: row j of column c at offset 13c + j
+  wire [31:0] pv_p032 = op_ct32 * (13 * C) + op_step32;
   wire [31:0] dv_ra32 = dv_feat32 * 13 + op_step32;
   wire [31:0] dd_ra32 = op_k32 * 3 + op_step32;
   wire [31:0] pa_ra32 = (pf_q ? op_k32 * 3 : 32'd0) + op_step32;
@@ -590,12 +515,6 @@ module cov_engine #(
   // DRS + 2, per-lane bypass register at DRS + 3 = OPD + LM - 1, so that it meets
   // the adder input at stage OPD + LM
   wire [31:0] d_ra32  = {{(32 - KW){1'b0}}, p_kdr} * DW + {{(32 - CTW){1'b0}}, p_ctdr};
-  // input write addresses
-  wire [31:0] in_k32  = {{(32 - KW){1'b0}}, in_k_q};
-  wire [31:0] pv_wa32 = {28'd0, in_r_q} * PVC + {16'd0, in_cq_q};
-  wire [31:0] dv_wa32 = in_k32 * 13 + {16'd0, in_c_q};
-  wire [31:0] dd_wa32 = in_k32 * 3 + {16'd0, in_c_q};
-  wire [31:0] pa_wa32 = in_k32 * 3 + {28'd0, in_r_q};
   // result write addresses (stage PD)
   wire [31:0] pk_pd32 = {{(32 - KW){1'b0}}, p_kpd};
   wire [31:0] pc_pd32 = {{(32 - CTW){1'b0}}, p_ctpd};
@@ -605,14 +524,12 @@ module cov_engine #(
   /* verilator lint_on UNUSEDSIGNAL */
 
   // read addresses, registered (stage 1 reads the RAMs)
-  reg  [PV_A-1:0] pv_ra;
   reg  [DV_A-1:0] dv_ra;
   reg  [DD_A-1:0] dd_ra, pa_ra;
   reg  [S_A-1:0]  s_ra;
   reg  [T_A-1:0]  t_ra;
   reg  [D_A-1:0]  d_ra;
   always @(posedge clk) begin
-    pv_ra <= pv_ra32[PV_A-1:0];
     dv_ra <= dv_ra32[DV_A-1:0];
     dd_ra <= dd_ra32[DD_A-1:0];
     pa_ra <= pa_ra32[DD_A-1:0];
@@ -620,10 +537,6 @@ module cov_engine #(
     t_ra  <= t_ra32[T_A-1:0];
     d_ra  <= d_ra32[D_A-1:0];
   end
-  wire [PV_A-1:0] pv_wa = pv_wa32[PV_A-1:0];
-  wire [DV_A-1:0] dv_wa = dv_wa32[DV_A-1:0];
-  wire [DD_A-1:0] dd_wa = dd_wa32[DD_A-1:0];
-  wire [DD_A-1:0] pa_wa = pa_wa32[DD_A-1:0];
   wire [S_A-1:0]  s_wa  = s_wa32[S_A-1:0];
   wire [T_A-1:0]  t_wa  = t_wa32[T_A-1:0];
   wire [D_A-1:0]  d_wa  = d_wa32[D_A-1:0];
@@ -637,29 +550,27 @@ module cov_engine #(
   wire [3*64-1:0] pa_rd;
   wire [6*C*64-1:0] s_rd, t_rd, d_rd;
 
+  cov_engine_in #(
+    .IN_WORDS(IN_WORDS), .COLS(C), .MAX_N(MAX_N), .MAX_STATE(MAX_STATE), .KW(KW),
+    .DV_A(DV_A), .DD_A(DD_A), .PV_PW(PV_PW)
+  ) u_in (
+    .clk (clk), .rst (core_rst), .start_i (job_start),
+    .n_i (sched_n), .state_i (sched_state), .pf_i (job_start ? cfg_pf : pf_q),
+    .dv_cols_i (dv_cols_q),
+    .s_axis_tdata (s_axis_tdata), .s_axis_tkeep (s_axis_tkeep),
+    .s_axis_tvalid (s_axis_tvalid), .s_axis_tready (s_axis_tready),
+    .s_axis_tlast (s_axis_tlast),
+    .beat_o (bt_in), .beat_last_o (bt_in_last), .beat_words_o (bt_in_words),
+    .beat_complete_o (bt_in_complete), .beat_extra_o (bt_in_extra), .beat_nz_o (bt_in_nz),
+    .write_i (state_q == S_INPUT),
+    .feat_o (wm_feat), .pv_cols_o (wm_pv_cols), .pv_done_o (wm_pv_done),
+    .dv_ra_i (dv_ra), .dd_ra_i (dd_ra), .pa_row_i (pa_ra), .pv_p0_i (pv_p032[PV_PW-1:0]),
+    .dv_rd_o (dv_rd), .dd_rd_o (dd_rd), .pa_rd_o (pa_rd), .pv_rd_o (pv_rd)
+  );
+
   genvar b, w;
   generate
-    for (b = 0; b < C; b = b + 1) begin : g_pv
-      cov_engine_ram #(.WIDTH(64), .DEPTH(PV_D), .AW(PV_A), .OUT_REG(1)) u_ram (
-        .clk (clk),
-        .we_i (in_wr && (sec_q == SEC_PV) && (in_cb_q == b)),
-        .waddr_i (pv_wa), .wdata_i (s_axis_tdata),
-        .re_i (1'b1), .raddr_i (pv_ra), .rdata_o (pv_rd[b*64 +: 64])
-      );
-    end
     for (b = 0; b < 6; b = b + 1) begin : g_row
-      cov_engine_ram #(.WIDTH(64), .DEPTH(DV_D), .AW(DV_A), .OUT_REG(1)) u_dv (
-        .clk (clk),
-        .we_i (in_wr && (sec_q == SEC_DV) && (in_r_q == b)),
-        .waddr_i (dv_wa), .wdata_i (s_axis_tdata),
-        .re_i (1'b1), .raddr_i (dv_ra), .rdata_o (dv_rd[b*64 +: 64])
-      );
-      cov_engine_ram #(.WIDTH(64), .DEPTH(DD_D), .AW(DD_A), .OUT_REG(1)) u_dd (
-        .clk (clk),
-        .we_i (in_wr && (sec_q == SEC_DD) && (in_r_q == b)),
-        .waddr_i (dd_wa), .wdata_i (s_axis_tdata),
-        .re_i (1'b1), .raddr_i (dd_ra), .rdata_o (dd_rd[b*64 +: 64])
-      );
       // kept results: bank b holds row b; row b is lane row b % R of tiles rt = b / R
       wire row_hit = ({29'd0, p_rtpd} == b / R);
       wire [C*64-1:0] row_res;
@@ -683,14 +594,6 @@ module cov_engine #(
         .we_i (res_last && (p_phasepd == PH_D) && row_hit),
         .waddr_i (d_wa), .wdata_i (row_res),
         .re_i (1'b1), .raddr_i (d_ra), .rdata_o (d_rd[b*C*64 +: C*64])
-      );
-    end
-    for (b = 0; b < 3; b = b + 1) begin : g_pa
-      cov_engine_ram #(.WIDTH(64), .DEPTH(DD_D), .AW(DD_A), .OUT_REG(1)) u_ram (
-        .clk (clk),
-        .we_i (in_wr && (sec_q == SEC_PA) && (in_c_q == b)),
-        .waddr_i (pa_wa), .wdata_i (s_axis_tdata),
-        .re_i (1'b1), .raddr_i (pa_ra), .rdata_o (pa_rd[b*64 +: 64])
       );
     end
   endgenerate
@@ -783,7 +686,11 @@ module cov_engine #(
   wire [OUT_WORDS*64-1:0] bt_data;
   wire [OUT_WORDS*8-1:0]  bt_keep;
   wire [OCW-1:0]          m_n;
-  wire                    out_rst = core_rst || job_start;
+  wire                    out_rst = flush || job_start;
+  // results computed during the input stay in the tile buffer and the gearbox
+  // until the input has ended without error (an input error sends nothing)
+  wire                    out_hold = (state_q != S_RUN);
+  wire                    sk_ready;
 
   cov_engine_obuf #(.LANES(LANES), .OUT_WORDS(OUT_WORDS), .DEPTH(OB_TILES)) u_obuf (
     .clk (clk), .rst (out_rst),
@@ -803,10 +710,13 @@ module cov_engine #(
 
   cov_engine_skid #(.WIDTH(OUT_WORDS*64 + OUT_WORDS*8 + OCW + 1)) u_skid (
     .clk (clk), .rst (out_rst),
-    .s_data_i ({bt_last, bt_n, bt_keep, bt_data}), .s_valid_i (bt_valid), .s_ready_o (bt_ready),
+    .s_data_i ({bt_last, bt_n, bt_keep, bt_data}), .s_valid_i (bt_valid && !out_hold),
+    .s_ready_o (sk_ready),
     .m_data_o ({m_axis_tlast, m_n, m_axis_tkeep, m_axis_tdata}), .m_valid_o (m_axis_tvalid),
     .m_ready_i (m_axis_tready)
   );
+
+  assign bt_ready = sk_ready && !out_hold;
 
   wire unused_ok = ^{ex_nn_q[31], ex_nns_q[31], p_ct3[CTW-1:3], p_rt3, p_rtbp, p_word3};
 

@@ -14,6 +14,7 @@ module cov_engine_regs #(
   parameter integer MAX_N     = 64,
   parameter integer MAX_STATE = 613,
   parameter integer OUT_WORDS = 4,
+  parameter integer IN_WORDS  = 1,
   parameter integer LANE_ROWS = 6,
   parameter integer LANE_COLS = 6,
   parameter integer FP_MUL_LAT = 4,
@@ -78,7 +79,7 @@ module cov_engine_regs #(
   endgenerate
 
   localparam [31:0] MAGIC   = 32'h434F5645;  // "COVE"
-  localparam [31:0] VERSION = 32'h00010100;  // 1.1: DV_COLS
+  localparam [31:0] VERSION = 32'h00020000;  // 2.0: IN_WORDS, input order for overlap
 
   // ---------------------------------------------------------------------------
   // write channel: accept AW and W together, answer B
@@ -168,6 +169,7 @@ module cov_engine_regs #(
       12'h098: rd_mux = OUT_WORDS;
       12'h09C: rd_mux = {16'd0, FP_ADD_LAT[7:0], FP_MUL_LAT[7:0]};
       12'h0A0: rd_mux = {OP_DEPTH[7:0], FP_ADD_LAT[7:0], LANE_COLS[7:0], LANE_ROWS[7:0]};
+      12'h0A4: rd_mux = IN_WORDS;
       default: rd_mux = 32'd0;
     endcase
   end

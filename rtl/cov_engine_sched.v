@@ -38,6 +38,12 @@ module cov_engine_sched #(
   input  wire                  go_i,       // inputs are in: execution may start
   input  wire [FW-1:0]         ofree_i,    // free result buffer tiles (not reserved)
 
+  // the next group (waiting to start): phase, feature and column end (gcol +
+  // COLS) of its last tile, for the input watermark gate (go_i)
+  output wire [1:0]            nxt_phase_o,
+  output wire [KW-1:0]         nxt_k_o,
+  output wire [15:0]           nxt_cole_o,
+
   output wire                  grp_start_o,
   output wire [FW-1:0]         grp_words_o, // result tiles of the group (L and F)
 
@@ -142,6 +148,8 @@ module cov_engine_sched #(
   reg [FW-1:0]      nwords_q;
   reg               nready_q;
   reg               ndrain_q;
+  reg  [KW-1:0]     nkl_q;         // feature of its last tile
+  reg  [15:0]       ncel_q;        // column end of its last tile
 
   // current group
   reg [G*KW-1:0]    ck_v, cjv_v;
@@ -204,6 +212,8 @@ module cov_engine_sched #(
         if (gen_write) begin
           ncnt_q <= ncnt_after;
           nph_q  <= gph_q;
+          nkl_q  <= gk_q;
+          ncel_q <= gcole_q;
           if (ncnt_q == 0) begin
             ndrain_q     <= need_drain_q;
             need_drain_q <= 1'b0;
@@ -311,6 +321,9 @@ module cov_engine_sched #(
   assign op_mask_o   = cmsk_v[eg_q*LANES +: LANES];
   assign op_jlast_o  = clst_v[eg_q];
   assign grp_start_o = load;
+  assign nxt_phase_o = nph_q;
+  assign nxt_k_o     = nkl_q;
+  assign nxt_cole_o  = ncel_q;
   assign grp_words_o = nwords_q;
   assign phase_o     = cph_q;
   assign done_o      = gdone_q && !nready_q && !run_q && (age_q >= AGE_DRAINED);

@@ -2,8 +2,9 @@
 // Simulation-only harness around cov_engine: a DMA-like stream gearbox.
 //
 // Not part of the hardware design. It stands where a DMA engine would be on the
-// FPGA: it feeds the engine's 64-bit input stream one word per cycle whenever
-// s_axis_tready is high, and accepts every output beat (m_axis_tready tied high),
+// FPGA: it feeds the engine's input stream one IN_WORDS-word beat per cycle
+// whenever s_axis_tready is high (the job's last beat partial, its unused words
+// zero with tkeep 0), and accepts every output beat (m_axis_tready tied high),
 // so the engine's counters are those of an ideal bus. What it changes is only
 // how the cocotb driver talks to it: in chunks of IN_CHUNK / OUT_CHUNK words
 // (one wide VPI write or read per chunk) instead of one Python wake-up per beat.
@@ -24,8 +25,9 @@ module cov_sim_harness #(
     parameter integer MAX_N = 64,
     parameter integer MAX_STATE = 613,
     parameter integer OUT_WORDS = 4,
+    parameter integer IN_WORDS = 1,
     parameter integer OFIFO_WORDS = 512,
-    parameter integer IN_CHUNK = 64,    // input words per chunk
+    parameter integer IN_CHUNK = 64,    // input words per chunk (a multiple of IN_WORDS)
     parameter integer OUT_BEATS = 64    // output beats per chunk
 ) (
     input  wire        clk,
@@ -68,7 +70,8 @@ module cov_sim_harness #(
 );
     localparam integer BW = 64 * OUT_WORDS;
 
-    wire [63:0] s_axis_tdata;
+    wire [64*IN_WORDS-1:0] s_axis_tdata;
+    wire [8*IN_WORDS-1:0]  s_axis_tkeep;
     wire        s_axis_tvalid;
     wire        s_axis_tready;
     wire        s_axis_tlast;
@@ -79,7 +82,7 @@ module cov_sim_harness #(
 
     cov_engine #(
         .LANES(LANES), .MAX_N(MAX_N), .MAX_STATE(MAX_STATE),
-        .OUT_WORDS(OUT_WORDS), .OFIFO_WORDS(OFIFO_WORDS)
+        .OUT_WORDS(OUT_WORDS), .IN_WORDS(IN_WORDS), .OFIFO_WORDS(OFIFO_WORDS)
     ) engine (
         .clk(clk), .rst(rst),
         .s_axil_awaddr(s_axil_awaddr), .s_axil_awprot(s_axil_awprot),
@@ -92,7 +95,8 @@ module cov_sim_harness #(
         .s_axil_arvalid(s_axil_arvalid), .s_axil_arready(s_axil_arready),
         .s_axil_rdata(s_axil_rdata), .s_axil_rresp(s_axil_rresp),
         .s_axil_rvalid(s_axil_rvalid), .s_axil_rready(s_axil_rready),
-        .s_axis_tdata(s_axis_tdata), .s_axis_tvalid(s_axis_tvalid),
+        .s_axis_tdata(s_axis_tdata), .s_axis_tkeep(s_axis_tkeep),
+        .s_axis_tvalid(s_axis_tvalid),
         .s_axis_tready(s_axis_tready), .s_axis_tlast(s_axis_tlast),
         .m_axis_tdata(m_axis_tdata), .m_axis_tkeep(m_axis_tkeep),
         .m_axis_tvalid(m_axis_tvalid), .m_axis_tready(1'b1), .m_axis_tlast(m_axis_tlast),
@@ -106,11 +110,18 @@ module cov_sim_harness #(
     reg                   seen_toggle;
     wire hold_full = (in_hold_toggle != seen_toggle);
     wire fire = s_axis_tvalid && s_axis_tready;
-    wire cur_done = (cur_words == 16'd0) || (cur_words == 16'd1 && fire);
+    wire cur_done = (cur_words == 16'd0) || (cur_words <= IN_WORDS && fire);
+    wire [15:0] beat_words = (cur_words < IN_WORDS) ? cur_words : IN_WORDS;
 
-    assign s_axis_tdata  = cur[63:0];
+    assign s_axis_tdata  = cur[64*IN_WORDS-1:0];
     assign s_axis_tvalid = (cur_words != 16'd0);
-    assign s_axis_tlast  = cur_last && (cur_words == 16'd1);
+    assign s_axis_tlast  = cur_last && (cur_words <= IN_WORDS);
+    genvar kw;
+    generate
+        for (kw = 0; kw < IN_WORDS; kw = kw + 1) begin : g_keep
+            assign s_axis_tkeep[8*kw +: 8] = (kw < cur_words) ? 8'hFF : 8'h00;
+        end
+    endgenerate
 
     always @(posedge clk) begin
         if (rst) begin
@@ -120,7 +131,7 @@ module cov_sim_harness #(
             in_taken_toggle <= 1'b0;
             in_words_sent <= 32'd0;
         end else begin
-            if (fire) in_words_sent <= in_words_sent + 32'd1;
+            if (fire) in_words_sent <= in_words_sent + {16'd0, beat_words};
             if (cur_done && hold_full) begin
                 cur <= in_hold;
                 cur_words <= in_hold_words;
@@ -128,8 +139,8 @@ module cov_sim_harness #(
                 seen_toggle <= in_hold_toggle;
                 in_taken_toggle <= ~in_taken_toggle;
             end else if (fire) begin
-                cur <= cur >> 64;
-                cur_words <= cur_words - 16'd1;
+                cur <= cur >> (64 * IN_WORDS);
+                cur_words <= cur_words - beat_words;
             end
         end
     end

@@ -115,6 +115,15 @@ def test_input_words_order():
     P, dv, dd, padd = random_job(rng, 1, 2)
     w = fmt.input_words(P, dv, dd, padd)
     assert len(w) == fmt.in_words(19, 2, 0)
-    ref = np.concatenate([P[:13].ravel(), np.concatenate(
-        [np.concatenate([dv[k].ravel(), dd[k].ravel()]) for k in range(2)]), padd.ravel()])
+    # rtl/README.md: shared Padd, record 0, Pv column by column, records 1..; a record
+    # is dv_k and dd_k column by column (per-feature mode: then Padd_k row-major)
+    def record(k):
+        return np.concatenate([dv[k].T.ravel(), dd[k].T.ravel()])
+
+    ref = np.concatenate([padd.ravel(), record(0), P[:13].T.ravel(), record(1)])
+    assert np.array_equal(w, ref)
+    pf = np.stack([padd, 2 * padd])
+    w = fmt.input_words(P, dv, dd, pf)
+    assert len(w) == fmt.in_words(19, 2, 1)
+    ref = np.concatenate([record(0), pf[0].ravel(), P[:13].T.ravel(), record(1), pf[1].ravel()])
     assert np.array_equal(w, ref)

@@ -36,7 +36,12 @@ def test_stream_layouts_round_trip(m, n, per_feature):
     assert mode == (fmt.PADD_PER_FEATURE if per_feature else fmt.PADD_SHARED)
     words_in = fmt.input_words(job.P, job.dydxv, job.dydhd, job.padd)
     assert len(words_in) == fmt.in_words(N, n, mode)
-    assert np.array_equal(words_in[:13 * N], job.P[:13].ravel())
+    marks = fmt.input_marks(N, n, mode)
+    pv0 = marks["pv_col_end"][0] - 12
+    assert np.array_equal(words_in[pv0:pv0 + 13 * N], job.P[:13].T.ravel())
+    assert words_in[marks["record_end"][0]] == (job.padd[0, 2, 2] if per_feature
+                                                else job.dydhd[0, 5, 2])
+    assert marks["last"] == len(words_in) - 1
     golden = block_augment(job.P, job.dydxv, job.dydhd, job.padd)
     words_out = fmt.output_words(golden, N, n)
     assert len(words_out) == fmt.out_words(N, n)
@@ -57,7 +62,8 @@ def test_register_map_is_word_aligned_and_distinct():
     names = ["CTRL", "STATUS", "ERR_CODE", "N_FEAT", "N_STATE", "PADD_MODE", "DV_COLS",
              "CYCLES_LO", "CYCLES_HI", "COMPUTE_LO", "COMPUTE_HI", "MULS_LO", "MULS_HI",
              "IN_COUNT", "OUT_COUNT", "EXPECT_IN", "EXPECT_OUT", "MAGIC", "VERSION", "LANES",
-             "MAX_N", "MAX_STATE", "FLOAT_FORMAT", "OUT_WORDS", "FP_LATENCY", "GEOMETRY"]
+             "MAX_N", "MAX_STATE", "FLOAT_FORMAT", "OUT_WORDS", "FP_LATENCY", "GEOMETRY",
+             "IN_WORDS"]
     offsets = [getattr(fmt, name) for name in names]
     assert len(set(offsets)) == len(offsets) and all(o % 4 == 0 for o in offsets)
     assert set(fmt.ERROR_NAMES) == set(range(1, 9))

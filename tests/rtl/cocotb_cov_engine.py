@@ -146,11 +146,17 @@ class Tb:
         await ClockCycles(self.dut.clk, 2)
         for name, addr in (("lanes", reg.LANES), ("max_n", reg.MAX_N),
                            ("max_state", reg.MAX_STATE), ("out_words", reg.OUT_WORDS),
-                           ("lat", reg.FP_LATENCY), ("geo", reg.GEOMETRY)):
+                           ("lat", reg.FP_LATENCY), ("geo", reg.GEOMETRY),
+                           ("in_words", reg.IN_WORDS)):
             self.caps[name] = await self.rd(addr)
         self.lm = self.caps["lat"] & 0xFF
         self.la = (self.caps["lat"] >> 8) & 0xFF
         self.opd = (self.caps["geo"] >> 24) & 0xFF
+
+    def model(self, n: int, N: int, k: int, per_feature: bool) -> dict:
+        """compute_model for this build, input arriving without gaps (IN_WORDS a beat)."""
+        return compute_model(n, N, self.caps["lanes"], self.lm, self.la, k, self.opd,
+                             in_words=self.caps["in_words"], padd_mode=int(per_feature))
 
     async def rd(self, addr: int) -> int:
         return await self.axil.read_dword(addr)
@@ -243,7 +249,10 @@ async def registers(dut):
     tb = Tb(dut)
     await tb.reset()
     assert await tb.rd(reg.MAGIC) == 0x434F5645
-    assert await tb.rd(reg.VERSION) == 0x00010100
+    assert await tb.rd(reg.VERSION) == reg.ENGINE_VERSION
+    assert tb.caps["in_words"] in reg.SUPPORTED_IN_WORDS
+    assert int(dut.s_axis_tdata.value.n_bits if hasattr(dut.s_axis_tdata.value, "n_bits")
+               else len(dut.s_axis_tdata)) == 64 * tb.caps["in_words"]
     assert await tb.rd(reg.DV_COLS) == ALL_COLS
     assert await tb.rd(reg.FLOAT_FORMAT) == 0x0001340B
     assert await tb.rd(reg.STATUS) == 0
@@ -277,10 +286,13 @@ async def jobs_bit_exact(dut):
         P, dv, dd, padd = make_job(rng, m, n, pf)
         _, cnt = await tb.run_job(P, dv, dd, padd, dv_cols=cols)
         k = bin(cols).count("1")
-        model = compute_model(n, N, tb.caps["lanes"], tb.lm, tb.la, k, tb.opd)
+        model = tb.model(n, N, k, pf)
         dut._log.info("m=%d n=%d %s K=%d: %s model=%s", m, n, "pf" if pf else "shared", k,
                       cnt, model)
-        assert cnt["compute"] == model["compute"], (cnt["compute"], model["compute"])
+        if model["exact"]:
+            assert cnt["compute"] == model["compute"], (cnt["compute"], model["compute"])
+        else:
+            assert cnt["compute"] >= model["compute"], (cnt["compute"], model["compute"])
 
 
 @cocotb.test()
@@ -349,7 +361,9 @@ async def output_stalls(dut):
             tb.src.set_pause_generator(in_pat)
         P, dv, dd, padd = make_job(rng, m, n, pf)
         _, cnt = await tb.run_job(P, dv, dd, padd, timeout_us=400_000)
-        model = compute_model(n, P.shape[0], tb.caps["lanes"], tb.lm, tb.la, 13, tb.opd)
+        model = tb.model(n, P.shape[0], 13, pf)
+        if in_pat is not None:  # input gaps delay the groups waiting for input
+            model = compute_model(n, P.shape[0], tb.caps["lanes"], tb.lm, tb.la, 13, tb.opd)
         # back-pressure may only ever add stall cycles
         assert cnt["compute"] >= model["compute"], (cnt, model)
         dut._log.info("stalls m=%d n=%d: %s (model %d)", m, n, cnt, model["compute"])
@@ -479,9 +493,11 @@ async def bench_jobs(dut):
         P, dv, dd, padd = make_job(rng, m, n, pf)
         _, cnt = await tb.run_job(P, dv, dd, padd, dv_cols=cols)
         k = bin(cols).count("1")
-        model = compute_model(n, N, tb.caps["lanes"], tb.lm, tb.la, k, tb.opd)
-        rows.append({"lanes": tb.caps["lanes"], "out_words": tb.caps["out_words"], "n": n,
-                     "N": N, "k": k, "model_compute": model["compute"], **cnt})
+        model = tb.model(n, N, k, pf)
+        rows.append({"lanes": tb.caps["lanes"], "out_words": tb.caps["out_words"],
+                     "in_words": tb.caps["in_words"], "n": n, "N": N, "k": k,
+                     "model_compute": model["compute"], "model_exact": model["exact"],
+                     "model_input_bound": model["input_bound"], **cnt})
         dut._log.info("bench %s", rows[-1])
         # equal unless the result FIFO filled (output slower than compute, e.g. K < 13)
         assert cnt["compute"] >= model["compute"]

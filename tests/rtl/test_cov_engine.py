@@ -29,7 +29,7 @@ RTL = ROOT / "rtl"
 BUILD = ROOT / "build" / "sim"
 sys.path.insert(0, str(TESTS))
 
-ENGINE_SOURCES = ("cov_engine.v", "cov_engine_regs.v", "cov_engine_sched.v",
+ENGINE_SOURCES = ("cov_engine.v", "cov_engine_in.v", "cov_engine_regs.v", "cov_engine_sched.v",
                   "cov_engine_lanes.v", "cov_engine_obuf.v", "cov_engine_opack.v",
                   "cov_engine_skid.v", "cov_engine_ram.v")
 CI_LANES = (1, 6, 36)
@@ -47,8 +47,9 @@ def sources() -> list[Path]:
     return [RTL / s for s in ENGINE_SOURCES] + fp_sources()
 
 
-def config_name(lanes: int, max_n: int, max_state: int, out_words: int) -> str:
-    return f"engine_L{lanes}_N{max_n}_S{max_state}_O{out_words}"
+def config_name(lanes: int, max_n: int, max_state: int, out_words: int,
+                in_words: int = 1) -> str:
+    return f"engine_L{lanes}_N{max_n}_S{max_state}_O{out_words}_I{in_words}"
 
 
 def _runner():
@@ -69,9 +70,9 @@ def _runner():
 
 
 @functools.cache
-def build(lanes: int, max_n: int, max_state: int, out_words: int):
+def build(lanes: int, max_n: int, max_state: int, out_words: int, in_words: int = 1):
     """Build one configuration once per session; returns (runner, build_dir)."""
-    name = config_name(lanes, max_n, max_state, out_words)
+    name = config_name(lanes, max_n, max_state, out_words, in_words)
     build_dir = BUILD / name
     build_dir.mkdir(parents=True, exist_ok=True)
     vlt = build_dir / "public_ports.vlt"
@@ -80,7 +81,7 @@ def build(lanes: int, max_n: int, max_state: int, out_words: int):
     runner.build(
         sources=[*sources(), vlt], includes=[RTL], hdl_toplevel="cov_engine",
         parameters={"LANES": lanes, "MAX_N": max_n, "MAX_STATE": max_state,
-                    "OUT_WORDS": out_words},
+                    "OUT_WORDS": out_words, "IN_WORDS": in_words},
         build_args=["--x-assign", "fast", "--x-initial", "fast", "-O3",
                     "-Wno-fatal", "-Wno-lint", "-Wno-style"],
         build_dir=build_dir, always=False, log_file=build_dir / "build.log")
@@ -88,9 +89,9 @@ def build(lanes: int, max_n: int, max_state: int, out_words: int):
 
 
 def run(lanes: int, max_n: int, max_state: int, testcases: list[str], env: dict | None = None,
-        out_words: int | None = None, tag: str = "ci"):
+        out_words: int | None = None, tag: str = "ci", in_words: int = 1):
     out_words = out_words or OUT_WORDS[lanes]
-    runner, build_dir = build(lanes, max_n, max_state, out_words)
+    runner, build_dir = build(lanes, max_n, max_state, out_words, in_words)
     extra = {"PYTHONPATH": os.pathsep.join([str(ROOT), str(TESTS),
                                             os.environ.get("PYTHONPATH", "")])}
     extra.update(env or {})
@@ -102,9 +103,10 @@ def run(lanes: int, max_n: int, max_state: int, testcases: list[str], env: dict 
 
 
 @pytest.mark.parametrize("lanes", CI_LANES)
-def test_lint(lanes):
+@pytest.mark.parametrize("in_words", (1, 2, 4))
+def test_lint(lanes, in_words):
     cmd = ["verilator", "--lint-only", "-Wall", f"-I{RTL}", "--top-module", "cov_engine",
-           f"-GLANES={lanes}", *map(str, sources())]
+           f"-GLANES={lanes}", f"-GIN_WORDS={in_words}", *map(str, sources())]
     res = subprocess.run(cmd, capture_output=True, text=True)
     assert res.returncode == 0, res.stdout + res.stderr
     assert "%Warning" not in res.stderr and "%Error" not in res.stderr, res.stderr
@@ -121,6 +123,14 @@ def test_engine_out8(lanes):
     """OUT_WORDS = 8 (a 512-bit output stream); at LANES = 1 a beat spans 8 tiles."""
     run(lanes, 16, 49, ["registers", "jobs_bit_exact", "backpressure_and_gaps",
                         "output_stalls"], out_words=8, tag="o8")
+
+
+@pytest.mark.parametrize("lanes", (1, 6, 36))
+def test_engine_in4(lanes):
+    """IN_WORDS = 4 (a 256-bit input stream, 4 words written a cycle): jobs bit-exact with
+    the counters of the overlap model, input gaps and output back-pressure, errors."""
+    run(lanes, 16, 49, ["registers", "jobs_bit_exact", "backpressure_and_gaps", "error_paths"],
+        tag="i4", in_words=4)
 
 
 @pytest.mark.slow

@@ -1,0 +1,481 @@
+`default_nettype none
+// cov_engine_in: input stream of cov_engine -> operand buffers.
+//
+// Takes IN_WORDS 64-bit words a beat (s_axis, word w in bits [64w+63:64w], tkeep
+// one byte lane per byte; the kept words of a beat come first) into a registered
+// beat stage, and writes every word of the beat in the following cycle into the
+// operand buffers. Each buffer is banked so that the words of one beat always go
+// to different RAMs (one write port each): no word waits for another.
+//
+// Stream order (rtl/README.md, Input stream):
+//   [Padd, 9 words, row-major]                     shared mode only
+//   record 0: dv_0 column-major (78), dd_0 column-major (18), [Padd_0 (9)]
+//   Pv column-major: P[r, c] for c < N, r < 13     (13 N)
+//   records 1 .. n-1 as record 0
+// so that the L phase of feature 0 can consume Pv column by column while it
+// streams in (watermarks feat_o, pv_cols_o, pv_done_o).
+//
+// Buffers and banking (W = IN_WORDS):
+//   dv, dd  6 RAMs, one per row i; word (i, j) of feature k at k*13 + j / k*3 + j.
+//           Column-major: the words of a beat have different rows (W <= 6).
+//   Padd    6 RAMs: column c x parity of the global row g = 3k + r (per feature) or
+//           r (shared), address g / 2. Two words of a beat in one column are 3
+//           apart, i.e. in rows g and g + 1.
+//   Pv      PVM = 2^ceil(log2(max(COLS, W))) RAMs; the word at Pv stream offset
+//           p = 13c + r is in RAM p % PVM at p / PVM (dense). A beat has W <= PVM
+//           consecutive offsets; the COLS words an L step reads (row j, columns
+//           ct*COLS + b) are at p0 + 13b, p0 = 13 COLS ct + j: 13 is odd, so they
+//           are in different RAMs too.
+// Read ports (registered address, RAM output register: data 3 cycles after the
+// stage-0 op, i.e. at stage 3 of cov_engine's op pipeline):
+//   dv_ra_i / dd_ra_i / pa_row_i : stage-1 (registered) address / row g
+//   pv_p0_i                     : stage-0 offset p0 (addresses registered here)
+module cov_engine_in #(
+  parameter integer IN_WORDS  = 1,
+  parameter integer COLS      = 1,
+  parameter integer MAX_N     = 64,
+  parameter integer MAX_STATE = 613,
+  parameter integer KW        = 7,
+  parameter integer DV_A      = 10,
+  parameter integer DD_A      = 8,
+  parameter integer PV_PW     = 14      // width of pv_p0_i (holds 13 * MAX_STATE)
+) (
+  input  wire                   clk,
+  input  wire                   rst,         // core reset (also input abort)
+  input  wire                   start_i,     // job start: new packet
+  input  wire [KW-1:0]          n_i,         // job parameters, stable from start_i + 1
+  input  wire [15:0]            state_i,
+  input  wire                   pf_i,
+  input  wire [12:0]            dv_cols_i,
+
+  input  wire [IN_WORDS*64-1:0] s_axis_tdata,
+  input  wire [IN_WORDS*8-1:0]  s_axis_tkeep,
+  input  wire                   s_axis_tvalid,
+  output wire                   s_axis_tready,
+  input  wire                   s_axis_tlast,
+
+  // the registered beat, processed this cycle
+  output wire                   beat_o,
+  output wire                   beat_last_o,
+  output wire [2:0]             beat_words_o,
+  output wire                   beat_complete_o, // all expected words are in after it
+  output wire                   beat_extra_o,    // it holds words beyond the expected
+  output wire                   beat_nz_o,       // a skipped dv column word is not +-0
+  input  wire                   write_i,         // write its words (input phase)
+
+  // watermarks (registered)
+  output wire [KW:0]            feat_o,          // complete feature records
+  output wire [15:0]            pv_cols_o,       // complete Pv columns
+  output wire                   pv_done_o,
+
+  input  wire [DV_A-1:0]        dv_ra_i,
+  input  wire [DD_A-1:0]        dd_ra_i,
+  input  wire [DD_A-1:0]        pa_row_i,
+  input  wire [PV_PW-1:0]       pv_p0_i,
+  output wire [6*64-1:0]        dv_rd_o,
+  output wire [6*64-1:0]        dd_rd_o,
+  output wire [3*64-1:0]        pa_rd_o,
+  output wire [COLS*64-1:0]     pv_rd_o
+);
+
+  localparam integer W    = IN_WORDS;
+  localparam integer WCW  = 3;                            // word count width (0..4)
+  localparam integer PVM  = (((COLS > W) ? COLS : W) <= 1) ? 1 :
+                            (((COLS > W) ? COLS : W) <= 2) ? 2 :
+                            (((COLS > W) ? COLS : W) <= 4) ? 4 : 8;
+  localparam integer LPM  = (PVM > 1) ? $clog2(PVM) : 1;
+  localparam integer PV_D = (13 * MAX_STATE + PVM - 1) / PVM;
+  localparam integer PV_A = $clog2(PV_D);
+  localparam integer DV_D = 13 * MAX_N;
+  localparam integer DD_D = 3 * MAX_N;
+  localparam integer PA_D = (3 * MAX_N + 1) / 2;
+  localparam integer PA_A = (PA_D > 1) ? $clog2(PA_D) : 1;
+  // 13^-1 mod PVM: which lane column b a Pv RAM serves for an L step
+  localparam integer INV13 = (PVM == 8) ? 5 : (PVM == 1) ? 0 : 1;
+
+  generate
+    if ((W != 1) && (W != 2) && (W != 4)) begin : g_bad_in_words
+      $error("cov_engine_in: IN_WORDS must be 1, 2 or 4");
+    end
+    if ((COLS != 1) && (COLS != 2) && (COLS != 3) && (COLS != 6)) begin : g_bad_cols
+      $error("cov_engine_in: COLS must be 1, 2, 3 or 6");
+    end
+    if (PV_PW < $clog2(13 * MAX_STATE + 1)) begin : g_bad_pw
+      $error("cov_engine_in: PV_PW too small for 13 * MAX_STATE");
+    end
+  endgenerate
+
+  localparam [2:0] SEC_PAS = 3'd0, SEC_DV = 3'd1, SEC_DD = 3'd2, SEC_PAF = 3'd3,
+                   SEC_PV = 3'd4, SEC_END = 3'd5;
+  localparam [19:0] REM_END = 20'hFFFFF;
+
+  // ---------------------------------------------------------------------------
+  // handshake and registered beat
+  // ---------------------------------------------------------------------------
+  reg              tready_q;
+  reg              bv_q, blast_q;
+  reg [W*64-1:0]   bdata_q;
+  reg [WCW-1:0]    bnw_q;
+  wire fire = s_axis_tvalid && tready_q;
+  assign s_axis_tready = tready_q;
+
+  reg [WCW-1:0] keep_cnt;
+  integer kw;
+  always @* begin
+    keep_cnt = {WCW{1'b0}};
+    for (kw = 0; kw < W; kw = kw + 1) keep_cnt = keep_cnt + {{(WCW - 1){1'b0}}, s_axis_tkeep[8*kw]};
+  end
+
+  always @(posedge clk) begin
+    if (rst) begin
+      tready_q <= 1'b0;
+      bv_q     <= 1'b0;
+    end else begin
+      // ready from START until the beat with tlast (whatever error the packet has)
+      if (start_i) tready_q <= 1'b1;
+      else if (fire && s_axis_tlast) tready_q <= 1'b0;
+      bv_q <= fire;
+    end
+    if (fire) begin
+      bdata_q <= s_axis_tdata;
+      bnw_q   <= keep_cnt;
+      blast_q <= s_axis_tlast;
+    end
+  end
+
+  // ---------------------------------------------------------------------------
+  // stream position: section, words left in it, (lo, hi) inside it, feature
+  // ---------------------------------------------------------------------------
+  // (lo, hi): PAS / PAF (c, r), lo period 3; DV / DD (i, j), period 6;
+  // PV (r, c), period 13.
+  reg [2:0]    sec_q;
+  reg [19:0]   rem_q;
+  reg [3:0]    lo_q;
+  reg [15:0]   hi_q;
+  reg [KW-1:0] k_q;
+  reg [DV_A:0] dvb_q;      // 13 k
+  reg [DD_A:0] ddb_q;      // 3 k
+  reg [19:0]   pvcnt_q;    // Pv words so far
+  reg [19:0]   pvlen_q;    // 13 N
+  reg [KW:0]   feat_q;
+  reg          pv_done_q;
+  reg [15:0]   pvc_q;
+
+  wire last_k = ({1'b0, k_q} + 1'b1 == {1'b0, n_i});
+
+  // the section after the current one
+  reg [2:0]  nsec;
+  reg        nk_inc;       // the next section is dv of feature k + 1
+  reg        rec_end;      // the current section ends a feature record
+  always @* begin
+    nk_inc  = 1'b0;
+    rec_end = 1'b0;
+    case (sec_q)
+      SEC_PAS: nsec = SEC_DV;
+      SEC_DV:  nsec = SEC_DD;
+      SEC_DD, SEC_PAF: begin
+        if ((sec_q == SEC_DD) && pf_i) begin
+          nsec = SEC_PAF;
+        end else begin
+          rec_end = 1'b1;
+          if (k_q == {KW{1'b0}}) nsec = SEC_PV;
+          else if (last_k) nsec = SEC_END;
+          else begin
+            nsec = SEC_DV;
+            nk_inc = 1'b1;
+          end
+        end
+      end
+      SEC_PV: begin
+        if (last_k) nsec = SEC_END;
+        else begin
+          nsec = SEC_DV;
+          nk_inc = 1'b1;
+        end
+      end
+      default: nsec = SEC_END;
+    endcase
+  end
+
+  function [19:0] sec_len(input [2:0] s, input [19:0] pvlen);
+    case (s)
+      SEC_PAS, SEC_PAF: sec_len = 20'd9;
+      SEC_DV:           sec_len = 20'd78;
+      SEC_DD:           sec_len = 20'd18;
+      SEC_PV:           sec_len = pvlen;
+      default:          sec_len = REM_END;
+    endcase
+  endfunction
+
+  function [3:0] lo_period(input [2:0] s);
+    case (s)
+      SEC_PAS, SEC_PAF: lo_period = 4'd3;
+      SEC_DV, SEC_DD:   lo_period = 4'd6;
+      default:          lo_period = 4'd13;
+    endcase
+  endfunction
+
+  // (lo, hi) + a (0 .. 4) in a section of lo period lp (>= 3: at most two carries)
+  function [19:0] advance(input [3:0] lo, input [15:0] hi, input [2:0] a, input [3:0] lp);
+    reg [4:0] s;
+    begin
+      s = {1'b0, lo} + {2'b00, a};
+      if (s >= {lp, 1'b0})    advance = {hi + 16'd2, s[3:0] - {lp[2:0], 1'b0}};
+      else if (s >= {1'b0, lp}) advance = {hi + 16'd1, s[3:0] - lp};
+      else                    advance = {hi, s[3:0]};
+    end
+  endfunction
+
+  wire [3:0]  lp_cur  = lo_period(sec_q);
+  wire [3:0]  lp_nxt  = lo_period(nsec);
+  wire        split   = ({17'd0, bnw_q} >= rem_q);  // the beat reaches the section end
+  wire [2:0]  over    = bnw_q - rem_q[2:0];         // words into the next section
+  wire        to_end  = (nsec == SEC_END);
+  assign beat_o          = bv_q;
+  assign beat_last_o     = blast_q;
+  assign beat_words_o    = bnw_q;
+  assign beat_complete_o = (sec_q == SEC_END) || (to_end && split);
+  assign beat_extra_o    = ((sec_q == SEC_END) && (bnw_q != 3'd0)) ||
+                           (to_end && ({17'd0, bnw_q} > rem_q));
+
+  // ---------------------------------------------------------------------------
+  // per-word decode
+  // ---------------------------------------------------------------------------
+  reg [W-1:0]      w_ok;                  // word w is an expected word of the job
+  reg [W*3-1:0]    w_sec;
+  reg [W*4-1:0]    w_lo;
+  reg [W*16-1:0]   w_hi;
+  reg [W*20-1:0]   w_pv;                  // Pv offset
+  reg [W-1:0]      w_nz;
+  reg [W-1:0]      w_first;               // word w is in the current section
+  reg [19:0]       adv;
+  reg [2:0]        wofs;
+  integer wi;
+  always @* begin
+    for (wi = 0; wi < W; wi = wi + 1) begin
+      w_first[wi] = ({17'd0, wi[2:0]} < rem_q);
+      wofs = wi[2:0] - rem_q[2:0];
+      if (w_first[wi]) begin
+        adv = advance(lo_q, hi_q, wi[2:0], lp_cur);
+        w_sec[wi*3 +: 3] = sec_q;
+        w_pv[wi*20 +: 20] = pvcnt_q + {17'd0, wi[2:0]};
+      end else begin
+        adv = advance(4'd0, 16'd0, wofs, lp_nxt);
+        w_sec[wi*3 +: 3] = nsec;
+        w_pv[wi*20 +: 20] = {17'd0, wofs};
+      end
+      w_lo[wi*4 +: 4]   = adv[3:0];
+      w_hi[wi*16 +: 16] = adv[19:4];
+      w_ok[wi] = (wi[2:0] < bnw_q) && (w_sec[wi*3 +: 3] != SEC_END);
+      w_nz[wi] = w_ok[wi] && (w_sec[wi*3 +: 3] == SEC_DV) && !dv_cols_i[adv[7:4]] &&
+                 (bdata_q[wi*64 +: 63] != 63'd0);
+    end
+  end
+  assign beat_nz_o = |w_nz;
+
+  // ---------------------------------------------------------------------------
+  // position update
+  // ---------------------------------------------------------------------------
+  wire [19:0] adv_cur = advance(lo_q, hi_q, bnw_q, lp_cur);
+  wire [19:0] adv_nxt = advance(4'd0, 16'd0, over, lp_nxt);
+  wire        upd     = bv_q && write_i;
+  always @(posedge clk) begin
+    if (rst || start_i) begin
+      // shared Padd first, or record 0 (pf_i: the job's PADD_MODE at start_i)
+      sec_q     <= pf_i ? SEC_DV : SEC_PAS;
+      rem_q     <= pf_i ? 20'd78 : 20'd9;
+      lo_q      <= 4'd0;
+      hi_q      <= 16'd0;
+      k_q       <= {KW{1'b0}};
+      dvb_q     <= {(DV_A + 1){1'b0}};
+      ddb_q     <= {(DD_A + 1){1'b0}};
+      pvcnt_q   <= 20'd0;
+      feat_q    <= {(KW + 1){1'b0}};
+      pv_done_q <= 1'b0;
+      pvc_q     <= 16'd0;
+    end else if (upd) begin
+      if (!split) begin
+        rem_q <= rem_q - {17'd0, bnw_q};
+        lo_q  <= adv_cur[3:0];
+        hi_q  <= adv_cur[19:4];
+        if (sec_q == SEC_PV) begin
+          pvcnt_q <= pvcnt_q + {17'd0, bnw_q};
+          pvc_q   <= adv_cur[19:4];
+        end
+      end else begin
+        sec_q <= nsec;
+        rem_q <= sec_len(nsec, pvlen_q) - {17'd0, over};
+        lo_q  <= adv_nxt[3:0];
+        hi_q  <= adv_nxt[19:4];
+        if (nk_inc) begin
+          k_q   <= k_q + 1'b1;
+          dvb_q <= dvb_q + 'd13;
+          ddb_q <= ddb_q + 'd3;
+        end
+        if (rec_end) feat_q <= feat_q + 1'b1;
+        if (sec_q == SEC_PV) pv_done_q <= 1'b1;
+        if (nsec == SEC_PV) begin
+          pvcnt_q <= {17'd0, over};
+          pvc_q   <= adv_nxt[19:4];
+        end
+      end
+    end
+  end
+  // 13 N (state_i: N from start_i on; used from the end of record 0)
+  always @(posedge clk) begin
+    pvlen_q <= {1'b0, state_i, 3'd0} + {2'b00, state_i, 2'd0} + {4'd0, state_i};
+  end
+
+  assign feat_o    = feat_q;
+  assign pv_cols_o = pvc_q;
+  assign pv_done_o = pv_done_q;
+
+  // ---------------------------------------------------------------------------
+  // buffer writes: every RAM takes the (at most one) word of the beat aimed at it
+  // ---------------------------------------------------------------------------
+  reg [5:0]        dv_we, dd_we;
+  reg [6*DV_A-1:0] dv_wa;
+  reg [6*DD_A-1:0] dd_wa;
+  reg [6*64-1:0]   dv_wd, dd_wd;
+  reg [5:0]        pa_we;                 // bank 2c + parity
+  reg [6*PA_A-1:0] pa_wa;
+  reg [6*64-1:0]   pa_wd;
+  reg [PVM-1:0]    pv_we;
+  reg [PVM*PV_A-1:0] pv_wa;
+  reg [PVM*64-1:0] pv_wd;
+  /* verilator lint_off UNUSEDSIGNAL */
+  reg [DV_A:0]     a_dv;                  // temporaries: the upper bits are slack
+  reg [DD_A:0]     a_dd, g_pa;
+  reg [19:0]       p_w;
+  reg [3:0]        lo_w;
+  reg [15:0]       hi_w;
+  /* verilator lint_on UNUSEDSIGNAL */
+  reg [2:0]        s_w;
+  integer wj, bk;
+  always @* begin
+    dv_we = 6'd0; dd_we = 6'd0; pa_we = 6'd0; pv_we = {PVM{1'b0}};
+    dv_wa = {(6 * DV_A){1'b0}}; dd_wa = {(6 * DD_A){1'b0}}; pa_wa = {(6 * PA_A){1'b0}};
+    pv_wa = {(PVM * PV_A){1'b0}};
+    dv_wd = {(6 * 64){1'b0}}; dd_wd = {(6 * 64){1'b0}}; pa_wd = {(6 * 64){1'b0}};
+    pv_wd = {(PVM * 64){1'b0}};
+    for (wj = 0; wj < W; wj = wj + 1) begin
+      s_w  = w_sec[wj*3 +: 3];
+      lo_w = w_lo[wj*4 +: 4];
+      hi_w = w_hi[wj*16 +: 16];
+      p_w  = w_pv[wj*20 +: 20];
+      // feature base of the word: the next section's feature if it is dv of k + 1
+      a_dv = ((!w_first[wj] && nk_inc) ? dvb_q + 'd13 : dvb_q) + {{(DV_A - 3){1'b0}}, hi_w[3:0]};
+      a_dd = ddb_q + {{(DD_A - 1){1'b0}}, hi_w[1:0]};
+      g_pa = ((s_w == SEC_PAF) ? ddb_q : {(DD_A + 1){1'b0}}) + {{(DD_A - 1){1'b0}}, hi_w[1:0]};
+      if (w_ok[wj]) begin
+        for (bk = 0; bk < 6; bk = bk + 1) begin
+          if ((s_w == SEC_DV) && (lo_w == bk[3:0])) begin
+            dv_we[bk] = 1'b1;
+            dv_wa[bk*DV_A +: DV_A] = a_dv[DV_A-1:0];
+            dv_wd[bk*64 +: 64] = bdata_q[wj*64 +: 64];
+          end
+          if ((s_w == SEC_DD) && (lo_w == bk[3:0])) begin
+            dd_we[bk] = 1'b1;
+            dd_wa[bk*DD_A +: DD_A] = a_dd[DD_A-1:0];
+            dd_wd[bk*64 +: 64] = bdata_q[wj*64 +: 64];
+          end
+          if (((s_w == SEC_PAS) || (s_w == SEC_PAF)) && ({lo_w[2:0], g_pa[0]} == bk[3:0])) begin
+            pa_we[bk] = 1'b1;
+            pa_wa[bk*PA_A +: PA_A] = g_pa[PA_A:1];
+            pa_wd[bk*64 +: 64] = bdata_q[wj*64 +: 64];
+          end
+        end
+        for (bk = 0; bk < PVM; bk = bk + 1) begin
+          if ((s_w == SEC_PV) && ((p_w[LPM-1:0] == bk[LPM-1:0]) || (PVM == 1))) begin
+            pv_we[bk] = 1'b1;
+            pv_wa[bk*PV_A +: PV_A] = (PVM == 1) ? p_w[PV_A-1:0] : p_w[LPM +: PV_A];
+            pv_wd[bk*64 +: 64] = bdata_q[wj*64 +: 64];
+          end
+        end
+      end
+    end
+    if (!upd) begin
+      dv_we = 6'd0; dd_we = 6'd0; pa_we = 6'd0; pv_we = {PVM{1'b0}};
+    end
+  end
+
+  // ---------------------------------------------------------------------------
+  // Pv read addresses (stage 0 -> registered) and lane-column rotation
+  // ---------------------------------------------------------------------------
+  reg [PVM*PV_A-1:0] pv_ra_d;
+  reg [PVM*PV_A-1:0] pv_ra_q;
+  /* verilator lint_off UNUSEDSIGNAL */
+  reg [PV_PW+6:0]    pe;                   // p0 + 13 b (upper bits slack)
+  /* verilator lint_on UNUSEDSIGNAL */
+  reg [LPM-1:0]      bsel;
+  integer pm;
+  always @* begin
+    for (pm = 0; pm < PVM; pm = pm + 1) begin
+      // lane column served by RAM pm: b = (pm - p0) * 13^-1 mod PVM
+      bsel = (pm[LPM-1:0] - pv_p0_i[LPM-1:0]) * INV13[LPM-1:0];
+      pe = {7'd0, pv_p0_i} + ({{(PV_PW + 7 - LPM){1'b0}}, bsel} * 13);
+      pv_ra_d[pm*PV_A +: PV_A] = (PVM == 1) ? pe[PV_A-1:0] : pe[LPM +: PV_A];
+    end
+  end
+  reg [LPM-1:0] rot1_q, rot2_q, rot3_q;    // p0 % PVM at stages 1, 2, 3
+  reg           par2_q, par3_q;            // Padd row parity at stages 2, 3
+  always @(posedge clk) begin
+    pv_ra_q <= pv_ra_d;
+    rot1_q  <= (PVM == 1) ? {LPM{1'b0}} : pv_p0_i[LPM-1:0];
+    rot2_q  <= rot1_q;
+    rot3_q  <= rot2_q;
+    par2_q  <= pa_row_i[0];
+    par3_q  <= par2_q;
+  end
+
+  // ---------------------------------------------------------------------------
+  // RAMs
+  // ---------------------------------------------------------------------------
+  wire [PVM*64-1:0] pv_bank;
+  wire unused_in = ^{rot3_q};   // a single Pv RAM (PVM = 1) needs no rotation
+  wire [6*64-1:0]   pa_bank;
+  genvar b;
+  generate
+    for (b = 0; b < 6; b = b + 1) begin : g_row
+      cov_engine_ram #(.WIDTH(64), .DEPTH(DV_D), .AW(DV_A), .OUT_REG(1)) u_dv (
+        .clk (clk), .we_i (dv_we[b]), .waddr_i (dv_wa[b*DV_A +: DV_A]),
+        .wdata_i (dv_wd[b*64 +: 64]),
+        .re_i (1'b1), .raddr_i (dv_ra_i), .rdata_o (dv_rd_o[b*64 +: 64])
+      );
+      cov_engine_ram #(.WIDTH(64), .DEPTH(DD_D), .AW(DD_A), .OUT_REG(1)) u_dd (
+        .clk (clk), .we_i (dd_we[b]), .waddr_i (dd_wa[b*DD_A +: DD_A]),
+        .wdata_i (dd_wd[b*64 +: 64]),
+        .re_i (1'b1), .raddr_i (dd_ra_i), .rdata_o (dd_rd_o[b*64 +: 64])
+      );
+      // Padd bank b: column b / 2, row parity b % 2
+      cov_engine_ram #(.WIDTH(64), .DEPTH(PA_D), .AW(PA_A), .OUT_REG(1)) u_pa (
+        .clk (clk), .we_i (pa_we[b]), .waddr_i (pa_wa[b*PA_A +: PA_A]),
+        .wdata_i (pa_wd[b*64 +: 64]),
+        .re_i (1'b1), .raddr_i (pa_row_i[PA_A:1]), .rdata_o (pa_bank[b*64 +: 64])
+      );
+    end
+    for (b = 0; b < 3; b = b + 1) begin : g_pa_sel
+      assign pa_rd_o[b*64 +: 64] = par3_q ? pa_bank[(2*b + 1)*64 +: 64] : pa_bank[2*b*64 +: 64];
+    end
+    for (b = 0; b < PVM; b = b + 1) begin : g_pv
+      cov_engine_ram #(.WIDTH(64), .DEPTH(PV_D), .AW(PV_A), .OUT_REG(1)) u_ram (
+        .clk (clk), .we_i (pv_we[b]), .waddr_i (pv_wa[b*PV_A +: PV_A]),
+        .wdata_i (pv_wd[b*64 +: 64]),
+        .re_i (1'b1), .raddr_i (pv_ra_q[b*PV_A +: PV_A]), .rdata_o (pv_bank[b*64 +: 64])
+      );
+    end
+    // lane column b reads RAM (p0 + 13 b) % PVM
+    for (b = 0; b < COLS; b = b + 1) begin : g_pv_sel
+      if (PVM == 1) begin : g_one
+        assign pv_rd_o[b*64 +: 64] = pv_bank[63:0];
+      end else begin : g_rot
+        localparam integer OFSI = (13 * b) % PVM;
+        localparam [LPM-1:0] OFS = OFSI[LPM-1:0];
+        wire [LPM-1:0] sel = rot3_q + OFS;
+        assign pv_rd_o[b*64 +: 64] = pv_bank[sel*64 +: 64];
+      end
+    end
+  endgenerate
+
+endmodule
+`default_nettype wire
