@@ -13,9 +13,9 @@ Two comparisons:
   engine) against the working tree's ``rtl/``, both inside this tree's simulator stack
   (sim harness, driver, build flags): what the engine's RTL structure costs per cycle.
 * harness (``--harness-base REV``): ``fpga_sim/`` of REV (its harness, driver, server and
-  build recipe) against this tree's, both simulating the working tree's ``rtl/``: the
-  fixed per-cycle cost outside the RTL, before and after (the default REV 685035b is the
-  last with the chunked stream harness and cocotb's clock).
+  build recipe) against this tree's, both simulating REV's ``rtl/``: the fixed per-cycle
+  cost outside the RTL, before and after (685035b is the last revision with the chunked
+  stream harness and cocotb's clock).
 
     python -m bench.engine_simspeed                            # RTL, LANES 36, 6, 1
     python -m bench.engine_simspeed --lanes 36 --rounds 5
@@ -175,11 +175,13 @@ def main(argv=None) -> int:
         base = Side(f"rtl {_describe(args.base)}", _tree("base", None, args.base))
         what = f"RTL: {_describe(args.base)} against the {_describe(None)}, this tree's harness"
     else:
-        base = Side(f"stack {_describe(args.harness_base)}",
-                    _tree("base", args.harness_base, None))
-        what = (f"sim stack (fpga_sim/): {_describe(args.harness_base)} against the "
-                f"{_describe(None)}, the working tree's rtl/")
-    new = Side("this tree", _tree("new", None, None))
+        rev = args.harness_base
+        base = Side(f"stack {_describe(rev)}", _tree("base", rev, rev))
+        new = Side("this stack", _tree("new", None, rev))
+        what = (f"sim stack (fpga_sim/): {_describe(rev)} against the {_describe(None)}, "
+                f"both with the rtl/ of {_describe(rev)}")
+    if args.harness_base is None:
+        new = Side("this tree", _tree("new", None, None))
     print(what)
     t0 = time.perf_counter()
     rows = [compare(base, new, lanes, args.rounds, args.seed) for lanes in lanes_list]

@@ -30,6 +30,7 @@ import importlib.metadata
 import json
 import os
 import platform
+import re
 import shutil
 import sys
 import threading
@@ -99,22 +100,22 @@ class EngineConfig:
     max_n: int = 64
     max_state: int = 613
     out_words: int = 4  # 64-bit words per output beat
-    in_words: int = 1  # 64-bit words per input beat (the engine has a 64-bit input)
+    in_words: int = 1  # 64-bit words per input beat (IN_WORDS: 1, 2 or 4)
     ofifo_words: int | None = None  # None: the RTL default
 
     def parameters(self) -> dict[str, int]:
-        if self.in_words != 1:
-            raise ValueError("the engine's input stream is 64-bit (one word per beat); "
-                             "in_words must be 1")
+        if self.in_words not in (1, 2, 4):
+            raise ValueError(f"in_words (IN_WORDS, 64-bit words per input beat) must be "
+                             f"1, 2 or 4, got {self.in_words}")
         params = {"LANES": self.lanes, "MAX_N": self.max_n, "MAX_STATE": self.max_state,
-                  "OUT_WORDS": self.out_words}
+                  "OUT_WORDS": self.out_words, "IN_WORDS": self.in_words}
         if self.ofifo_words is not None:
             params["OFIFO_WORDS"] = self.ofifo_words
         return params
 
     def describe(self) -> str:
         return (f"LANES={self.lanes} MAX_N={self.max_n} MAX_STATE={self.max_state} "
-                f"OUT_WORDS={self.out_words}")
+                f"OUT_WORDS={self.out_words} IN_WORDS={self.in_words}")
 
 
 @dataclass(frozen=True)
@@ -202,10 +203,17 @@ def engine_spec(config: EngineConfig = EngineConfig(), *, harness: bool = False)
         raise FileNotFoundError(f"{RTL_DIR / (ENGINE_TOP + '.v')} does not exist (yet)")
     params = config.parameters()
     if harness:
+        args = DEFAULT_VERILATOR_ARGS + HARNESS_ARGS
+        if not re.search(rb"parameter\s+integer\s+IN_WORDS\b",
+                         (RTL_DIR / f"{ENGINE_TOP}.v").read_bytes()):
+            if config.in_words != 1:
+                raise ValueError("this engine's input is 64-bit (no IN_WORDS); in_words "
+                                 "must be 1")
+            args += ("-DCOV_SIM_ENGINE_64BIT_INPUT",)
         return BuildSpec(toplevel="cov_sim_harness",
                          sources=sources + (HARNESS_DIR / "cov_sim_harness.v",),
                          includes=(RTL_DIR,), parameters=params, public_ports=HARNESS_PORTS,
-                         verilator_args=DEFAULT_VERILATOR_ARGS + HARNESS_ARGS,
+                         verilator_args=args,
                          cpp_sources=(HARNESS_DIR / "cov_sim_dma.cpp",),
                          ldflags=HARNESS_LDFLAGS)
     return BuildSpec(toplevel=ENGINE_TOP, sources=sources, includes=(RTL_DIR,),
@@ -397,6 +405,7 @@ def main(argv: Iterable[str] | None = None) -> int:
     parser.add_argument("--max-n", type=int, default=defaults.max_n)
     parser.add_argument("--max-state", type=int, default=defaults.max_state)
     parser.add_argument("--out-words", type=int, default=defaults.out_words)
+    parser.add_argument("--in-words", type=int, default=defaults.in_words)
     parser.add_argument("--direct", action="store_true",
                         help="the bare engine as the top (Coprocessor(harness=False)); default: "
                              "the sim harness around it, as the Coprocessor uses")
@@ -406,7 +415,7 @@ def main(argv: Iterable[str] | None = None) -> int:
     parser.add_argument("--json", action="store_true", help="print the result as JSON")
     args = parser.parse_args(list(argv) if argv is not None else None)
     config = EngineConfig(lanes=args.lanes, max_n=args.max_n, max_state=args.max_state,
-                          out_words=args.out_words)
+                          out_words=args.out_words, in_words=args.in_words)
     model = build_engine(config, harness=not args.direct, cache=args.cache, force=args.force)
     if args.json:
         out = asdict(model)

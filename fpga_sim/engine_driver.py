@@ -12,8 +12,9 @@ something to do. Two ways to run a job:
   accesses of a job (a few cycles each), once by ``irq``, and that is all; ``wakeups``
   counts them (the tests check it does not grow with the job).
 * ``direct``: the top is ``cov_engine`` itself, clocked by cocotb's clock. One Python int
-  per beat is written to ``s_axis_tdata`` / read from ``m_axis_tdata`` (the old
-  per-beat path: a Python wake-up per cycle while the streams flow).
+  per beat (IN_WORDS words, ``tkeep`` marking the last beat's words) is written to
+  ``s_axis_tdata`` / read from ``m_axis_tdata`` (the old per-beat path: a Python
+  wake-up per cycle while the streams flow).
 
 Both keep ``m_axis_tready`` high and offer input every cycle unless back-pressure is
 asked for (harness only, ``bp_*``), so the engine's counters are those of an ideal bus.
@@ -33,6 +34,7 @@ from cocotb.triggers import First, Timer
 from cocotb.utils import get_sim_time
 
 from fpga_sim.engine_format import (
+    ALL_COLS,
     COMPUTE_LO,
     CTRL,
     CTRL_SOFT_RESET,
@@ -46,6 +48,7 @@ from fpga_sim.engine_format import (
     FP_LATENCY,
     GEOMETRY,
     IN_COUNT,
+    IN_WORDS,
     LANES,
     MAGIC,
     MAX_N,
@@ -136,7 +139,6 @@ class EngineDriver:
         self.harness = has_signal(dut, "dma_arm_toggle")
         self.back_pressure = back_pressure
         self.wakeups = 0  # awaits that returned: what the job cost in Python wake-ups
-        self.dv_cols: int | None = None  # written to DV_COLS before each job when set
         self.irq = dut.irq
         self._irq = _raw(dut.irq)
         self.caps: dict[str, int] = {}
@@ -162,6 +164,8 @@ class EngineDriver:
         else:
             self.ax = {n: getattr(dut, f"s_axil_{n}") for n in names}
             self.s_tdata = _raw(dut.s_axis_tdata)
+            self.s_tkeep = _raw(dut.s_axis_tkeep)
+            self.s_bits = len(dut.s_axis_tdata)
             self.s_tvalid = _raw(dut.s_axis_tvalid)
             self.s_tlast = _raw(dut.s_axis_tlast)
             self.s_tready = _raw(dut.s_axis_tready)
@@ -215,6 +219,7 @@ class EngineDriver:
             dut.s_axis_tvalid.value = 0
             dut.s_axis_tlast.value = 0
             dut.s_axis_tdata.value = 0
+            dut.s_axis_tkeep.value = 0
             dut.m_axis_tready.value = 1
         await self.cycles(4)
         dut.rst.value = 0
@@ -300,8 +305,9 @@ class EngineDriver:
         for name, addr in (("magic", MAGIC), ("version", VERSION), ("lanes", LANES),
                            ("max_n", MAX_N), ("max_state", MAX_STATE),
                            ("out_words", OUT_WORDS), ("fp_latency", FP_LATENCY),
-                           ("geometry", GEOMETRY)):
+                           ("geometry", GEOMETRY), ("in_words", IN_WORDS)):
             caps[name] = await self.read(addr)
+        caps["in_words"] = caps["in_words"] or 1  # engines before 2.0: 64-bit input
         if caps["magic"] != ENGINE_MAGIC:
             raise EngineError(f"engine MAGIC reads 0x{caps['magic']:08x}, "
                               f"expected 0x{ENGINE_MAGIC:08x}")
@@ -310,15 +316,16 @@ class EngineDriver:
 
     # ------------------------------------------------------------- a job
     async def run_job(self, N: int, n: int, padd_mode: int, words: np.ndarray,
-                      out_count: int) -> tuple[np.ndarray, dict[str, int]]:
-        """Program, stream in, collect, read counters. Returns (output words, counters)."""
+                      out_count: int, dv_cols: int = ALL_COLS
+                      ) -> tuple[np.ndarray, dict[str, int]]:
+        """Program, stream in, collect, read counters. Returns (output words, counters).
+        ``dv_cols``: the DV_COLS mask (the dv columns that take part)."""
         start_cycle = self.now_cycles()
         start_wakeups = self.wakeups
         await self.write(N_FEAT, n)
         await self.write(N_STATE, N)
         await self.write(PADD_MODE, padd_mode)
-        if self.dv_cols is not None:
-            await self.write(DV_COLS, self.dv_cols)
+        await self.write(DV_COLS, dv_cols)
         beats = out_beats(N, n, self.caps["out_words"])
         if self.harness:
             # The DMA is armed before START, its first beat waiting with tvalid high:
@@ -406,11 +413,21 @@ class EngineDriver:
 
     # ----------------------------------------------------- direct streams
     async def _send_direct(self, words: np.ndarray, budget: int) -> None:
-        values = np.ascontiguousarray(words, dtype="<f8").view("<u8").tolist()
+        # one value per beat: IN_WORDS words, word w in bits [64w+63:64w]
+        per = self.s_bits // 64
+        raw = np.ascontiguousarray(words, dtype="<f8").tobytes()
+        step = 8 * per
+        values = [int.from_bytes(raw[i:i + step], "little") for i in range(0, len(raw), step)]
+        last_words = (len(raw) // 8 - 1) % per + 1
         count = len(values)
         tdata, tvalid, tlast, tready = self.s_tdata, self.s_tvalid, self.s_tlast, self.s_tready
+        tkeep = self.s_tkeep
+        full_keep = (1 << (8 * per)) - 1
+        last_keep = (1 << (8 * last_words)) - 1
+        bits = f"0{self.s_bits}b"
         clk_rise = self.clk_rise
-        tdata.set_signal_val_binstr(0, format(values[0], "064b"))
+        tdata.set_signal_val_binstr(0, format(values[0], bits))
+        tkeep.set_signal_val_int(0, last_keep if count == 1 else full_keep)
         tlast.set_signal_val_int(0, int(count == 1))
         tvalid.set_signal_val_int(0, 1)
         i = 0
@@ -422,15 +439,16 @@ class EngineDriver:
                 i += 1
                 if i == count:
                     break
-                tdata.set_signal_val_binstr(0, format(values[i], "064b"))
+                tdata.set_signal_val_binstr(0, format(values[i], bits))
                 if i == count - 1:
                     tlast.set_signal_val_int(0, 1)
+                    tkeep.set_signal_val_int(0, last_keep)
             else:
                 idle += 1
                 if idle > budget or self._irq.get_signal_val_long():
                     tvalid.set_signal_val_int(0, 0)
                     raise EngineError(f"the engine stopped taking input after {i} of "
-                                      f"{count} words")
+                                      f"{count} beats")
         tvalid.set_signal_val_int(0, 0)
         tlast.set_signal_val_int(0, 0)
 

@@ -51,8 +51,7 @@ async def serve(dut):
         period_ps = int(os.environ.get(PERIOD_ENV, "8000"))
         Clock(dut.clk, period_ps, unit="ps").start()
     driver = EngineDriver(dut, period_ps, back_pressure)
-    if os.environ.get(DV_COLS_ENV):
-        driver.dv_cols = int(os.environ[DV_COLS_ENV], 0)
+    dv_cols = int(os.environ.get(DV_COLS_ENV) or str(fmt.ALL_COLS), 0)
     await driver.reset()
     caps = await driver.read_caps()
     hello = wire.Hello(engine_magic=caps["magic"], engine_version=caps["version"],
@@ -67,7 +66,7 @@ async def serve(dut):
             return
         try:
             wire.send_frame(sock, wire.encode_hello(hello))
-            if not await _serve_connection(sock, driver, hello, dut):
+            if not await _serve_connection(sock, driver, hello, dut, dv_cols):
                 return
         except _Reconnect:
             dut._log.warning("framing lost; reconnecting to %s", path)
@@ -89,7 +88,8 @@ def _connect(path: str, attempts: int = 50) -> socket.socket | None:
     return None
 
 
-async def _serve_connection(sock, driver: EngineDriver, hello: wire.Hello, dut) -> bool:
+async def _serve_connection(sock, driver: EngineDriver, hello: wire.Hello, dut,
+                            dv_cols: int) -> bool:
     """Serve one connection. False: stop the simulation; raises _Reconnect."""
     while True:
         try:
@@ -109,7 +109,7 @@ async def _serve_connection(sock, driver: EngineDriver, hello: wire.Hello, dut) 
             wire.send_frame(sock, wire.encode(wire.Kind.BYE, frame.seq))
             return False
         elif frame.kind == wire.Kind.JOB:
-            reply = await _job(frame, driver, hello, dut)
+            reply = await _job(frame, driver, hello, dut, dv_cols)
             wire.send_frame(sock, reply)
         else:
             wire.send_frame(sock, wire.encode_error(
@@ -131,7 +131,8 @@ def _check_job(job: wire.JobRequest, hello: wire.Hello) -> str | None:
     return None
 
 
-async def _job(frame: wire.Frame, driver: EngineDriver, hello: wire.Hello, dut) -> bytes:
+async def _job(frame: wire.Frame, driver: EngineDriver, hello: wire.Hello, dut,
+               dv_cols: int) -> bytes:
     start = time.perf_counter()
     cpu_start = time.process_time()
     try:
@@ -144,7 +145,7 @@ async def _job(frame: wire.Frame, driver: EngineDriver, hello: wire.Hello, dut) 
     out_count = fmt.out_words(job.state_dim, job.num_features)
     try:
         words, counters = await driver.run_job(job.state_dim, job.num_features, job.padd_mode,
-                                               job.words, out_count)
+                                               job.words, out_count, dv_cols)
     except EngineError as exc:
         dut._log.error("job %d failed: %s", frame.seq, exc)
         await driver.abort()

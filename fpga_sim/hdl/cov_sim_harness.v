@@ -99,8 +99,18 @@ module cov_sim_harness #(
     wire                   m_tlast;
     reg                    m_tready_q;
 
+    // COV_SIM_ENGINE_64BIT_INPUT: an engine from before IN_WORDS (64-bit input, no tkeep),
+    // e.g. the first engine that bench.engine_simspeed compares against; fpga_sim.build
+    // defines it when the RTL's cov_engine has no IN_WORDS parameter.
+`ifdef COV_SIM_ENGINE_64BIT_INPUT
+  `define COV_SIM_IN_WORDS_PARAM
+  `define COV_SIM_IN_TKEEP_PORT
+`else
+  `define COV_SIM_IN_WORDS_PARAM .IN_WORDS(IN_WORDS),
+  `define COV_SIM_IN_TKEEP_PORT .s_axis_tkeep(s_tkeep_q),
+`endif
     cov_engine #(
-        .LANES(LANES), .MAX_N(MAX_N), .MAX_STATE(MAX_STATE),
+        .LANES(LANES), .MAX_N(MAX_N), .MAX_STATE(MAX_STATE), `COV_SIM_IN_WORDS_PARAM
         .OUT_WORDS(OUT_WORDS), .OFIFO_WORDS(OFIFO_WORDS)
     ) u_engine (
         .clk(clk), .rst(rst),
@@ -114,7 +124,7 @@ module cov_sim_harness #(
         .s_axil_arvalid(ax_arvalid_q), .s_axil_arready(ax_arready),
         .s_axil_rdata(ax_rdata), .s_axil_rresp(ax_rresp),
         .s_axil_rvalid(ax_rvalid), .s_axil_rready(ax_rready_q),
-        .s_axis_tdata(s_tdata_q[63:0]), .s_axis_tvalid(s_tvalid_q),
+        .s_axis_tdata(s_tdata_q), `COV_SIM_IN_TKEEP_PORT .s_axis_tvalid(s_tvalid_q),
         .s_axis_tready(s_tready), .s_axis_tlast(s_tlast_q),
         .m_axis_tdata(m_tdata), .m_axis_tkeep(m_tkeep),
         .m_axis_tvalid(m_tvalid), .m_axis_tready(m_tready_q), .m_axis_tlast(m_tlast),

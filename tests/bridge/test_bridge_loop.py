@@ -8,18 +8,25 @@ thousand cycles and one of forty thousand. Back-pressure and input gaps
 
 from __future__ import annotations
 
+import socket
+import subprocess
+import time
+
 import numpy as np
 import pytest
 from bridge_jobs import SMALL_LIMITS, assert_bit_identical, random_job
 
 from fpga_sim import engine_format as fmt
+from fpga_sim import protocol as wire
+from fpga_sim.build import EngineConfig, build_engine
 from fpga_sim.coprocessor import Coprocessor
 from fpga_sim.engine_driver import BackPressure
 from fpga_sim.sim_server import BACKPRESSURE_ENV
+from fpga_sim.simulator import simulator_env
 
-# N_FEAT, N_STATE, PADD_MODE, START, STATUS (before), STATUS (after), 3 x 64-bit counters
+# N_FEAT, N_STATE, PADD_MODE, DV_COLS, START, STATUS (before), STATUS (after), 3 x 64-bit counters
 # (6 reads), IN_COUNT, OUT_COUNT, and the irq
-REGISTER_ACCESSES = 14
+REGISTER_ACCESSES = 15
 WAKEUPS_PER_JOB = REGISTER_ACCESSES + 1
 
 
@@ -62,3 +69,44 @@ def test_back_pressure_parse():
     for bad in ("out=256", "stall=3", "in=-1", "out"):
         with pytest.raises(ValueError):
             BackPressure.parse(bad)
+
+
+def test_in_words_4_with_back_pressure(tmp_path):
+    """IN_WORDS = 4 (a 256-bit input, the last beat partial): the harness packs the beats
+    from the same buffer; bit-exact under output stalls and input gaps."""
+    model = build_engine(EngineConfig(lanes=6, max_n=16, max_state=133, in_words=4),
+                         harness=True, log=lambda m: None)
+    path = str(tmp_path / "s")
+    listener = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+    listener.bind(path)
+    listener.listen(1)
+    listener.settimeout(60)
+    env = simulator_env(model, "fpga_sim.sim_server", extra={
+        wire.SOCKET_ENV: path, "COCOTB_LOG_LEVEL": "WARNING",
+        BACKPRESSURE_ENV: "out=100,in=100,seed=9"})
+    with open(tmp_path / "sim.log", "wb") as log:
+        proc = subprocess.Popen([str(model.executable)], env=env, cwd=tmp_path, stdout=log,
+                                stderr=subprocess.STDOUT, start_new_session=True)
+    try:
+        conn, _ = listener.accept()
+        wire.decode_hello(wire.recv_frame(conn, time.monotonic() + 30))
+        rng = np.random.default_rng(44)
+        # input lengths of every residue mod 4 (2, 3, 1, 0, 2): each kind of last beat
+        cases = [(0, 1, False), (0, 2, True), (1, 2, True), (1, 1, False), (20, 16, False)]
+        for seq, (m, n, per_feature) in enumerate(cases, start=1):
+            job = random_job(rng, m, n, per_feature_padd=per_feature)
+            P, dv, dd, padd = job
+            words = fmt.input_words(P, dv, dd, padd)
+            assert len(words) % 4 == [2, 3, 1, 0, 2][seq - 1]
+            wire.send_frame(conn, wire.encode_job(seq, wire.JobRequest(
+                P.shape[0], n, fmt.padd_mode_of(padd), words)))
+            frame = wire.recv_frame(conn, time.monotonic() + 60)
+            assert frame.kind == wire.Kind.RESULT, wire.decode_error(frame).message
+            reply = wire.decode_result(frame)
+            assert reply.in_count == len(words) and reply.wakeups == WAKEUPS_PER_JOB
+            assert_bit_identical(fmt.assemble(P, n, reply.words), job)
+        conn.close()
+    finally:
+        listener.close()
+        proc.kill()
+        proc.wait()
