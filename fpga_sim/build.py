@@ -68,7 +68,7 @@ ENGINE_TOP = "cov_engine"
 # Only the ports are made visible to VPI: a public signal inside a module stops Verilator
 # from optimising around it (the whole top module public costs ~60 % more per cycle).
 ENGINE_PORTS = ("clk", "rst", "s_axil_*", "s_axis_*", "m_axis_*", "irq", "busy")
-HARNESS_PORTS = ("clk", "rst", "irq", "busy", "axil_*", "dma_*", "bp_*")
+HARNESS_PORTS = ("rst", "irq", "busy", "clk_period_ps", "axil_*", "dma_*", "bp_*")
 # The harness generates its clock (a delay loop: Verilator --timing, delays in ps) and
 # moves the streams through DPI-C buffers (cov_sim_dma.cpp) that the cocotb driver fills
 # and drains through ctypes: the executable exports those functions to the embedded Python.

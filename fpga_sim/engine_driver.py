@@ -135,7 +135,7 @@ class EngineDriver:
     def __init__(self, dut, period_ps: int, back_pressure: BackPressure = BackPressure()):
         self.dut = dut
         self.period_ps = period_ps
-        self.clk_rise = dut.clk.rising_edge
+        self.clk_rise = None if has_signal(dut, "clk_period_ps") else dut.clk.rising_edge
         self.harness = has_signal(dut, "dma_arm_toggle")
         self.back_pressure = back_pressure
         self.wakeups = 0  # awaits that returned: what the job cost in Python wake-ups
@@ -189,16 +189,13 @@ class EngineDriver:
         return await First(*triggers)
 
     async def cycles(self, count: int) -> None:
+        if self.harness:
+            # the harness's clock has no edges to wait on from here (one time step a cycle)
+            self.wakeups += 1
+            await Timer(count * self.period_ps, unit="ps")
+            return
         for _ in range(count):
             await self.tick()
-
-    @staticmethod
-    async def measure_period(clk) -> int:
-        """The period of a clock the simulation generates, in ps (two rising edges)."""
-        await clk.rising_edge
-        first = get_sim_time("ps")
-        await clk.rising_edge
-        return int(get_sim_time("ps") - first)
 
     async def reset(self) -> None:
         dut = self.dut

@@ -45,8 +45,8 @@ class _Reconnect(Exception):
 async def serve(dut):
     path = os.environ[SOCKET_ENV]
     back_pressure = BackPressure.parse(os.environ.get(BACKPRESSURE_ENV, ""))
-    if has_signal(dut, "dma_arm_toggle"):
-        period_ps = await EngineDriver.measure_period(dut.clk)  # the harness's own clock
+    if has_signal(dut, "clk_period_ps"):
+        period_ps = int(dut.clk_period_ps.value)  # the harness's own clock
     else:
         period_ps = int(os.environ.get(PERIOD_ENV, "8000"))
         Clock(dut.clk, period_ps, unit="ps").start()

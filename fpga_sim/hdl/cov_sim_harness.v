@@ -6,7 +6,12 @@
 // (fpga_sim/engine_driver.py) is woken only at job boundaries, never once per cycle:
 //
 // * Clock: generated here (Verilator --timing), CLK_PERIOD_PS per cycle. Nothing
-//   outside the model takes part in a clock edge.
+//   outside the model takes part in a clock edge. Each cycle is one time step: clk rises,
+//   and falls again after a zero delay (#0: the inactive region, after every process the
+//   rising edge woke has run, before their non-blocking updates), so the simulator's loop
+//   runs once per cycle instead of twice. Only rising edges clock the design; clk is back
+//   at 0 whenever the step ends, so nothing outside can (or needs to) wait on its edges:
+//   clk_period_ps tells the driver the period.
 // * Registers: the driver posts one access at a time (axil_*); a small AXI4-Lite master
 //   here performs it on the engine's s_axil port (the driver sequence of rtl/README.md is
 //   the driver's: it decides every access) and answers with a toggle, so an access costs
@@ -50,6 +55,7 @@ module cov_sim_harness #(
     output reg  [1:0]  axil_resp,
     output wire        irq,
     output wire        busy,
+    output wire [31:0] clk_period_ps,
     // DMA control (one write each per job)
     input  wire [31:0] dma_in_words,
     input  wire        dma_arm_toggle,
@@ -78,8 +84,12 @@ module cov_sim_harness #(
     reg clk;
     initial begin
         clk = 1'b0;
-        forever #(CLK_PERIOD_PS / 2) clk = ~clk;
+        forever begin
+            #(CLK_PERIOD_PS) clk = 1'b1;
+            #0 clk = 1'b0;
+        end
     end
+    assign clk_period_ps = CLK_PERIOD_PS;
 
     // ----------------------------------------------------------------- engine
     reg  [11:0] ax_addr_q;

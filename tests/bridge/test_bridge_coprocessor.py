@@ -82,13 +82,23 @@ def test_pool_of_two_threads():
     assert len({r.simulator_pid for r in results.values()}) == 2
 
 
-def test_direct_stream_drivers():
-    """Without the sim harness: one Python int per beat on the engine's own ports."""
+def test_direct_stream_drivers(small_cop):
+    """Without the sim harness: one Python int per beat on the engine's own ports, cocotb's
+    clock. Both are ideal buses, so the engine computes in the same cycles as in the harness
+    (its own clock, DMA and AXI4-Lite master); the harness's DMA is armed before START, the
+    direct driver starts its input after START and the STATUS read (a few cycles later)."""
     rng = np.random.default_rng(11)
     with Coprocessor(lanes=6, limits=SMALL_LIMITS, harness=False, log=lambda m: None) as cop:
         for m, n in [(0, 1), (1, 7), (20, 16)]:
             job = random_job(rng, m, n, per_feature_padd=(n == 7))
-            assert_bit_identical(cop.compute(*job).covariance, job)
+            direct = cop.compute(*job)
+            assert_bit_identical(direct.covariance, job)
+            harness = small_cop.compute(*job)
+            assert (direct.compute_cycles, direct.in_words) == (
+                harness.compute_cycles, harness.in_words)
+            assert harness.total_cycles <= direct.total_cycles <= harness.total_cycles + 4
+            # the per-beat driver is woken at least once per input word
+            assert direct.driver_wakeups > direct.in_words > 10 * harness.driver_wakeups
 
 
 def test_default_config_lanes36_up_to_n64():
