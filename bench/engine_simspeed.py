@@ -60,14 +60,17 @@ class Side:
     ns_per_cycle: list[float] = field(default_factory=list)
     hashes: set[str] = field(default_factory=set)
     cycles: int = 0
+    idle_ns: float = float("nan")
 
-    def start(self, lanes: int, out_words: int) -> None:
+    def start(self, lanes: int, out_words: int, idle_cycles: int) -> None:
         env = dict(os.environ, PYTHONPATH=str(self.tree))
         self.proc = subprocess.Popen(
             [sys.executable, str(WORKER), "--lanes", str(lanes), "--max-n", "64",
-             "--max-state", "613", "--out-words", str(out_words)],
+             "--max-state", "613", "--out-words", str(out_words),
+             "--idle-cycles", str(idle_cycles)],
             cwd=self.tree, env=env, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
         ready = json.loads(self._line())
+        self.idle_ns = ready.get("idle_ns", float("nan"))
         if not ready["fpga_sim"].startswith(str(self.tree)):
             raise RuntimeError(f"{self.name}: the worker imported {ready['fpga_sim']}, not the "
                                f"tree {self.tree}")
@@ -124,7 +127,8 @@ def _describe(rev: str | None) -> str:
     return _git("rev-parse", "--short", rev).decode().strip()
 
 
-def compare(base: Side, new: Side, lanes: int, rounds: int, seed: int) -> dict:
+def compare(base: Side, new: Side, lanes: int, rounds: int, seed: int,
+            idle_cycles: int) -> dict:
     n, N = JOBS[lanes]
     rng = np.random.default_rng(seed)
     P, dydxv, dydhd, padd = bridge_job(rng, N, n)
@@ -134,7 +138,7 @@ def compare(base: Side, new: Side, lanes: int, rounds: int, seed: int) -> dict:
         for side in (base, new):
             side.ns_per_cycle.clear()
             side.hashes.clear()
-            side.start(lanes, OUT_WORDS)
+            side.start(lanes, OUT_WORDS, idle_cycles)
         try:
             for side in (base, new):
                 side.run(job_path)  # warm-up (page faults, first-call costs)
@@ -154,8 +158,13 @@ def compare(base: Side, new: Side, lanes: int, rounds: int, seed: int) -> dict:
           f"{1e9 / best_new / 1e6:.2f} M cycles per CPU second; outputs "
           f"{'identical' if identical else 'DIFFER'} ({', '.join(sorted(new.hashes))})",
           flush=True)
+    if idle_cycles:
+        print(f"          idle engine ({idle_cycles} cycles, nothing else running): "
+              f"{base.name} {base.idle_ns:.1f} ns/cycle, {new.name} {new.idle_ns:.1f} "
+              f"ns/cycle -> {base.idle_ns / new.idle_ns:.2f}x", flush=True)
     return {"lanes": lanes, "n": n, "N": N, "base_ns": best_base, "new_ns": best_new,
-            "ratio": best_base / best_new, "identical": identical}
+            "ratio": best_base / best_new, "identical": identical,
+            "base_idle": base.idle_ns, "new_idle": new.idle_ns}
 
 
 def main(argv=None) -> int:
@@ -167,6 +176,8 @@ def main(argv=None) -> int:
     parser.add_argument("--lanes", default="36,6,1", help="comma-separated LANES")
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--seed", type=int, default=2013)
+    parser.add_argument("--idle-cycles", type=int, default=200_000,
+                        help="also time this many idle cycles of each model (0: no)")
     args = parser.parse_args(argv)
     lanes_list = [int(v) for v in args.lanes.split(",")]
     if any(lanes not in JOBS for lanes in lanes_list):
@@ -184,15 +195,18 @@ def main(argv=None) -> int:
         new = Side("this tree", _tree("new", None, None))
     print(what)
     t0 = time.perf_counter()
-    rows = [compare(base, new, lanes, args.rounds, args.seed) for lanes in lanes_list]
+    rows = [compare(base, new, lanes, args.rounds, args.seed, args.idle_cycles)
+            for lanes in lanes_list]
     load = ", ".join(f"{v:.1f}" for v in os.getloadavg())
     print(f"({time.perf_counter() - t0:.0f} s, builds included; load average {load} on "
           f"{os.cpu_count()} cores; CPU time of the simulator processes)")
-    print("| LANES | job | base ns/cycle | new ns/cycle | ratio | identical |")
-    print("|---|---|---|---|---|---|")
+    print("| LANES | job | base ns/cycle | new ns/cycle | ratio | idle base / new ns/cycle "
+          "| identical |")
+    print("|---|---|---|---|---|---|---|")
     for r in rows:
         print(f"| {r['lanes']} | n = {r['n']}, N = {r['N']} | {r['base_ns']:.1f} | "
-              f"{r['new_ns']:.1f} | {r['ratio']:.2f}x | {r['identical']} |")
+              f"{r['new_ns']:.1f} | {r['ratio']:.2f}x | {r['base_idle']:.1f} / "
+              f"{r['new_idle']:.1f} | {r['identical']} |")
     return 0 if all(r["identical"] for r in rows) else 1
 
 
