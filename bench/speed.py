@@ -110,13 +110,16 @@ def slam_demo_fps(frames: int, env: dict, seed: int) -> dict:
                 os.environ.pop(k, None)
             else:
                 os.environ[k] = v
-    full = [t for t, N, n in answers if N + 6 * n >= SLAM_MAX_STATE - 6]
-    fps = (len(full) - 1) / (full[-1] - full[0]) if len(full) > 1 else float("nan")
+    full = [a for a in answers if a[1] + 6 * a[2] >= SLAM_MAX_STATE - 6]
+    times = [a[0] for a in full]
+    fps = (len(times) - 1) / (times[-1] - times[0]) if len(times) > 1 else float("nan")
     print(f"SLAM demo, rtl backend LANES {SLAM_LANES}, --rate 30, map full "
           f"({len(full)} of {stats['frames']} frames at N + 6n = {SLAM_MAX_STATE}): "
-          f"{fps:.1f} frames/s (target >= 25); request latency p50 "
-          f"{stats['latency_p50_s'] * 1e3:.1f} ms, p95 {stats['latency_p95_s'] * 1e3:.1f} ms "
-          f"(all frames); bit-for-bit vs block_augment "
+          f"{fps:.1f} frames/s (target >= 25): a frame every {1e3 / fps:.0f} ms, of which "
+          f"the request {stats['latency_p50_s'] * 1e3:.1f} ms (p50; p95 "
+          f"{stats['latency_p95_s'] * 1e3:.1f} ms, all frames) and the rest the demo's EKF "
+          f"and its checks of every answer (its own J P J', block_augment); "
+          f"bit-for-bit vs block_augment "
           f"{stats['golden_compared'] - stats['golden_mismatches']}/{stats['golden_compared']};"
           f" {'OK' if stats['ok'] else 'NOT OK'}", flush=True)
     return {"fps": fps, "ok": stats["ok"], "full_frames": len(full)}
