@@ -22,6 +22,7 @@ import socket
 import time
 
 import cocotb
+import numpy as np
 from cocotb.clock import Clock
 
 from fpga_sim import engine_format as fmt
@@ -131,6 +132,23 @@ def _check_job(job: wire.JobRequest, hello: wire.Hello) -> str | None:
     return None
 
 
+def first_engine_order(words: np.ndarray, N: int, n: int, padd_mode: int) -> np.ndarray:
+    """The input stream (``engine_format.input_words`` order) in the order of the engines
+    before 2.0 (VERSION < 0x00020000, e.g. 17f3502, which bench.engine_simspeed runs):
+    Pv row by row, per feature dv_k then dd_k row by row, then the Padd(s)."""
+    per_feature = padd_mode == fmt.PADD_PER_FEATURE
+    head = 0 if per_feature else fmt.PADD_WORDS
+    rec = fmt.record_words(padd_mode)
+    pv_end = head + rec + fmt.CAMERA_STATE * N
+    records = np.concatenate([words[head:head + rec], words[pv_end:]]).reshape(n, rec)
+    dv = records[:, :fmt.DV_WORDS].reshape(n, fmt.CAMERA_STATE, 6).transpose(0, 2, 1)
+    dd = records[:, fmt.DV_WORDS:fmt.DV_WORDS + fmt.DD_WORDS].reshape(n, 3, 6).transpose(0, 2, 1)
+    pv = words[head + rec:pv_end].reshape(N, fmt.CAMERA_STATE).T
+    padd = records[:, fmt.DV_WORDS + fmt.DD_WORDS:].ravel() if per_feature else words[:head]
+    return np.concatenate([pv.ravel(), np.concatenate([dv.reshape(n, -1), dd.reshape(n, -1)],
+                                                      axis=1).ravel(), padd])
+
+
 async def _job(frame: wire.Frame, driver: EngineDriver, hello: wire.Hello, dut,
                dv_cols: int) -> bytes:
     start = time.perf_counter()
@@ -143,9 +161,12 @@ async def _job(frame: wire.Frame, driver: EngineDriver, hello: wire.Hello, dut,
     if problem:
         return wire.encode_error(frame.seq, wire.ErrorCode.BAD_JOB, problem)
     out_count = fmt.out_words(job.state_dim, job.num_features)
+    words_in = job.words
+    if hello.engine_version < fmt.ENGINE_VERSION:
+        words_in = first_engine_order(words_in, job.state_dim, job.num_features, job.padd_mode)
     try:
         words, counters = await driver.run_job(job.state_dim, job.num_features, job.padd_mode,
-                                               job.words, out_count, dv_cols)
+                                               words_in, out_count, dv_cols)
     except EngineError as exc:
         dut._log.error("job %d failed: %s", frame.seq, exc)
         await driver.abort()

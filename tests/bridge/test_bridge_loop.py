@@ -21,7 +21,7 @@ from fpga_sim import protocol as wire
 from fpga_sim.build import EngineConfig, build_engine
 from fpga_sim.coprocessor import Coprocessor
 from fpga_sim.engine_driver import BackPressure
-from fpga_sim.sim_server import BACKPRESSURE_ENV
+from fpga_sim.sim_server import BACKPRESSURE_ENV, first_engine_order
 from fpga_sim.simulator import simulator_env
 
 # N_FEAT, N_STATE, PADD_MODE, DV_COLS, START, STATUS (before), STATUS (after), 3 x 64-bit counters
@@ -110,3 +110,16 @@ def test_in_words_4_with_back_pressure(tmp_path):
         listener.close()
         proc.kill()
         proc.wait()
+
+
+@pytest.mark.parametrize("per_feature", [False, True])
+def test_first_engine_order(per_feature):
+    """Engines before 2.0 (e.g. 17f3502, for bench.engine_simspeed) get their own order:
+    Pv row by row, per feature dv_k and dd_k row by row, then the Padd(s)."""
+    rng = np.random.default_rng(3)
+    P, dv, dd, padd = random_job(rng, 2, 3, per_feature_padd=per_feature)
+    words = first_engine_order(fmt.input_words(P, dv, dd, padd), P.shape[0], 3,
+                               fmt.padd_mode_of(padd))
+    features = np.concatenate([dv.reshape(3, -1), dd.reshape(3, -1)], axis=1)
+    expected = np.concatenate([P[:13].ravel(), features.ravel(), np.asarray(padd).ravel()])
+    assert words.view(np.uint64).tolist() == expected.view(np.uint64).tolist()
