@@ -21,8 +21,9 @@ Two comparisons:
     python -m bench.engine_simspeed --lanes 36 --rounds 5
     python -m bench.engine_simspeed --harness-base 685035b --lanes 1
 
-Trees are assembled under build/simspeed_engine/ (git archive of the revision); the
-models go to the usual build cache (one build per tree and configuration).
+Trees are assembled under build/simspeed_engine/run<pid>/ (git archive of the revision),
+removed at the end; the models go to the usual build cache (one build per tree contents and
+configuration). An engine before 2.0 gets the input in its own order (sim_server).
 """
 
 from __future__ import annotations
@@ -106,8 +107,9 @@ def _git(*args: str) -> bytes:
 
 
 def _tree(name: str, fpga_sim_rev: str | None, rtl_rev: str | None) -> Path:
-    """A source tree: fpga_sim/ and rtl/ each from a git revision or the working tree."""
-    tree = WORK / name
+    """A source tree: fpga_sim/ and rtl/ each from a git revision or the working tree
+    (under a folder of this run's own: two runs at once do not share trees)."""
+    tree = WORK / f"run{os.getpid()}" / name
     shutil.rmtree(tree, ignore_errors=True)
     tree.mkdir(parents=True)
     for folder, rev in (("fpga_sim", fpga_sim_rev), ("rtl", rtl_rev)):
@@ -195,8 +197,11 @@ def main(argv=None) -> int:
         new = Side("this tree", _tree("new", None, None))
     print(what)
     t0 = time.perf_counter()
-    rows = [compare(base, new, lanes, args.rounds, args.seed, args.idle_cycles)
-            for lanes in lanes_list]
+    try:
+        rows = [compare(base, new, lanes, args.rounds, args.seed, args.idle_cycles)
+                for lanes in lanes_list]
+    finally:
+        shutil.rmtree(WORK / f"run{os.getpid()}", ignore_errors=True)
     load = ", ".join(f"{v:.1f}" for v in os.getloadavg())
     print(f"({time.perf_counter() - t0:.0f} s, builds included; load average {load} on "
           f"{os.cpu_count()} cores; CPU time of the simulator processes)")
