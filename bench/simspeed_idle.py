@@ -2,8 +2,8 @@
 
 Run against a built engine model (either harness: the current one with its own clock,
 or one clocked by cocotb's C++ clock). Resets the engine, lets it idle for
-``$SIMSPEED_IDLE_CYCLES`` cycles with nothing else happening, and writes the CPU time
-per cycle to ``$SIMSPEED_IDLE_OUT`` (JSON). What an idle cycle costs is the fixed cost of
+``$SIMSPEED_IDLE_CYCLES`` cycles with nothing else happening, three times, and writes the
+best CPU time per cycle to ``$SIMSPEED_IDLE_OUT`` (JSON). What an idle cycle costs is the fixed cost of
 the simulation loop plus the engine's idle evaluation.
 """
 
@@ -33,8 +33,10 @@ async def idle(dut):
     await Timer(8 * period, unit="ps")
     dut.rst.value = 0
     await Timer(8 * period, unit="ps")
-    start = time.process_time()
-    await Timer(cycles * period, unit="ps")
-    seconds = time.process_time() - start
+    seconds = float("inf")
+    for _ in range(3):
+        start = time.process_time()
+        await Timer(cycles * period, unit="ps")
+        seconds = min(seconds, time.process_time() - start)
     with open(os.environ["SIMSPEED_IDLE_OUT"], "w") as out:
         json.dump({"idle_ns": seconds / cycles * 1e9, "own_clock": own_clock}, out)
