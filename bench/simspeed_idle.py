@@ -3,8 +3,8 @@
 Run against a built engine model (either harness: the current one with its own clock,
 or one clocked by cocotb's C++ clock). Resets the engine, lets it idle for
 ``$SIMSPEED_IDLE_CYCLES`` cycles with nothing else happening, three times, and writes the
-best CPU time per cycle to ``$SIMSPEED_IDLE_OUT`` (JSON). What an idle cycle costs is the fixed cost of
-the simulation loop plus the engine's idle evaluation.
+best CPU time per cycle to ``$SIMSPEED_IDLE_OUT`` (JSON). What an idle cycle costs is the
+fixed cost of the simulation loop plus the engine's idle evaluation.
 """
 
 from __future__ import annotations
