@@ -20,6 +20,7 @@ Two comparisons:
     python -m bench.engine_simspeed                            # RTL, LANES 36, 6, 1
     python -m bench.engine_simspeed --lanes 36 --rounds 5
     python -m bench.engine_simspeed --harness-base 685035b --lanes 1
+    python -m bench.engine_simspeed --floor        # the loop alone: the harness clock, a counter
 
 Trees are assembled under build/simspeed_engine/run<pid>/ (git archive of the revision),
 removed at the end; the models go to the usual build cache (one build per tree contents and
@@ -169,6 +170,19 @@ def compare(base: Side, new: Side, lanes: int, rounds: int, seed: int,
             "base_idle": base.idle_ns, "new_idle": new.idle_ns}
 
 
+def loop_floor(cycles: int) -> float:
+    """CPU ns per cycle of the harness's clock around a counter (bench/simspeed_floor.v)."""
+    sys.path.insert(0, str(WORKER.parent))
+    from simspeed_worker import idle_ns
+
+    from fpga_sim.build import DEFAULT_VERILATOR_ARGS, HARNESS_ARGS, BuildSpec, build
+
+    spec = BuildSpec(toplevel="simspeed_floor", sources=(WORKER.parent / "simspeed_floor.v",),
+                     public_ports=("rst", "clk_period_ps", "count"),
+                     verilator_args=DEFAULT_VERILATOR_ARGS + HARNESS_ARGS)
+    return idle_ns(build(spec, log=lambda m: None), cycles)
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m bench.engine_simspeed", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -180,7 +194,14 @@ def main(argv=None) -> int:
     parser.add_argument("--seed", type=int, default=2013)
     parser.add_argument("--idle-cycles", type=int, default=200_000,
                         help="also time this many idle cycles of each model (0: no)")
+    parser.add_argument("--floor", action="store_true",
+                        help="only time the simulation loop around a counter")
     args = parser.parse_args(argv)
+    if args.floor:
+        cycles = args.idle_cycles or 200_000
+        print(f"the harness clock around a 32-bit counter: {loop_floor(cycles):.1f} CPU ns "
+              f"per cycle (best of 3 x {cycles} cycles)")
+        return 0
     lanes_list = [int(v) for v in args.lanes.split(",")]
     if any(lanes not in JOBS for lanes in lanes_list):
         parser.error(f"--lanes must be among {sorted(JOBS)}")
