@@ -76,7 +76,8 @@ def round_trip_case(title: str, cop: Coprocessor, job, repeats: int) -> dict:
     print(f"{title}\n  round trip {trip * 1e3:.2f} ms (min {min(t_cop) * 1e3:.2f}), "
           f"conventional_augment {conv * 1e3:.2f} ms (min {min(t_conv) * 1e3:.2f}) -> "
           f"round trip / conventional = {trip / conv:.2f}; engine {r.total_cycles} cycles "
-          f"({r.compute_cycles} compute), simulator CPU {r.sim_cpu_s * 1e3:.2f} ms "
+          f"({r.compute_cycles} compute), in the simulator {r.sim_wall_s * 1e3:.2f} ms wall, "
+          f"{r.sim_cpu_s * 1e3:.2f} ms CPU "
           f"({r.sim_cpu_s / max(r.sim_cycles, 1) * 1e9:.0f} ns per simulated cycle), "
           f"bit-identical", flush=True)
     return {"trip_s": trip, "conv_s": conv, "ratio": trip / conv, "cycles": r.total_cycles}
