@@ -76,9 +76,12 @@ HARNESS_ARGS = ("--timing", "--timescale", "1ps/1ps")
 HARNESS_LDFLAGS = "-Wl,--export-dynamic-symbol=cov_dma_*"
 
 # Bump when the recipe below changes in a way the key would not otherwise see.
-RECIPE_VERSION = 6
-DEFAULT_VERILATOR_ARGS = ("--x-assign", "fast", "--x-initial", "fast", "-Wno-fatal", "-Wno-lint",
-                          "-Wno-style")
+RECIPE_VERSION = 7
+# -O3: Verilator's own slow optimisations. Measured at LANES = 6, MAX_N 64 / MAX_STATE 613, in
+# the harness: an idle cycle 780-846 CPU ns against 952-977 without (five runs each,
+# alternated); a busy SLAM-sized job 1,221 against 1,252 ns per cycle (within the noise)
+DEFAULT_VERILATOR_ARGS = ("-O3", "--x-assign", "fast", "--x-initial", "fast", "-Wno-fatal",
+                          "-Wno-lint", "-Wno-style")
 # C++ optimisation of the generated model (OPT_FAST / OPT_SLOW); $COV_ACCEL_SIM_OPT overrides
 # (-O3 -march=native: about 20 % fewer CPU us per simulated cycle than -O1/-O2 here, the
 # same build time; the key includes the CPU's flags, so a shared cache stays safe)
