@@ -35,3 +35,5 @@
     # (requests and responses on /cov_accel/compute_covariance/_service_event, what `ros2
     # bag record --services` captures).
     introspection: "contents"
+    # The /diagnostics status stays WARN this many seconds after a simulator restart.
+    diagnostics_restart_window_s: 60.0

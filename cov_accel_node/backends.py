@@ -25,6 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from cov_accel_node.diagnostics import BackendHealth, SimulatorState
 from fpga_sim import (
     Job,
     Limits,
@@ -71,6 +72,10 @@ class Backend:
 
     def compute(self, job: Job) -> BackendResult:
         raise NotImplementedError
+
+    def health(self) -> BackendHealth:
+        """What /diagnostics reports; the numpy backends can always serve."""
+        return BackendHealth(self.name, self.lanes, self.clock_hz, started=True)
 
     def __enter__(self):
         self.start()
@@ -166,6 +171,14 @@ class RtlBackend(Backend):
         if self._started:
             self._started = False
             self._cop.close()
+
+    def health(self) -> BackendHealth:
+        cop = self._cop
+        return BackendHealth(
+            self.name, self.lanes, self.clock_hz, started=self._started and not cop.closed,
+            build_id=cop.model.key if cop.model is not None else "",
+            simulators=tuple(SimulatorState(s.index, s.pid, s.running, s.starts)
+                             for s in cop.simulators()))
 
     def compute(self, job: Job) -> BackendResult:
         start = time.perf_counter()

@@ -26,12 +26,14 @@ import math
 import signal
 import sys
 import threading
+import time
 
 import rclpy
 from cov_accel_msgs.msg import AccelTiming
 from cov_accel_msgs.srv import ComputeCovariance
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType
-from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import (
@@ -43,6 +45,7 @@ from rclpy.service_introspection import ServiceIntrospectionState
 from rclpy.signals import SignalHandlerOptions
 
 from cov_accel_node.backends import BACKENDS, make_backend
+from cov_accel_node.diagnostics import RESTART_WINDOW_S, CoprocessorDiagnostics, RequestStats
 from cov_accel_node.handler import RequestHandler
 from cov_accel_node.timing_log import TIMING_QOS, TimingLog, default_log_path
 from fpga_sim import Limits
@@ -62,6 +65,9 @@ SERVICE_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
 # The system default (keep-last 1 under Fast DDS) drops service events of large
 # jobs before `ros2 bag record --services` has taken them; keep as many as requests.
 INTROSPECTION_QOS = SERVICE_QOS
+DIAGNOSTICS_PERIOD_S = 1.0  # the 1 Hz of diagnostic_updater, the convention of drivers
+DIAGNOSTICS_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                             history=HistoryPolicy.KEEP_LAST)
 
 
 class ConfigurationError(ValueError):
@@ -115,6 +121,9 @@ PARAMETERS = {
                       "'contents' (requests and responses on "
                       "/cov_accel/compute_covariance/_service_event, what "
                       "`ros2 bag record --services` captures)."),
+    "diagnostics_restart_window_s": (
+        RESTART_WINDOW_S, ParameterType.PARAMETER_DOUBLE,
+        "The /diagnostics status stays WARN this many seconds after a simulator restart."),
 }
 
 
@@ -131,6 +140,8 @@ class CovAccelNode(Node):
         self.service = None
         self.start_thread: threading.Thread | None = None
         self.start_cancel = threading.Event()  # set: abandon a backend start (model build)
+        self.request_stats = RequestStats()
+        self.diagnostics = None
 
     # -- configuration -------------------------------------------------------------
     def _read_parameters(self) -> dict:
@@ -158,6 +169,9 @@ class CovAccelNode(Node):
         for name in ("clock_hz", "request_timeout_s"):
             if not (values[name] > 0 and math.isfinite(values[name])):
                 raise ConfigurationError(f"{name} is {values[name]}; it must be positive.")
+        if not (values["diagnostics_restart_window_s"] > 0
+                and math.isfinite(values["diagnostics_restart_window_s"])):
+            raise ConfigurationError("diagnostics_restart_window_s must be positive.")
         if values["timing_log"] == "":
             values["timing_log"] = str(default_log_path())
         return values
@@ -210,6 +224,39 @@ class CovAccelNode(Node):
         self.get_logger().info(
             f"serving {self.service.service_name} (backend {cfg['backend']}, "
             f"introspection {cfg['introspection']}, validate {cfg['validate']})")
+        self._start_diagnostics()
+
+    # -- /diagnostics --------------------------------------------------------------
+    def _start_diagnostics(self) -> None:
+        """One DiagnosticStatus for the coprocessor on /diagnostics at 1 Hz (the level
+        logic is cov_accel_node.diagnostics); its own callback group so that a long job
+        does not delay it."""
+        cfg = self.config
+        default_clock = PARAMETERS["clock_hz"][0]
+        clock_source = ("clock_hz parameter (default)" if cfg["clock_hz"] == default_clock
+                        else "clock_hz parameter")
+        log = str(self.timing_log.path.resolve()) if self.timing_log is not None else "none"
+        self.diagnostics = CoprocessorDiagnostics(clock_source, log,
+                                                  cfg["diagnostics_restart_window_s"])
+        self.diagnostics_pub = self.create_publisher(DiagnosticArray, "/diagnostics",
+                                                     DIAGNOSTICS_QOS)
+        self.create_timer(DIAGNOSTICS_PERIOD_S, self.publish_diagnostics,
+                          callback_group=MutuallyExclusiveCallbackGroup())
+        self.publish_diagnostics()
+
+    def publish_diagnostics(self) -> None:
+        backend, cfg = self.backend, self.config
+        health = backend.health() if backend is not None else None
+        status = self.diagnostics.status(health, self.request_stats, time.monotonic(),
+                                         cfg["backend"], cfg["lanes"], cfg["clock_hz"])
+        msg = DiagnosticArray()
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.status = [DiagnosticStatus(
+            level=bytes([status.level]), name=f"{self.get_name()}: coprocessor",
+            message=status.message,
+            hardware_id=f"cov_accel {cfg['backend']} {cfg['lanes']} lanes",
+            values=[KeyValue(key=k, value=v) for k, v in status.values])]
+        self.diagnostics_pub.publish(msg)
 
     # -- requests ------------------------------------------------------------------
     def _on_request(self, request, response):
@@ -222,7 +269,9 @@ class CovAccelNode(Node):
         except Exception as exc:  # the handler catches everything; belt and braces
             response.success = False
             response.message = f"internal error: {exc!r}"
+            self.request_stats.record(False, None)
             return response
+        self.request_stats.record(response.success, timing.service_wall_s)
         if not response.success:
             self.get_logger().warning(f"request {request_id} refused: {response.message}")
         try:

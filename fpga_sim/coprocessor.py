@@ -78,6 +78,16 @@ class CoprocessorResult:
     simulator_pid: int = 0
 
 
+@dataclass(frozen=True)
+class SimulatorStatus:
+    """One simulator slot of the pool, for health reports (the node's /diagnostics)."""
+
+    index: int
+    pid: int  # 0: never started
+    running: bool
+    starts: int  # processes started in this slot: starts - 1 restarts
+
+
 def _default_log(message: str) -> None:
     print(f"[fpga_sim] {message}", file=sys.stderr, flush=True)
 
@@ -205,6 +215,11 @@ class Coprocessor:
     @property
     def pids(self) -> list[int]:
         return [w.pid for w in self._workers if w.proc is not None and w.proc.poll() is None]
+
+    def simulators(self) -> list[SimulatorStatus]:
+        """Pid, running and start count of each simulator slot (empty before start())."""
+        return [SimulatorStatus(w.index, w.pid, w.proc is not None and w.proc.poll() is None,
+                                w.starts) for w in self._workers]
 
     # ---- jobs
     def job_timeout(self, state_dim: int, num_features: int, padd_mode: int = 0) -> float:

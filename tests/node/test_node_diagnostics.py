@@ -1,0 +1,97 @@
+"""/diagnostics of a running node on the rtl backend: one DiagnosticStatus for the
+coprocessor at 1 Hz; killing the simulator turns it ERROR, the restart that the next
+request causes turns it WARN, and it is OK again when the restart window
+(``diagnostics_restart_window_s``, 4 s here instead of 60) has passed.
+
+Skipped only while ``fpga_sim.Coprocessor`` does not import."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+from node_harness import connect
+from test_node_rtl import kill_simulators
+
+from fpga_sim.scenarios import random_scenario
+
+DOMAIN_ID = 71
+WINDOW_S = 4.0
+LEVEL = {0: "OK", 1: "WARN", 2: "ERROR", 3: "STALE"}
+
+pytest.importorskip("fpga_sim.coprocessor")
+
+
+class Watcher:
+    """Collects the coprocessor status of every /diagnostics message."""
+
+    def __init__(self, client):
+        from diagnostic_msgs.msg import DiagnosticArray
+
+        self.client = client
+        self.seen: list[tuple[float, str, str, dict]] = []  # (t, level, message, values)
+        self.sub = client.node.create_subscription(DiagnosticArray, "/diagnostics",
+                                                   self._take, 10)
+
+    def _take(self, msg) -> None:
+        for status in msg.status:
+            if status.name == "cov_accel: coprocessor":
+                level = LEVEL[status.level[0] if isinstance(status.level, bytes)
+                              else int(status.level)]
+                self.seen.append((time.monotonic(), level, status.message,
+                                  {kv.key: kv.value for kv in status.values}))
+
+    def wait_for(self, level: str, timeout_s: float) -> dict:
+        """Spin until a status of ``level`` arrives; its key-values."""
+        start = len(self.seen)
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            self.client.spin_once(0.1)
+            for _, got, _, values in self.seen[start:]:
+                if got == level:
+                    return values
+        raise AssertionError(f"no {level} within {timeout_s} s; levels seen: "
+                             f"{[s[1] for s in self.seen]}")
+
+
+def test_level_follows_the_simulator(start_node, ros_context, capsys):
+    node = start_node("rtl", request_timeout_s=20.0, diagnostics_restart_window_s=WINDOW_S)
+    client = connect(node, ros_context, "diag_client")
+    try:
+        watch = Watcher(client)
+        ok = watch.wait_for("OK", 20.0)
+        assert ok["backend"] == "rtl" and ok["lanes"] == "36" and ok["clock_hz"] == "125000000"
+        assert ok["clock_source"] == "clock_hz parameter (default)"
+        assert ok["build_id"] not in ("", "-") and ok["restarts"] == "0"
+        first_pid = int(ok["simulator_pids"])
+        assert ok["timing_log"] == str(node.timing_log.resolve())
+        # 1 Hz
+        n0, t0 = len(watch.seen), time.monotonic()
+        while time.monotonic() - t0 < 3.2:
+            client.spin_once(0.1)
+        assert 3 <= len(watch.seen) - n0 <= 4
+
+        kill_simulators(node)
+        down = watch.wait_for("ERROR", 5.0)
+        assert down["simulator_pids"] == "-"
+
+        job = random_scenario(np.random.default_rng(3), 2, 4)
+        response, _, _ = client.compute(job.P, job.dydxv, job.dydhd, job.padd, timeout_s=180)
+        assert response.success, response.message  # restarted before the job was sent
+        warn = watch.wait_for("WARN", 5.0)
+        assert warn["restarts"] == "1" and int(warn["simulator_pids"]) != first_pid
+        assert warn["requests_served"] == "1" and warn["requests_refused"] == "0"
+        assert float(warn["last_latency_ms"]) > 0 and float(warn["p95_latency_ms"]) > 0
+        back = watch.wait_for("OK", WINDOW_S + 4.0)
+        assert back["restarts"] == "1" and back["restarts_last_window"] == "0"
+        levels = [s[1] for s in watch.seen]
+        compact = [lv for k, lv in enumerate(levels) if k == 0 or levels[k - 1] != lv]
+        assert compact == ["OK", "ERROR", "WARN", "OK"], levels
+        with capsys.disabled():  # the observed sequence, for the record
+            for t, level, message, _ in watch.seen:
+                if level != "OK" or t == watch.seen[-1][0]:
+                    print(f"\n  {t - watch.seen[0][0]:6.1f} s {level:5s} {message}", end="")
+            print()
+    finally:
+        client.close()
