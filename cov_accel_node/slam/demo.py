@@ -22,6 +22,14 @@ whole augmentation Jacobian; no code shared with the node) and, bit for bit, aga
     cov_accel_slam_demo                     # connect to a running node, or start one (rtl)
     cov_accel_slam_demo --node launch --backend golden --frames 20
     cov_accel_slam_demo --direct --backend golden --json
+    cov_accel_slam_demo --record /tmp/slam_bag --png map.png
+
+Each frame it publishes the map (``visualization_msgs/MarkerArray`` on
+``/cov_accel_slam/map``: every feature's 3-sigma ellipsoid, the camera path, the camera)
+and the camera pose (``geometry_msgs/PoseStamped`` on ``/cov_accel_slam/camera_pose``);
+``--record DIR`` writes them, the service events and the timing into a rosbag2 bag, and
+at the end it draws the map and the latency / cycles per frame into a PNG
+(``slam.map_output``, ``slam.markers``, ``slam.plot``).
 
 The filter is ``slam.ekf``, the world ``slam.world``, one run ``slam.run``; this module
 is the command line.
@@ -32,11 +40,15 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import time
+from dataclasses import asdict
+from pathlib import Path
 
 from cov_accel_node.backends import rtl_available
 from cov_accel_node.client import SERVICE, CovAccelClient, DirectCaller
 from cov_accel_node.node_process import NodeProcess, connect
 from cov_accel_node.slam.ekf import SlamConfig
+from cov_accel_node.slam.map_output import MapOutput
 from cov_accel_node.slam.run import REL_TOL, run_slam
 from fpga_sim.shapes import CAMERA_STATE, DEFAULT_MAX_N, DEFAULT_MAX_STATE, FEATURE_DIM
 
@@ -75,6 +87,13 @@ def build_parser() -> argparse.ArgumentParser:
                    help="seconds to wait for the service (the rtl backend builds first)")
     p.add_argument("--no-golden-check", action="store_true",
                    help="skip the bit-for-bit comparison with fpga_sim.block_augment")
+    p.add_argument("--record", metavar="DIR", default=None,
+                   help="write a rosbag2 bag (MCAP) of the map, the camera pose, the service "
+                        "events and the timing into the new folder DIR")
+    p.add_argument("--png", default="cov_accel_slam.png",
+                   help="end-of-run picture: top view of the map with its 3-sigma ellipses "
+                        "and the camera path, latency and cycles per frame (default "
+                        "cov_accel_slam.png; 'none': no picture)")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.add_argument("--quiet", action="store_true", help="no per-frame lines")
     return p
@@ -112,9 +131,26 @@ def print_summary(stats: dict, out=None) -> None:
     print("OK" if stats["ok"] else "NOT OK", file=out)
 
 
+def _custom_data(args, config) -> dict:
+    slam_cfg = {k: v for k, v in asdict(config).items() if k != "camera"}
+    return {"cov_accel.command": "cov_accel_slam_demo " + " ".join(sys.argv[1:]),
+            "cov_accel.slam_config": json.dumps(slam_cfg, sort_keys=True)}
+
+
+def _finish_png(output: MapOutput, args, stats: dict) -> None:
+    if args.png.lower() == "none":
+        return
+    from cov_accel_node.slam.plot import write_png
+
+    stats["png"] = str(write_png(output.history, args.png))
+
+
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     config = config_from_args(args)
+    if args.record and Path(args.record).exists():
+        raise SystemExit(f"--record {args.record}: it exists; a bag is never written over "
+                         f"another")
     log = (lambda text: None) if (args.quiet or args.json) else (
         lambda text: print(text, file=sys.stderr, flush=True))
     node = None
@@ -127,11 +163,16 @@ def main(argv=None) -> int:
                   file=sys.stderr)
     if args.direct:
         caller = DirectCaller(args.backend)
+        output = MapOutput(None, args.record, direct=True,
+                           custom_data=_custom_data(args, config))
         try:
-            stats = run_slam(config, caller, args.rate, not args.no_golden_check, log)
+            stats = run_slam(config, caller, args.rate, not args.no_golden_check, log,
+                             on_answer=output.on_answer, on_frame=output.on_frame)
         finally:
             caller.close()
+            output.close()
         stats["transport"] = caller.description
+        _finish_png(output, args, stats)
     else:
         import rclpy
 
@@ -145,8 +186,22 @@ def main(argv=None) -> int:
                       f"{node.log_path}", file=sys.stderr, flush=True)
                 node.start()
             connect(caller, node, args.timeout)
-            stats = run_slam(config, caller, args.rate, not args.no_golden_check, log)
+            output = MapOutput(caller.node, args.record,
+                               custom_data=_custom_data(args, config))
+            if args.record:  # let discovery match the event subscription first
+                settle = time.monotonic() + 2.0
+                while time.monotonic() < settle:
+                    caller.spin_once(0.1)
+            try:
+                stats = run_slam(config, caller, args.rate, not args.no_golden_check, log,
+                                 on_answer=output.on_answer, on_frame=output.on_frame)
+            finally:
+                output.close(spin=caller.spin_once,
+                             expected_events=2 * stats["requests"] if stats else None)
             stats["transport"] = caller.description
+            _finish_png(output, args, stats)
+            if args.record:
+                stats["service_events_recorded"] = output.events_seen
         finally:
             if caller is not None:
                 caller.close()
@@ -155,10 +210,16 @@ def main(argv=None) -> int:
             rclpy.try_shutdown()
         if node is not None:
             stats["timing_log"] = str(node.timing_log)
+    if args.record:
+        stats["bag"] = args.record
     if args.json:
         print(json.dumps(stats, indent=2, sort_keys=True))
     else:
         print_summary(stats)
+        if args.record:
+            print(f"bag: {args.record} (map, camera pose, service events, timing)")
+        if stats.get("png"):
+            print(f"picture: {stats['png']}")
         if node is not None:
             print(f"timing log of the node: {node.timing_log}")
         else:

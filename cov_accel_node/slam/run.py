@@ -66,9 +66,11 @@ def percentile(values, q) -> float:
 
 
 def run_slam(config: SlamConfig, caller, rate_hz: float = 0.0, check_golden: bool = True,
-             progress=None, on_answer=None) -> dict:
+             progress=None, on_answer=None, on_frame=None) -> dict:
     """Run the sequence; returns the summary dict. ``on_answer(frame, request, response)``
-    is called after each service answer (used by the bag maker)."""
+    is called after each service answer (used by the bag maker), ``on_frame(frame,
+    slam, answer)`` at the end of each frame that completed (``answer`` None when the
+    frame asked nothing; used for the map output)."""
     from fpga_sim import block_augment
 
     world = World(config.seed)
@@ -99,6 +101,7 @@ def run_slam(config: SlamConfig, caller, rate_hz: float = 0.0, check_golden: boo
         ids, uv = slam.plan_new_features(seen_ids, seen_uv, wanted)
         stats["features_deleted"] += before - len(slam.features)
         stats["frames"] += 1
+        answer = None
         if len(ids):
             y, dydxv, dydhd, padd = slam.initialise(uv)
             P = slam.P
@@ -140,6 +143,8 @@ def run_slam(config: SlamConfig, caller, rate_hz: float = 0.0, check_golden: boo
                 progress(f"frame {frame:4d}: N {P.shape[0]:4d} + n {len(ids):2d} -> "
                          f"{slam.state_dim:4d}, {latency * 1e3:8.1f} ms, "
                          f"|answer - own J P J'| {err:.2e}")
+        if on_frame is not None:
+            on_frame(frame, slam, answer)
         if period:
             next_frame += period
             delay = next_frame - time.monotonic()
