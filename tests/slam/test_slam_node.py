@@ -9,7 +9,8 @@ from conftest import BAGS, json_of, run_module
 from cov_accel_node.bags import bag_io
 
 SHORT_RUN = ["--frames", "12", "--features", "6", "--first-features", "12", "--max-state",
-             "157", "--rate", "0", "--json", "--node", "connect", "--timeout", "60"]
+             "157", "--rate", "0", "--json", "--node", "connect", "--timeout", "60",
+             "--png", "none"]
 
 
 def _check_slam(stats: dict, backend: str) -> None:
@@ -35,6 +36,63 @@ def test_slam_through_the_rtl_node(rtl_node):
     stats = json_of(proc)
     _check_slam(stats, "rtl")
     assert stats["compute_cycles"] > 0
+
+
+def test_map_published_and_recorded_through_the_golden_node(golden_node, tmp_path):
+    """``--record`` against a node: the node's real service events (two per call, its
+    client gid), the map and pose per frame; the map also arrives live on
+    /cov_accel_slam/map in another process."""
+    import threading
+
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    from visualization_msgs.msg import MarkerArray
+
+    from cov_accel_node.slam import markers
+    from cov_accel_node.slam.map_output import DIRECT_GID, EVENT_TOPIC, TIMING_TOPIC
+
+    context = Context()
+    rclpy.init(context=context, domain_id=golden_node.domain)
+    live = []
+    try:
+        listener = rclpy.create_node("map_listener", context=context)
+        listener.create_subscription(MarkerArray, markers.MAP_TOPIC,
+                                     lambda m: live.append(len(m.markers)), 10)
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(listener)
+        done = threading.Event()
+        spinner = threading.Thread(target=lambda: [executor.spin_once(0.1)
+                                                   for _ in iter(done.is_set, True)])
+        spinner.start()
+        bag, png = tmp_path / "bag", tmp_path / "map.png"
+        run = [a for a in SHORT_RUN if a not in ("--png", "none")]
+        proc = run_module("cov_accel_node.slam.demo", *run, "--record", bag, "--png", png,
+                          domain=golden_node.domain)
+        done.set()
+        spinner.join()
+        executor.shutdown()
+    finally:
+        rclpy.try_shutdown(context=context)
+    assert proc.returncode == 0, proc.stdout + proc.stderr[-3000:]
+    stats = json_of(proc)
+    _check_slam(stats, "golden")
+    assert png.is_file() and stats["service_events_recorded"] == 2 * stats["requests"]
+    counts, gids = {}, set()
+    from cov_accel_msgs.srv import ComputeCovariance
+    from mcap.reader import make_reader
+    from rclpy.serialization import deserialize_message
+
+    with open(bag / "bag_0.mcap", "rb") as stream:
+        for _, channel, message in make_reader(stream).iter_messages():
+            counts[channel.topic] = counts.get(channel.topic, 0) + 1
+            if channel.topic == EVENT_TOPIC:
+                event = deserialize_message(message.data, ComputeCovariance.Event)
+                gids.add(bytes(event.info.client_gid))
+    assert counts == {markers.MAP_TOPIC: 12, markers.POSE_TOPIC: 12,
+                      EVENT_TOPIC: 24, TIMING_TOPIC: 12}
+    assert len(gids) == 1 and DIRECT_GID not in gids  # the demo's client, seen by the node
+    assert live and max(live) > 3, "no map arrived on /cov_accel_slam/map"
 
 
 @pytest.mark.parametrize("bag", BAGS, ids=lambda p: p.name)
