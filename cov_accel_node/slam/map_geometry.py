@@ -137,7 +137,7 @@ def camera_arrow_orientation(q_wc: np.ndarray) -> np.ndarray:
     return quat_mult(np.asarray(q_wc, dtype=np.float64) / np.linalg.norm(q_wc), _X_TO_Z)
 
 
-def age_colour(age: int, oldest: int = 30) -> tuple[float, float, float]:
+def age_colour(age: int, oldest: int = 12) -> tuple[float, float, float]:
     """RGB of a feature by age: new ones yellow, fading to blue at ``oldest`` frames."""
     f = min(max(age, 0), oldest) / oldest
     return (1.0 - f, 1.0 - 0.6 * f, f)

@@ -214,6 +214,35 @@ def test_record_direct(tmp_path, capsys):
     assert seen == counts
 
 
+def test_foxglove_layout_uses_the_recorded_topics():
+    """docs/foxglove_slam_layout.json: panels and split tree consistent, and every topic it
+    shows is one ``--record`` writes."""
+    from pathlib import Path
+
+    layout = json.loads((Path(__file__).parents[2] / "docs" / "foxglove_slam_layout.json")
+                        .read_text())
+    recorded = {markers.MAP_TOPIC, markers.POSE_TOPIC, EVENT_TOPIC, TIMING_TOPIC}
+    panels = layout["configById"]
+
+    def leaves(node):
+        return [node] if isinstance(node, str) else leaves(node["first"]) + leaves(
+            node["second"])
+
+    assert sorted(leaves(layout["layout"])) == sorted(panels)
+    used = set()
+    for panel_id, config in panels.items():
+        kind = panel_id.split("!")[0]
+        if kind == "3D":
+            used |= set(config["topics"])
+            assert config["followTf"] == markers.FRAME_ID
+        elif kind == "Plot":
+            used |= {p["value"].split(".")[0] for p in config["paths"]}
+        elif kind == "RawMessages":
+            used.add(config["topicPath"])
+    assert used and used <= recorded
+    assert {markers.MAP_TOPIC, TIMING_TOPIC} <= used
+
+
 def test_record_refuses_an_existing_folder(tmp_path):
     with pytest.raises(SystemExit, match="exists"):
         demo.main(SMALL + ["--direct", "--record", str(tmp_path), "--png", "none"])
