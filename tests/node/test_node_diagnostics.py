@@ -66,12 +66,6 @@ def test_level_follows_the_simulator(start_node, ros_context, capsys):
         assert ok["build_id"] not in ("", "-") and ok["restarts"] == "0"
         first_pid = int(ok["simulator_pids"])
         assert ok["timing_log"] == str(node.timing_log.resolve())
-        # 1 Hz
-        n0, t0 = len(watch.seen), time.monotonic()
-        while time.monotonic() - t0 < 3.2:
-            client.spin_once(0.1)
-        assert 3 <= len(watch.seen) - n0 <= 4
-
         kill_simulators(node)
         down = watch.wait_for("ERROR", 5.0)
         assert down["simulator_pids"] == "-"
@@ -85,6 +79,8 @@ def test_level_follows_the_simulator(start_node, ros_context, capsys):
         assert float(warn["last_latency_ms"]) > 0 and float(warn["p95_latency_ms"]) > 0
         back = watch.wait_for("OK", WINDOW_S + 4.0)
         assert back["restarts"] == "1" and back["restarts_last_window"] == "0"
+        gaps = np.diff([s[0] for s in watch.seen])  # 1 Hz
+        assert 0.8 < float(np.median(gaps)) < 1.2, gaps
         levels = [s[1] for s in watch.seen]
         compact = [lv for k, lv in enumerate(levels) if k == 0 or levels[k - 1] != lv]
         assert compact == ["OK", "ERROR", "WARN", "OK"], levels
