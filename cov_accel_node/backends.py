@@ -12,6 +12,10 @@ the inputs streamed in first at one 64-bit word per cycle, the output stream (fo
 words per beat, as the engine's) overlapping the compute
 (``fpga_sim.engine_format.ideal_cycles``).
 
+Every backend models one hardware profile (``fpga_sim.profiles``): its clock (unless
+``clock_hz`` is given) turns cycles into ``fpga_time_s``, and its host link turns the
+job's input and output words into ``link_time_s``; ``device_time_s`` is their sum.
+
 Every backend serialises its jobs onto the one coprocessor it models (the rtl
 backend may own a pool of simulators); ``compute`` is safe to call from many
 threads at once.
@@ -32,8 +36,9 @@ from fpga_sim import (
     conventional_augment,
     conventional_multiplications,
     our_multiplications,
+    profiles,
 )
-from fpga_sim.engine_format import ideal_cycles, padd_mode_of
+from fpga_sim.engine_format import ideal_cycles, in_words, out_words, padd_mode_of
 
 BACKENDS = ("rtl", "golden", "conventional")
 
@@ -51,6 +56,8 @@ class BackendResult:
     lanes: int
     fpga_time_s: float  # total_cycles / clock_hz
     backend_wall_s: float  # wall time of the computation itself
+    link_time_s: float = 0.0  # the job's words over the profile's host link
+    device_time_s: float = 0.0  # fpga_time_s + link_time_s
 
 
 class Backend:
@@ -58,9 +65,14 @@ class Backend:
 
     name = "?"
 
-    def __init__(self, lanes: int, clock_hz: float):
-        self.lanes = int(lanes)
-        self.clock_hz = float(clock_hz)
+    def __init__(self, lanes: int | None = None, clock_hz: float | None = None,
+                 profile: str | profiles.Profile | None = None):
+        self.profile = profiles.get(profile)
+        self.lanes = int(self.profile.lanes if lanes is None else lanes)
+        self.clock_hz = float(self.profile.clock_hz if clock_hz is None else clock_hz)
+        self.clock_given = clock_hz is not None
+        self.clock_source = profiles.clock_source(self.profile,
+                                                  None if clock_hz is None else self.clock_hz)
 
     def start(self, cancel: threading.Event | None = None) -> None:
         """Acquire what the backend needs (the simulator process for rtl); setting
@@ -83,8 +95,9 @@ class Backend:
 class _SoftwareBackend(Backend):
     """A numpy model run under a lock, as if on one coprocessor."""
 
-    def __init__(self, lanes: int, clock_hz: float):
-        super().__init__(lanes, clock_hz)
+    def __init__(self, lanes: int | None = None, clock_hz: float | None = None,
+                 profile: str | profiles.Profile | None = None):
+        super().__init__(lanes, clock_hz, profile)
         self._lock = threading.Lock()
 
     def _run(self, job: Job) -> np.ndarray:
@@ -99,11 +112,16 @@ class _SoftwareBackend(Backend):
             covariance = self._run(job)
             wall = time.perf_counter() - start
         mults = self._multiplications(job)
+        padd_mode = padd_mode_of(job.padd)
         compute_cycles, total = ideal_cycles(mults, self.lanes, job.state_dim,
-                                             job.num_features, padd_mode_of(job.padd))
+                                             job.num_features, padd_mode)
+        fpga = total / self.clock_hz
+        link = self.profile.link_time_s(in_words(job.state_dim, job.num_features, padd_mode),
+                                        out_words(job.state_dim, job.num_features))
         return BackendResult(covariance=covariance, compute_cycles=compute_cycles,
                              total_cycles=total, multiplications=mults, lanes=self.lanes,
-                             fpga_time_s=total / self.clock_hz, backend_wall_s=wall)
+                             fpga_time_s=fpga, backend_wall_s=wall, link_time_s=link,
+                             device_time_s=fpga + link)
 
 
 class GoldenBackend(_SoftwareBackend):
@@ -141,9 +159,10 @@ class RtlBackend(Backend):
 
     name = "rtl"
 
-    def __init__(self, lanes: int, clock_hz: float, limits: Limits, timeout_s: float,
-                 pool_size: int = 1, log=None):
-        super().__init__(lanes, clock_hz)
+    def __init__(self, lanes: int | None, clock_hz: float | None, limits: Limits | None,
+                 timeout_s: float | None, pool_size: int = 1, log=None, profile=None,
+                 warn=None):
+        super().__init__(lanes, clock_hz, profile)
         try:
             from fpga_sim import Coprocessor, CoprocessorError
         except ImportError as exc:
@@ -151,8 +170,9 @@ class RtlBackend(Backend):
                 f"the rtl backend needs fpga_sim.Coprocessor, which does not import here "
                 f"({exc}); use backend:=golden or backend:=conventional.") from None
         self._error_type = CoprocessorError
-        self._cop = Coprocessor(lanes=self.lanes, clock_hz=self.clock_hz, timeout_s=timeout_s,
-                                limits=limits, pool_size=pool_size, log=log)
+        self._cop = Coprocessor(lanes=self.lanes, clock_hz=self.clock_hz if self.clock_given
+                                else None, timeout_s=timeout_s, limits=limits,
+                                pool_size=pool_size, log=log, profile=self.profile, warn=warn)
         self._started = False
 
     def start(self, cancel: threading.Event | None = None) -> None:
@@ -181,17 +201,20 @@ class RtlBackend(Backend):
             multiplications=int(result.multiplications),
             lanes=int(result.lanes),
             fpga_time_s=float(result.fpga_time_s),
-            backend_wall_s=float(wall) if wall is not None else time.perf_counter() - start)
+            backend_wall_s=float(wall) if wall is not None else time.perf_counter() - start,
+            link_time_s=float(result.link_time_s), device_time_s=float(result.device_time_s))
 
 
-def make_backend(name: str, lanes: int = 36, clock_hz: float = 125e6,
+def make_backend(name: str, lanes: int | None = None, clock_hz: float | None = None,
                  limits: Limits | None = None, timeout_s: float | None = None, pool_size: int = 1,
-                 log=None) -> Backend:
-    """The backend called ``name`` (one of ``BACKENDS``), not yet started."""
+                 log=None, profile: str | profiles.Profile | None = None,
+                 warn=None) -> Backend:
+    """The backend called ``name`` (one of ``BACKENDS``), not yet started; ``lanes`` and
+    ``clock_hz`` left at None come from ``profile`` (None: the default profile)."""
     if name == "golden":
-        return GoldenBackend(lanes, clock_hz)
+        return GoldenBackend(lanes, clock_hz, profile)
     if name == "conventional":
-        return ConventionalBackend(lanes, clock_hz)
+        return ConventionalBackend(lanes, clock_hz, profile)
     if name == "rtl":
-        return RtlBackend(lanes, clock_hz, limits or Limits(), timeout_s, pool_size, log)
+        return RtlBackend(lanes, clock_hz, limits, timeout_s, pool_size, log, profile, warn)
     raise ValueError(f"unknown backend {name!r}; expected one of {', '.join(BACKENDS)}")

@@ -94,12 +94,14 @@ class CovAccelClient:
 class DirectCaller:
     """The node's request handler and backend in this process, no ROS transport."""
 
-    def __init__(self, backend: str, lanes: int = 36, clock_hz: float = 125e6):
+    def __init__(self, backend: str, lanes: int | None = None, clock_hz: float | None = None,
+                 profile: str | None = None):
         from cov_accel_node.backends import make_backend
         from cov_accel_node.handler import RequestHandler
         from fpga_sim import Limits
 
-        self.backend = make_backend(backend, lanes=lanes, clock_hz=clock_hz)
+        # lanes and clock_hz left at None: the hardware profile's (None: the default one)
+        self.backend = make_backend(backend, lanes=lanes, clock_hz=clock_hz, profile=profile)
         self.backend.start()
         self.handler = RequestHandler(self.backend, Limits())
         self._ids = 0

@@ -43,6 +43,7 @@ class RequestHandler:
         timing.state_dim_in = int(request.state_dim)
         timing.lanes = self.backend.lanes
         timing.clock_hz = self.backend.clock_hz
+        timing.clock_source = self.backend.clock_source
         timing.max_abs_error = math.nan
         try:
             message = self._compute(request, response, timing)
@@ -81,6 +82,8 @@ class RequestHandler:
         timing.multiplications = result.multiplications
         timing.lanes = result.lanes
         timing.fpga_time_s = result.fpga_time_s
+        timing.link_time_s = result.link_time_s
+        timing.device_time_s = result.device_time_s
         covariance = result.covariance
         if covariance.shape != (job.output_dim, job.output_dim):
             return (f"the {self.backend.name} backend returned a {covariance.shape} matrix; "

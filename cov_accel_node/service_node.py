@@ -45,7 +45,7 @@ from rclpy.signals import SignalHandlerOptions
 from cov_accel_node.backends import BACKENDS, make_backend
 from cov_accel_node.handler import RequestHandler
 from cov_accel_node.timing_log import TIMING_QOS, TimingLog, default_log_path
-from fpga_sim import Limits
+from fpga_sim import Limits, profiles
 from fpga_sim.shapes import CAMERA_STATE
 
 NODE_NAME = "cov_accel"
@@ -83,10 +83,16 @@ PARAMETERS = {
                 "Compute backend: 'rtl' (the Verilator simulation of the coprocessor, started "
                 "with the node), 'golden' (the numpy model, bit-identical to the RTL) or "
                 "'conventional' (Civera's sequential J P J', a float64 reference)."),
-    "lanes": (36, ParameterType.PARAMETER_INTEGER,
-              "Parallel binary64 multiply-accumulate lanes of the coprocessor (1, 6, 36, ...)."),
-    "clock_hz": (125e6, ParameterType.PARAMETER_DOUBLE,
-                 "Coprocessor clock in Hz; fpga_time_s = total_cycles / clock_hz."),
+    "profile": ("", ParameterType.PARAMETER_STRING,
+                "Hardware profile the times are modelled for (fpga_sim/profiles.json: device, "
+                "LANES, clock and its source, host link). Default: the default profile of "
+                "that table, whose clock is placed and routed."),
+    "lanes": (0, ParameterType.PARAMETER_INTEGER,
+              "Parallel binary64 multiply-accumulate lanes of the coprocessor (1, 6, 36, ...); "
+              "0: the profile's LANES."),
+    "clock_hz": (0.0, ParameterType.PARAMETER_DOUBLE,
+                 "Coprocessor clock in Hz, overriding the profile's; 0: the profile's clock. "
+                 "fpga_time_s = total_cycles / clock_hz."),
     "max_n": (_LIMITS.max_n, ParameterType.PARAMETER_INTEGER,
               "Largest number n of new features accepted in one request (the engine's "
               "MAX_N)."),
@@ -124,6 +130,11 @@ class CovAccelNode(Node):
     def __init__(self, **kwargs):
         super().__init__(NODE_NAME, **kwargs)
         self.config = self._read_parameters()
+        self.profile = profiles.get(self.config["profile"])
+        given = self.config["clock_hz"] > 0
+        # what the timing records' clock_source says (for the log and /diagnostics too)
+        self.clock_source = profiles.clock_source(
+            self.profile, self.config["clock_hz"] if given else None)
         self._request_ids = itertools.count(1)
         self._ids_lock = threading.Lock()
         self.backend = None
@@ -138,6 +149,8 @@ class CovAccelNode(Node):
         for name, (default, kind, description) in PARAMETERS.items():
             if name == "timing_log":  # so that `ros2 param get` shows the real path
                 default = str(default_log_path())
+            elif name == "profile":  # and the default profile's name
+                default = profiles.load().default_name
             self.declare_parameter(name, default, _descriptor(name, kind, description))
             values[name] = self.get_parameter(name).value
         if isinstance(values["introspection"], bool):  # `introspection:=off` in YAML
@@ -149,15 +162,25 @@ class CovAccelNode(Node):
             raise ConfigurationError(
                 f"introspection is {values['introspection']!r}; expected one of "
                 f"{', '.join(INTROSPECTION)}.")
-        for name in ("lanes", "max_n", "max_state", "pool_size"):
+        for name in ("max_n", "max_state", "pool_size"):
             if values[name] < 1:
                 raise ConfigurationError(f"{name} is {values[name]}; it must be at least 1.")
+        if values["lanes"] < 0:
+            raise ConfigurationError(f"lanes is {values['lanes']}; it must be at least 1 "
+                                     f"(or 0: the profile's LANES).")
         if values["max_state"] < CAMERA_STATE:
             raise ConfigurationError(
                 f"max_state must be at least {CAMERA_STATE} (the camera state).")
-        for name in ("clock_hz", "request_timeout_s"):
-            if not (values[name] > 0 and math.isfinite(values[name])):
-                raise ConfigurationError(f"{name} is {values[name]}; it must be positive.")
+        if not (values["request_timeout_s"] > 0 and math.isfinite(values["request_timeout_s"])):
+            raise ConfigurationError(
+                f"request_timeout_s is {values['request_timeout_s']}; it must be positive.")
+        if not (values["clock_hz"] >= 0 and math.isfinite(values["clock_hz"])):
+            raise ConfigurationError(f"clock_hz is {values['clock_hz']}; it must be positive "
+                                     f"(or 0: the profile's clock).")
+        try:
+            profiles.get(values["profile"])
+        except ValueError as exc:
+            raise ConfigurationError(str(exc)) from None
         if values["timing_log"] == "":
             values["timing_log"] = str(default_log_path())
         return values
@@ -172,13 +195,25 @@ class CovAccelNode(Node):
         Blocking; ``main`` runs it in a thread and sets ``start_cancel`` on a signal."""
         cfg = self.config
         logger = self.get_logger()
-        logger.info(f"starting the {cfg['backend']} backend ({cfg['lanes']} lanes, "
-                    f"{cfg['clock_hz'] / 1e6:g} MHz)")
-        self.backend = make_backend(cfg["backend"], lanes=cfg["lanes"],
-                                    clock_hz=cfg["clock_hz"], limits=self.limits,
+        profile = self.profile
+        lanes = cfg["lanes"] or profile.lanes
+        clock_hz = cfg["clock_hz"] or profile.clock_hz
+        logger.info(f"profile {profile.name}: {profile.device}, LANES {profile.lanes}, "
+                    f"{profile.clock_hz / 1e6:g} MHz ({profile.clock_kind}), host link "
+                    f"{profile.link.describe()}")
+        lanes_from = ("the lanes parameter, not the profile's "
+                      f"{profile.lanes}" if cfg["lanes"] else "the profile")
+        clock_from = (f"the clock_hz parameter, which overrides the profile's "
+                      f"{profile.clock_hz / 1e6:g} MHz" if cfg["clock_hz"] else
+                      f"the profile: {profile.clock_source}")
+        logger.info(f"starting the {cfg['backend']} backend ({lanes} lanes from {lanes_from}; "
+                    f"{clock_hz / 1e6:g} MHz from {clock_from})")
+        self.backend = make_backend(cfg["backend"], lanes=cfg["lanes"] or None,
+                                    clock_hz=cfg["clock_hz"] or None, limits=self.limits,
                                     timeout_s=cfg["request_timeout_s"],
                                     pool_size=cfg["pool_size"],
-                                    log=lambda text: self._say(str(text)))
+                                    log=lambda text: self._say(str(text)), profile=profile,
+                                    warn=lambda text: self._say(str(text), warning=True))
         self.backend.start(self.start_cancel)
         logger.info(f"{cfg['backend']} backend ready")
 
@@ -235,13 +270,14 @@ class CovAccelNode(Node):
         return response
 
     # -- shutdown ------------------------------------------------------------------
-    def _say(self, text: str, error: bool = False) -> None:
+    def _say(self, text: str, error: bool = False, warning: bool = False) -> None:
         """Log, also after a signal shut the context down (rosout is gone then)."""
+        level = "ERROR" if error else "WARN" if warning else "INFO"
         if self.context.ok():
-            (self.get_logger().error if error else self.get_logger().info)(text)
+            logger = self.get_logger()
+            {"ERROR": logger.error, "WARN": logger.warning, "INFO": logger.info}[level](text)
         else:
-            print(f"[{'ERROR' if error else 'INFO'}] [{NODE_NAME}]: {text}", file=sys.stderr,
-                  flush=True)
+            print(f"[{level}] [{NODE_NAME}]: {text}", file=sys.stderr, flush=True)
 
     def close(self) -> None:
         """Stop the backend and close the log; safe to call more than once."""

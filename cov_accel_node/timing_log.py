@@ -190,26 +190,41 @@ def recover(path: str | os.PathLike, out: str | os.PathLike) -> int:
 
 
 def read_timings(path: str | os.PathLike) -> list:
-    """The ``AccelTiming`` messages of a log, decoded with rclpy."""
+    """The ``AccelTiming`` messages of a log, decoded with rclpy. A log written with an
+    older ``AccelTiming`` (fields appended since) reads too, those fields empty or NaN
+    (``cov_accel_node.bags.bag_io.upgrade_cdr``)."""
     from cov_accel_msgs.msg import AccelTiming
-    from rclpy.serialization import deserialize_message
 
-    return [deserialize_message(message.data, AccelTiming)
-            for schema, _, message in iter_records(path)
-            if schema is not None and schema.name == TIMING_TYPE]
+    from cov_accel_node.bags.bag_io import check_schema, deserialize
+
+    layouts: dict[int, list] = {}
+    out = []
+    for schema, _, message in iter_records(path):
+        if schema is None or schema.name != TIMING_TYPE:
+            continue
+        if schema.id not in layouts:
+            layouts[schema.id] = check_schema(schema.name, schema.encoding, schema.data)
+        out.append(deserialize(message.data, AccelTiming, f"record {len(out) + 1} of {path}",
+                               layouts[schema.id]))
+    return out
 
 
 def _print_table(path: str) -> None:
     rows = read_timings(path)
     print(f"{path}: {len(rows)} AccelTiming records on {DEFAULT_TOPIC}")
     header = (f"{'id':>5} {'backend':<12} {'ok':<3} {'N':>4} {'n':>3} {'cycles':>10} "
-              f"{'fpga ms':>9} {'backend ms':>10} {'service ms':>10} {'max err':>9}")
+              f"{'fpga ms':>9} {'link ms':>9} {'device ms':>9} {'backend ms':>10} "
+              f"{'service ms':>10} {'max err':>9}")
     print(header)
     for t in rows:
         print(f"{t.request_id:>5} {t.backend:<12} {'y' if t.success else 'n':<3} "
               f"{t.state_dim_in:>4} {t.num_features:>3} {t.total_cycles:>10} "
-              f"{t.fpga_time_s * 1e3:>9.3f} {t.backend_wall_s * 1e3:>10.3f} "
+              f"{t.fpga_time_s * 1e3:>9.3f} {t.link_time_s * 1e3:>9.3f} "
+              f"{t.device_time_s * 1e3:>9.3f} {t.backend_wall_s * 1e3:>10.3f} "
               f"{t.service_wall_s * 1e3:>10.3f} {t.max_abs_error:>9.2e}")
+    sources = sorted({t.clock_source for t in rows if t.clock_source})
+    for source in sources:
+        print(f"clock: {source}")
 
 
 def main(argv=None) -> int:

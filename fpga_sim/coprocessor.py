@@ -3,9 +3,19 @@
 ::
 
     from fpga_sim import Coprocessor
-    with Coprocessor(lanes=36, clock_hz=125e6) as cop:
+    with Coprocessor() as cop:                     # the default hardware profile
         r = cop.compute(P, dydxv, dydhd, padd)     # same arguments as block_augment
         r.covariance, r.compute_cycles, r.total_cycles, r.fpga_time_s, r.wall_s
+        r.link_time_s, r.device_time_s, r.clock_source
+    Coprocessor(profile="xczu7ev-l36")             # another profile (fpga_sim.profiles)
+    Coprocessor(lanes=6, clock_hz=100e6)           # explicit values override the profile's
+
+The hardware profile (``fpga_sim.profiles``) gives the engine parameters (LANES,
+OUT_WORDS, MAX_N, MAX_STATE) unless they are given, the clock unless ``clock_hz`` is
+given, and the host link model: ``fpga_time_s = total_cycles / clock_hz``,
+``link_time_s`` the job's words over the profile's link, ``device_time_s`` their sum.
+``start()`` warns (``warn``) when the simulated RTL is not the RTL the profile's clock
+was measured on, or when ``lanes`` differs from the profile's.
 
 ``start()`` builds the Verilator model if the cache does not hold it yet
 (``fpga_sim.build``), starts ``pool_size`` simulator processes
@@ -36,7 +46,9 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from fpga_sim import engine_format as fmt
+from fpga_sim import profiles
 from fpga_sim import protocol as wire
+from fpga_sim.profiles import Profile
 from fpga_sim.simulator import SimulatorConfig, SimulatorFailure, SimulatorProcess, exit_text
 from fpga_sim.validation import Job, Limits, ValidationError, validate_job
 
@@ -51,7 +63,6 @@ if TYPE_CHECKING:
 WORD_ALLOWANCE_S = 20e-6
 CYCLE_ALLOWANCE_S = 40e-6
 DEFAULT_BASE_TIMEOUT_S = 10.0
-_DEFAULT_LIMITS = Limits()
 
 
 class CoprocessorError(RuntimeError):
@@ -66,7 +77,7 @@ class CoprocessorResult:
     total_cycles: int  # engine CYCLES counter (START to the last output beat)
     multiplications: int  # engine MULS counter
     lanes: int
-    fpga_time_s: float  # total_cycles at clock_hz
+    fpga_time_s: float  # total_cycles / clock_hz: the engine alone, streams included
     sim_wall_s: float  # wall time inside the simulator for this job
     wall_s: float  # wall time of compute(), validation to assembled matrix
     clock_hz: float = 125e6
@@ -76,6 +87,9 @@ class CoprocessorResult:
     sim_cycles: int = 0  # simulated cycles the job took, AXI4-Lite accesses included
     sim_cpu_s: float = 0.0  # CPU time the simulator process spent on the job
     simulator_pid: int = 0
+    link_time_s: float = 0.0  # in_words + out_words over the profile's host link model
+    device_time_s: float = 0.0  # fpga_time_s + link_time_s
+    clock_source: str = ""  # where clock_hz comes from (profile record, or given)
 
 
 def _default_log(message: str) -> None:
@@ -87,27 +101,40 @@ def _default_log(message: str) -> None:
 class Coprocessor:
     """The simulated FPGA coprocessor (see the module docstring).
 
-    ``lanes``, ``limits.max_n`` (MAX_N) and ``limits.max_state`` (MAX_STATE)
-    choose the engine build; ``timeout_s`` is the base reply timeout
-    (None: 10 s), to which an allowance per word moved and per modeled cycle is
-    added; ``pool_size`` simulator processes serve jobs in parallel.
+    ``profile`` names the hardware profile (``fpga_sim.profiles``; None: the default
+    profile, one whose clock is placed and routed; an unknown name is a ValueError
+    listing the known ones). ``lanes``, ``out_words``, ``limits.max_n`` (MAX_N) and
+    ``limits.max_state`` (MAX_STATE) choose the engine build and ``clock_hz`` the clock;
+    each left at None comes from the profile. ``timeout_s`` is the base reply timeout
+    (None: 10 s), to which an allowance per word moved and per modeled cycle is added;
+    ``pool_size`` simulator processes serve jobs in parallel. ``warn`` receives the
+    start-up warnings (default: ``log`` with a "warning:" prefix).
     """
 
-    def __init__(self, lanes: int = 36, clock_hz: float = 125e6, timeout_s: float | None = None,
-                 limits: Limits = _DEFAULT_LIMITS, pool_size: int = 1,
-                 log: Callable[[str], None] | None = None, *, out_words: int = 4,
+    def __init__(self, lanes: int | None = None, clock_hz: float | None = None,
+                 timeout_s: float | None = None, limits: Limits | None = None,
+                 pool_size: int = 1, log: Callable[[str], None] | None = None, *,
+                 out_words: int | None = None, profile: str | Profile | None = None,
                  harness: bool = True, startup_timeout_s: float = 120.0,
                  cache: Path | None = None, build_log: Callable[[str], None] | None = None,
-                 extra_env: dict[str, str] | None = None):
+                 extra_env: dict[str, str] | None = None,
+                 warn: Callable[[str], None] | None = None):
         if pool_size < 1:
             raise ValueError(f"pool_size must be at least 1, got {pool_size}")
-        if clock_hz <= 0:
+        self.profile = profiles.get(profile)
+        if clock_hz is not None and not clock_hz > 0:
             raise ValueError(f"clock_hz must be positive, got {clock_hz}")
+        lanes = self.profile.lanes if lanes is None else lanes
+        out_words = self.profile.out_words if out_words is None else out_words
+        limits = limits or Limits(max_n=self.profile.max_n, max_state=self.profile.max_state)
         self.limits = limits
         self.lanes = lanes
-        self.clock_hz = float(clock_hz)
+        self.clock_hz = float(self.profile.clock_hz if clock_hz is None else clock_hz)
+        self.clock_source = profiles.clock_source(self.profile,
+                                                  None if clock_hz is None else self.clock_hz)
         self.pool_size = pool_size
         self._log = log or _default_log
+        self._warn = warn or (lambda text: self._log(f"warning: {text}"))
         self._build_log = build_log or self._log
         from fpga_sim.build import EngineConfig
 
@@ -125,6 +152,24 @@ class Coprocessor:
         self._started = False
         self._closed = False
         self._finalizer = None
+
+    def profile_warnings(self) -> list[str]:
+        """Why the profile's clock may not describe this simulation: other RTL, or other
+        engine parameters than the profile's (empty when it does)."""
+        out = []
+        mismatch = profiles.rtl_mismatch(self.profile)
+        if mismatch:
+            out.append(mismatch)
+        engine, p = self.config.engine, self.profile
+        differ = [f"{name} {mine} (profile {theirs})" for name, mine, theirs in (
+            ("LANES", engine.lanes, p.lanes), ("OUT_WORDS", engine.out_words, p.out_words),
+            ("MAX_N", engine.max_n, p.max_n), ("MAX_STATE", engine.max_state, p.max_state))
+            if mine != theirs]
+        if differ:
+            out.append(f"the simulated engine differs from profile {p.name}: "
+                       f"{', '.join(differ)}; its clock and resources describe another "
+                       f"configuration")
+        return out
 
     # ---- life cycle
     def __enter__(self) -> Coprocessor:
@@ -173,7 +218,10 @@ class Coprocessor:
             pids = ", ".join(str(w.pid) for w in workers)
             self._log(f"coprocessor ready: {self.config.engine.describe()}, "
                       f"{'harness' if self.config.harness else 'direct'} streams, "
-                      f"{self.pool_size} simulator(s) (pid {pids})")
+                      f"{self.pool_size} simulator(s) (pid {pids}); profile "
+                      f"{self.profile.name}, {self.clock_hz / 1e6:g} MHz ({self.clock_source})")
+            for text in self.profile_warnings():
+                self._warn(text)
         return self
 
     def close(self) -> None:
@@ -315,15 +363,18 @@ class Coprocessor:
         hello = worker.hello
         lanes = hello.lanes if hello else self.lanes
         out_words = hello.out_words if hello else self.config.engine.out_words
+        fpga_time_s = reply.cycles / self.clock_hz
+        link_time_s = self.profile.link_time_s(reply.in_count, reply.out_count)
         return CoprocessorResult(
             covariance=covariance, compute_cycles=reply.compute_cycles,
             total_cycles=reply.cycles, multiplications=reply.multiplications, lanes=lanes,
-            fpga_time_s=reply.cycles / self.clock_hz, sim_wall_s=reply.sim_wall_s,
+            fpga_time_s=fpga_time_s, sim_wall_s=reply.sim_wall_s,
             wall_s=time.perf_counter() - t0, clock_hz=self.clock_hz,
             in_words=reply.in_count, out_words=reply.out_count,
             out_beats=-(-reply.out_count // out_words), sim_cycles=reply.sim_cycles,
             sim_cpu_s=reply.sim_cpu_s,
-            simulator_pid=worker.pid)
+            simulator_pid=worker.pid, link_time_s=link_time_s,
+            device_time_s=fpga_time_s + link_time_s, clock_source=self.clock_source)
 
     # ---- for tests
     def _worker_pids(self) -> list[int]:

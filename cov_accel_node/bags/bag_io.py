@@ -19,12 +19,20 @@ Reading: ``read_service_records`` validates before it trusts anything: the file 
 start with the MCAP magic, every channel must use ``cdr`` and a schema this module
 knows (by name, encoding and field layout), message sizes are bounded, and messages are
 decoded by rclpy's C deserializer into the generated classes (never pickle or eval).
+
+Older layouts: a schema whose ``AccelTiming`` lacks fields that were appended since (the
+timing fields ``clock_source``, ``link_time_s``, ``device_time_s``) is still read. Such a
+message is decoded after appending the CDR of the missing fields (``upgrade_cdr``: empty
+strings, NaN for floats, zero for integers): the record then says "not recorded" rather
+than a value. Any other difference of layout is refused.
 """
 
 from __future__ import annotations
 
+import math
 import os
 import re
+import struct
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -98,8 +106,10 @@ def _signature(fields: list[tuple[str, str]], package: str) -> list[tuple[str, s
     return out
 
 
-def check_schema(schema_name: str, encoding: str, data: bytes) -> None:
-    """Raise ``BagError`` unless the schema is one of ours, with the installed layout."""
+def check_schema(schema_name: str, encoding: str, data: bytes) -> list[tuple[str, str]]:
+    """Raise ``BagError`` unless the schema is one of ours, with the installed layout or an
+    older one whose ``AccelTiming`` lacks only fields appended since; returns those missing
+    (type, name) fields (empty for the installed layout)."""
     known = {EVENT_TYPE, REQUEST_TYPE, RESPONSE_TYPE, TIMING_TYPE}
     try:
         name = normalize_type(schema_name)
@@ -123,15 +133,58 @@ def check_schema(schema_name: str, encoding: str, data: bytes) -> None:
         required.add(short_name(REQUEST_TYPE))
     if name in (EVENT_TYPE, RESPONSE_TYPE):
         required.add(short_name(RESPONSE_TYPE))
+    missing: list[tuple[str, str]] = []
     for type_name, fields in expected.items():
         if type_name not in found:
             if type_name in required:
                 raise BagError(f"schema {schema_name!r} does not define {type_name}")
             continue  # a dependency left out (Time, Header, ...): decoded by rclpy anyway
         pkg = type_name.split("/")[0]
-        if _signature(found[type_name], pkg) != _signature(fields, pkg):
-            raise BagError(f"schema {schema_name!r}: the fields of {type_name} differ from the "
-                           f"installed cov_accel_msgs; the bag was made with another version")
+        have, want = _signature(found[type_name], pkg), _signature(fields, pkg)
+        if have == want:
+            continue
+        if type_name == short_name(TIMING_TYPE) and len(have) < len(want) \
+                and want[:len(have)] == have:
+            missing = fields[len(have):]  # an older AccelTiming: fields appended since
+            continue
+        raise BagError(f"schema {schema_name!r}: the fields of {type_name} differ from the "
+                       f"installed cov_accel_msgs; the bag was made with another version")
+    return missing
+
+
+# CDR of the default a field appended to AccelTiming takes in a record of an older layout
+_CDR_PRIMITIVES = {"bool": ("<?", False), "byte": ("<B", 0), "char": ("<B", 0),
+                   "int8": ("<b", 0), "uint8": ("<B", 0), "int16": ("<h", 0),
+                   "uint16": ("<H", 0), "int32": ("<i", 0), "uint32": ("<I", 0),
+                   "int64": ("<q", 0), "uint64": ("<Q", 0), "float32": ("<f", math.nan),
+                   "float64": ("<d", math.nan)}
+
+
+def upgrade_cdr(data: bytes, missing: list[tuple[str, str]]) -> bytes:
+    """A little-endian CDR message whose last member is an older ``AccelTiming``, with the
+    ``missing`` fields appended (empty string, NaN, zero), aligned as CDR aligns them."""
+    if not missing:
+        return data
+    if len(data) < 4 or data[:2] != b"\x00\x01":
+        raise BagError("a record of an older layout is not little-endian CDR")
+    body = bytearray(data[4:len(data) - (data[3] & 3)])  # without the trailing padding
+
+    def align(size: int) -> None:
+        body.extend(b"\0" * (-len(body) % size))
+
+    for field_type, field_name in missing:
+        if field_type == "string":
+            align(4)
+            body.extend(struct.pack("<I", 1) + b"\0")
+        elif field_type in _CDR_PRIMITIVES:
+            code, value = _CDR_PRIMITIVES[field_type]
+            size = struct.calcsize(code)
+            align(min(size, 8))
+            body.extend(struct.pack(code, value))
+        else:
+            raise BagError(f"cannot read the older layout: the field {field_name} added to "
+                           f"AccelTiming since has type {field_type}")
+    return data[:2] + b"\x00\x00" + bytes(body)
 
 
 # -- writing -------------------------------------------------------------------------------
@@ -239,8 +292,11 @@ def _check_magic(path: Path) -> None:
                        + (f"; it looks like {kind}" if head.startswith(b"SQLite f") else ""))
 
 
-def iter_messages(path: str | os.PathLike) -> Iterator[tuple[str, str, int, bytes]]:
-    """(topic, schema name, log time, CDR bytes) of every message, schemas checked first."""
+def iter_messages(path: str | os.PathLike, layouts: dict[str, list] | None = None
+                  ) -> Iterator[tuple[str, str, int, bytes]]:
+    """(topic, schema name, log time, CDR bytes) of every message, schemas checked first.
+    ``layouts``, when given, receives per topic the AccelTiming fields its (older) schema
+    lacks (``check_schema``)."""
     from mcap.exceptions import McapError
     from mcap.reader import make_reader
 
@@ -254,11 +310,15 @@ def iter_messages(path: str | os.PathLike) -> Iterator[tuple[str, str, int, byte
                 schemas = summary.schemas if summary is not None else None
                 if channels is not None:  # check the schemas before reading any message
                     for channel in channels.values():
-                        _check_channel(channel, schemas.get(channel.schema_id))
+                        missing = _check_channel(channel, schemas.get(channel.schema_id))
+                        if layouts is not None:
+                            layouts[channel.topic] = missing
                 checked = set(channels or ())
                 for schema, channel, message in reader.iter_messages(log_time_order=True):
                     if channel.id not in checked:
-                        _check_channel(channel, schema)
+                        missing = _check_channel(channel, schema)
+                        if layouts is not None:
+                            layouts[channel.topic] = missing
                         checked.add(channel.id)
                     if len(message.data) > MAX_MESSAGE_BYTES:
                         raise BagError(f"{file}: a message on {channel.topic} has "
@@ -272,21 +332,28 @@ def iter_messages(path: str | os.PathLike) -> Iterator[tuple[str, str, int, byte
                 raise BagError(f"{file} is not a readable MCAP file: {exc}") from None
 
 
-def _check_channel(channel, schema) -> None:
+def _check_channel(channel, schema) -> list[tuple[str, str]]:
     if schema is None:
         raise BagError(f"channel {channel.topic} has no schema")
     if channel.message_encoding != "cdr":
         raise BagError(f"channel {channel.topic} uses message encoding "
                        f"{channel.message_encoding!r}; expected cdr")
-    check_schema(schema.name, schema.encoding, schema.data)
+    return check_schema(schema.name, schema.encoding, schema.data)
 
 
-def _deserialize(data: bytes, cls, what: str):
+def deserialize(data: bytes, cls, what: str, missing: list[tuple[str, str]] = ()):
+    """``data`` decoded as ``cls`` by rclpy; ``missing``: the AccelTiming fields of an older
+    layout (a message that holds no AccelTiming, e.g. a request event, decodes as it is)."""
     from rclpy.serialization import deserialize_message
 
     try:
         return deserialize_message(data, cls)
     except Exception as exc:
+        if missing:
+            try:
+                return deserialize_message(upgrade_cdr(data, list(missing)), cls)
+            except Exception:  # noqa: BLE001 - the first error says more
+                pass
         raise BagError(f"{what} could not be decoded as {cls.__name__}: {exc}") from None
 
 
@@ -302,11 +369,12 @@ def read_service_records(path: str | os.PathLike) -> tuple[list[ServiceRecord], 
     calls: dict[tuple, dict] = {}
     order: list[tuple] = []
     counts = {"messages": 0, "events": 0, "plain_requests": 0, "ignored": 0}
-    for topic, type_name, log_time, data in iter_messages(path):
+    layouts: dict[str, list] = {}
+    for topic, type_name, log_time, data in iter_messages(path, layouts):
         counts["messages"] += 1
         where = f"message {counts['messages']} on {topic}"
         if type_name == EVENT_TYPE:
-            event = _deserialize(data, ComputeCovariance.Event, where)
+            event = deserialize(data, ComputeCovariance.Event, where, layouts.get(topic, ()))
             counts["events"] += 1
             key = (bytes(bytearray(event.info.client_gid)), int(event.info.sequence_number))
             call = calls.get(key)
@@ -327,7 +395,7 @@ def read_service_records(path: str | os.PathLike) -> tuple[list[ServiceRecord], 
             elif kind not in (0, 1, 2, 3):
                 raise BagError(f"{where} has an unknown event_type {kind}")
         elif type_name == REQUEST_TYPE:
-            request = _deserialize(data, ComputeCovariance.Request, where)
+            request = deserialize(data, ComputeCovariance.Request, where)
             counts["plain_requests"] += 1
             key = ("request", counts["plain_requests"])
             calls[key] = {"time": log_time, "request": request, "response": None}

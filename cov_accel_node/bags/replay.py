@@ -130,7 +130,8 @@ def replay(records, caller, tolerance: float = DEFAULT_TOLERANCE, timing: Timing
                "invalid": 0, "mismatches": 0, "compared_bitwise": 0, "compared_tolerance": 0,
                "max_abs_difference": 0.0, "tolerance": tolerance, "recorded_backends": set(),
                "backends": set(), "compute_cycles": 0, "total_cycles": 0,
-               "multiplications": 0, "fpga_time_s": 0.0, "problems": []}
+               "multiplications": 0, "fpga_time_s": 0.0, "link_time_s": 0.0,
+               "device_time_s": 0.0, "clock_sources": set(), "problems": []}
     latencies, service_walls = [], []
     total = len(records)
     for record in records:
@@ -166,6 +167,10 @@ def replay(records, caller, tolerance: float = DEFAULT_TOLERANCE, timing: Timing
             summary["total_cycles"] += int(t.total_cycles)
             summary["multiplications"] += int(t.multiplications)
             summary["fpga_time_s"] += float(t.fpga_time_s)
+            summary["link_time_s"] += float(t.link_time_s)
+            summary["device_time_s"] += float(t.device_time_s)
+            if t.clock_source:
+                summary["clock_sources"].add(str(t.clock_source))
             service_walls.append(float(t.service_wall_s))
         elif record.response is None or record.response.success:
             summary["failed"] += 1
@@ -186,6 +191,7 @@ def replay(records, caller, tolerance: float = DEFAULT_TOLERANCE, timing: Timing
                      f"{latency * 1e3:8.1f} ms  {status} ({how})")
     summary["recorded_backends"] = sorted(summary["recorded_backends"])
     summary["backends"] = sorted(summary["backends"])
+    summary["clock_sources"] = sorted(summary["clock_sources"])
     summary["latency_p50_s"] = percentile(latencies, 50)
     summary["latency_p95_s"] = percentile(latencies, 95)
     summary["latency_max_s"] = max(latencies) if latencies else float("nan")
@@ -209,7 +215,10 @@ def print_summary(s: dict, out=None) -> None:
           f"{','.join(s['backends']) or '-'}", file=out)
     print(f"cycles {s['total_cycles']} total ({s['compute_cycles']} compute), "
           f"multiplications {s['multiplications']}, modeled FPGA time "
-          f"{s['fpga_time_s'] * 1e3:.3f} ms", file=out)
+          f"{s['fpga_time_s'] * 1e3:.3f} ms + host link {s['link_time_s'] * 1e3:.3f} ms = "
+          f"device time {s['device_time_s'] * 1e3:.3f} ms", file=out)
+    for source in s["clock_sources"]:
+        print(f"clock: {source}", file=out)
     print(f"timing log: {s['timing_log']}", file=out)
     for problem in s["problems"][:20]:
         print(f"  {problem}", file=out)
@@ -225,6 +234,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="no ROS: compute with a backend in this process")
     p.add_argument("--backend", choices=("rtl", "golden", "conventional"), default="golden",
                    help="backend for --direct (default golden)")
+    p.add_argument("--profile", default=None,
+                   help="hardware profile for --direct (fpga_sim/profiles.json; default: the "
+                        "default profile)")
     p.add_argument("--service", default=SERVICE)
     p.add_argument("--wait", type=float, default=30.0, help="seconds to wait for the service")
     p.add_argument("--timeout", type=float, default=120.0, help="seconds per request")
@@ -262,7 +274,11 @@ def main(argv=None) -> int:
         timing = open_timing_log(path)
     try:
         if args.direct:
-            caller = DirectCaller(args.backend)
+            try:
+                caller = DirectCaller(args.backend, profile=args.profile)
+            except ValueError as exc:  # an unknown profile
+                print(f"cov_accel_replay: {exc}", file=sys.stderr)
+                return 2
             try:
                 summary = replay(records, caller, args.tolerance, timing, progress)
             finally:

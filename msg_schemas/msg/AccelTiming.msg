@@ -1,5 +1,6 @@
 # Timing of one ComputeCovariance request, as published on /cov_accel/timing
-# and logged to the node's MCAP timing log.
+# and logged to the node's MCAP timing log. Times are modelled for the node's hardware
+# profile (fpga_sim/profiles.json); none of them is a measurement on a device.
 std_msgs/Header header
 uint64 request_id
 string backend            # rtl | golden | conventional
@@ -10,8 +11,11 @@ uint64 compute_cycles
 uint64 total_cycles       # compute plus streaming in and out at the stated bus widths
 uint64 multiplications
 float64 clock_hz
-float64 fpga_time_s       # total_cycles / clock_hz
+float64 fpga_time_s       # total_cycles / clock_hz: the engine alone, host link excluded
 float64 backend_wall_s
 float64 service_wall_s
 float64 max_abs_error     # vs the float64 J P J' reference when validation is on, else NaN
 bool success
+string clock_source       # where clock_hz comes from: profile, tool, device, figure, RTL hash
+float64 link_time_s       # input + output words over the profile's host link model
+float64 device_time_s     # fpga_time_s + link_time_s (serial: transfers not overlapped)

@@ -144,6 +144,7 @@ class FakeCoprocessor:
             covariance = block_augment(job.P, job.dydxv, job.dydhd, job.padd)
             compute_cycles, total_cycles, multiplications, lanes = 100, 250, 3000, 36
             fpga_time_s, sim_wall_s, wall_s = 2e-6, 0.01, 0.02
+            link_time_s, device_time_s = 3e-6, 5e-6
         return R()
 
 
@@ -167,6 +168,9 @@ def test_rtl_backend_layer(monkeypatch):
         assert response.success
         assert (t.compute_cycles, t.total_cycles, t.multiplications) == (100, 250, 3000)
         assert (t.fpga_time_s, t.backend_wall_s) == (2e-6, 0.02)
+        assert (t.link_time_s, t.device_time_s) == (3e-6, 5e-6)
+        assert t.clock_source == backend.clock_source
+        assert t.clock_source.startswith("clock_hz 125 MHz given, overriding profile ")
     assert cop.closed
 
 
