@@ -13,7 +13,7 @@ setup(
     version="0.1.0",
     packages=find_packages(include=["cov_accel_node", "cov_accel_node.*",
                                     "fpga_sim", "fpga_sim.*", "bench"]),
-    package_data={"bench": ["synth.json"], "fpga_sim": ["hdl/*.v"]},
+    package_data={"bench": ["synth.json"], "fpga_sim": ["hdl/*.v", "profiles.json"]},
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),

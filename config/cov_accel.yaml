@@ -8,10 +8,16 @@
     # node), 'golden' (the numpy model, bit-identical to the RTL) or 'conventional'
     # (Civera's sequential J P J', a float64 reference).
     backend: "rtl"
-    # Parallel binary64 multiply-accumulate lanes of the coprocessor (1, 6, 36, ...).
-    lanes: 36
-    # Coprocessor clock in Hz; fpga_time_s = total_cycles / clock_hz.
-    clock_hz: 125000000.0
+    # Hardware profile the times are modelled for (fpga_sim/profiles.json: device, LANES,
+    # clock and its source, host link). Default: the default profile of that table, whose
+    # clock is placed and routed.
+    profile: ""
+    # Parallel binary64 multiply-accumulate lanes of the coprocessor (1, 6, 36, ...); 0:
+    # the profile's LANES.
+    lanes: 0
+    # Coprocessor clock in Hz, overriding the profile's; 0: the profile's clock.
+    # fpga_time_s = total_cycles / clock_hz.
+    clock_hz: 0.0
     # Largest number n of new features accepted in one request (the engine's MAX_N).
     max_n: 64
     # Largest prior state dimension N (13 + 6 m) accepted (the engine's MAX_STATE).

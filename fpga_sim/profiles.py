@@ -15,6 +15,8 @@ P&R records in ``bench/synth.json`` (see bench/README.md).
     profiles.rtl_hash()                     # the RTL this package simulates
     profiles.rtl_mismatch(p)                # None, or a sentence naming both hashes
 
+``$COV_ACCEL_PROFILES`` names another table of the same form instead of the committed one.
+
 **RTL hash.** ``sha256`` over every ``*.v`` and ``*.vh`` file of the engine's RTL folder
 (``rtl/`` in a checkout, ``share/cov_accel/rtl`` in an install: ``fpga_sim.build.RTL_DIR``),
 in the order of their file names; for each file, its name, a NUL byte, its length as 8
@@ -37,11 +39,14 @@ from __future__ import annotations
 import functools
 import hashlib
 import json
+import os
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
 PROFILES_JSON = Path(__file__).resolve().with_name("profiles.json")
+# another table instead of the committed one (tests, or a lab's own measured profiles)
+PROFILES_ENV = "COV_ACCEL_PROFILES"
 WORD_BYTES = 8  # the engine's streams carry 64-bit words
 TRANSFERS_PER_JOB = 2  # one DMA transfer in, one out
 SHORT_HASH = 12
@@ -150,8 +155,11 @@ def _load(path: Path) -> ProfileTable:
 
 
 def load(path: str | Path | None = None) -> ProfileTable:
-    """The committed profile table (or the one at ``path``)."""
-    return _load(Path(path) if path is not None else PROFILES_JSON)
+    """The profile table at ``path``; default: ``$COV_ACCEL_PROFILES`` if set, else the
+    committed ``fpga_sim/profiles.json``."""
+    if path is None:
+        path = os.environ.get(PROFILES_ENV) or PROFILES_JSON
+    return _load(Path(path).resolve())
 
 
 def names() -> list[str]:
@@ -231,7 +239,7 @@ def rtl_mismatch(profile: Profile, simulated: str | None = None) -> str | None:
         return f"the simulated RTL could not be hashed ({exc})"
     if profile.rtl_sha256 and profile.rtl_sha256 == simulated:
         return None
-    made = short(profile.rtl_sha256) if profile.rtl_sha256 else "unknown (not committed)"
-    return (f"the simulated RTL (sha256 {short(simulated)}) differs from the RTL profile "
-            f"{profile.name}'s clock was measured on (sha256 {made}): its "
-            f"{profile.clock_hz / 1e6:g} MHz belongs to other RTL; cycles are this RTL's")
+    made = short(profile.rtl_sha256) if profile.rtl_sha256 else "unknown: not committed"
+    return (f"profile {profile.name}'s clock ({profile.clock_hz / 1e6:g} MHz) was measured "
+            f"on other RTL (sha256 {made}) than the simulated RTL (sha256 {short(simulated)}); "
+            f"the cycles are this RTL's")

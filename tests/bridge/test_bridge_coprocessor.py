@@ -2,14 +2,17 @@
 
 from __future__ import annotations
 
+import dataclasses
 import threading
 
 import numpy as np
 import pytest
 from bridge_jobs import SMALL_LIMITS, assert_bit_identical, random_job
 
-from fpga_sim import ValidationError
+from fpga_sim import ValidationError, profiles
 from fpga_sim.coprocessor import Coprocessor
+
+LANES36 = "xczu7ev-l36"  # the 36-lane profile (an engine that is fast to simulate)
 
 
 @pytest.mark.parametrize("m", [0, 1, 5, 20])
@@ -29,7 +32,14 @@ def test_random_jobs_small_config(small_cop, m):
 def test_result_fields(small_cop):
     job = random_job(np.random.default_rng(1), 1, 3)
     r = small_cop.compute(*job)
-    assert r.fpga_time_s == pytest.approx(r.total_cycles / 125e6)
+    profile = small_cop.profile
+    assert r.clock_hz == small_cop.clock_hz == profile.clock_hz
+    assert r.fpga_time_s == pytest.approx(r.total_cycles / profile.clock_hz)
+    link = profile.link
+    assert r.link_time_s == pytest.approx(8 * (r.in_words + r.out_words)
+                                          / link.bandwidth_bytes_per_s + 2 * link.latency_s)
+    assert r.device_time_s == pytest.approx(r.fpga_time_s + r.link_time_s)
+    assert r.clock_source == f"profile {profile.name}: {profile.clock_source}"
     assert 0 < r.compute_cycles < r.total_cycles <= r.sim_cycles
     assert 0 < r.sim_wall_s <= r.wall_s
     assert r.covariance.dtype == np.float64 and r.covariance.shape == (37, 37)
@@ -91,24 +101,54 @@ def test_direct_stream_drivers():
             assert_bit_identical(cop.compute(*job).covariance, job)
 
 
-def test_default_config_lanes36_up_to_n64():
-    """The Coprocessor's default engine (LANES=36, MAX_N=64, MAX_STATE=613), alone and
-    as a pool of 2, with one n = 64 job each."""
+def test_default_profile():
+    """Coprocessor() is the default profile's engine (MAX_N=64, MAX_STATE=613), and warns
+    at start when the profile's clock was measured on other RTL."""
+    profile = profiles.default()
+    rng = np.random.default_rng(1)
+    warnings = []
+    with Coprocessor(log=lambda m: None, warn=warnings.append) as cop:
+        for m, n in [(0, 1), (2, 5)]:
+            job = random_job(rng, m, n)
+            r = cop.compute(*job)
+            assert_bit_identical(r.covariance, job)
+            assert (r.lanes, r.clock_hz) == (profile.lanes, profile.clock_hz)
+    mismatch = profiles.rtl_mismatch(profile)
+    assert warnings == ([mismatch] if mismatch else [])
+
+
+def test_profile_warnings_at_start():
+    """A profile made from other RTL and for another configuration: both said at start."""
+    here = profiles.rtl_hash()
+    other = dataclasses.replace(profiles.default(), rtl_sha256="cd" * 32)
+    warnings = []
+    with Coprocessor(lanes=6, limits=SMALL_LIMITS, profile=other, log=lambda m: None,
+                     warn=warnings.append) as cop:
+        r = cop.compute(*random_job(np.random.default_rng(3), 0, 2))
+        assert r.clock_hz == other.clock_hz
+    assert len(warnings) == 2, warnings
+    assert here[:12] in warnings[0] and "cdcdcdcdcdcd" in warnings[0]
+    assert "LANES 6 (profile" in warnings[1] and "MAX_N 16 (profile" in warnings[1]
+
+
+def test_lanes36_profile_up_to_n64():
+    """The LANES=36 profile's engine (MAX_N=64, MAX_STATE=613), alone and as a pool of 2,
+    with one n = 64 job each."""
     rng = np.random.default_rng(36)
     jobs = [random_job(rng, m, n) for m, n in [(0, 1), (1, 6), (5, 13), (20, 16), (0, 64)]]
-    with Coprocessor(log=lambda m: None) as cop:
+    with Coprocessor(profile=LANES36, log=lambda m: None) as cop:
         for job in jobs:
             r = cop.compute(*job)
             assert_bit_identical(r.covariance, job)
             assert r.lanes == 36
-    with Coprocessor(pool_size=2, log=lambda m: None) as cop:
+    with Coprocessor(profile=LANES36, pool_size=2, log=lambda m: None) as cop:
         _run_threads(cop, jobs + [random_job(rng, 1, 64)], threads=2)
 
 
-def test_default_config_large_jobs():
+def test_lanes36_profile_large_jobs():
     """Up to the node's limits: N = 613 (a 100-feature map), n = 64."""
     rng = np.random.default_rng(613)
-    with Coprocessor(log=lambda m: None) as cop:
+    with Coprocessor(profile=LANES36, log=lambda m: None) as cop:
         for m, n in [(100, 64), (50, 64), (20, 40)]:
             job = random_job(rng, m, n, per_feature_padd=(m == 50))
             assert_bit_identical(cop.compute(*job).covariance, job)

@@ -17,10 +17,11 @@ import pytest
 from node_harness import alive, bits_equal, connect, descendants
 
 from cov_accel_node.timing_log import read_timings
-from fpga_sim import block_augment, conventional_augment
+from fpga_sim import block_augment, conventional_augment, profiles
 from fpga_sim.scenarios import random_scenario
 
 DOMAIN_ID = 64
+PROFILE = profiles.default()  # the node on its defaults
 
 
 @pytest.fixture(scope="module")
@@ -45,9 +46,33 @@ def test_rtl_bit_exact(rtl, m, n):
         reference = conventional_augment(job.P, job.dydxv, job.dydhd, job.padd)
         assert np.max(np.abs(matrix - reference)) <= 1e-12 * np.max(np.abs(reference))
         t = response.timing
-        assert t.backend == "rtl" and t.lanes == 36 and t.success
+        assert t.backend == "rtl" and t.lanes == PROFILE.lanes and t.success
         assert 0 < t.compute_cycles <= t.total_cycles and t.multiplications > 0
-        assert t.fpga_time_s == pytest.approx(t.total_cycles / 125e6)
+        assert t.fpga_time_s == pytest.approx(t.total_cycles / PROFILE.clock_hz)
+        assert t.clock_source == f"profile {PROFILE.name}: {PROFILE.clock_source}"
+        assert t.device_time_s == pytest.approx(t.fpga_time_s + t.link_time_s)
+        assert t.link_time_s > 2 * PROFILE.link.latency_s
+
+
+def _warnings(output: str) -> list[str]:
+    return [line for line in output.splitlines() if "[WARN]" in line]
+
+
+def test_start_log_names_the_profile_and_warns_on_other_rtl(rtl):
+    """The start-up log says which profile and where the clock comes from; the node
+    warns, naming both hashes, when the simulated RTL is not the profile's."""
+    node, _ = rtl
+    out = node.output()
+    assert f"profile {PROFILE.name}: {PROFILE.device}, LANES {PROFILE.lanes}" in out
+    assert f"{PROFILE.lanes} lanes from the profile; " in out
+    assert f"MHz from the profile: {PROFILE.clock_source}" in out
+    mismatch = profiles.rtl_mismatch(PROFILE)
+    warned = [w for w in _warnings(out) if "was measured on other RTL" in w]
+    if mismatch is None:
+        assert warned == [], warned
+    else:
+        assert len(warned) == 1 and mismatch in warned[0], out
+        assert profiles.rtl_hash()[:12] in warned[0]
 
 
 def test_rtl_large(rtl):
@@ -130,6 +155,44 @@ def test_sigint_stops_simulator(rtl):
     records = read_timings(node.timing_log)
     assert len(records) == 2 * 6 + 1 + 2 + 2  # bit-exact, large, the two kill tests
     assert {r.backend for r in records} == {"rtl"}
+    # the log carries the new fields as the responses did
+    assert {r.clock_source for r in records} == {f"profile {PROFILE.name}: "
+                                                 f"{PROFILE.clock_source}"}
+    done = [r for r in records if r.success]
+    assert done and all(r.device_time_s == pytest.approx(r.fpga_time_s + r.link_time_s) > 0
+                        for r in done)
+
+
+def test_no_warning_when_the_profile_is_this_rtl(start_node, ros_context, tmp_path,
+                                                 monkeypatch):
+    """A profile table ($COV_ACCEL_PROFILES) whose default was made from this RTL: no
+    warning; an explicit clock_hz wins over the profile's and the log says so."""
+    import dataclasses
+    import json
+
+    table = json.loads(profiles.PROFILES_JSON.read_text())
+    for row in table["profiles"]:
+        row["rtl_sha256"] = profiles.rtl_hash()
+    path = tmp_path / "profiles.json"
+    path.write_text(json.dumps(table))
+    monkeypatch.setenv(profiles.PROFILES_ENV, str(path))
+    assert dataclasses.replace(PROFILE, rtl_sha256=profiles.rtl_hash()) == profiles.load(path) \
+        .profiles[PROFILE.name]
+    node = start_node("rtl", namespace="same_rtl", clock_hz=100e6, timing_log="none")
+    client = connect(node, ros_context, "same_rtl_client")
+    try:
+        job = random_scenario(np.random.default_rng(9), 0, 2)
+        response, _, _ = client.compute(job.P, job.dydxv, job.dydhd, job.padd, timeout_s=120)
+        assert response.success, response.message
+        t = response.timing
+        assert t.clock_hz == 100e6 and t.fpga_time_s == pytest.approx(t.total_cycles / 100e6)
+        assert t.clock_source.startswith(f"clock_hz 100 MHz given, overriding profile "
+                                         f"{PROFILE.name}")
+    finally:
+        client.close()
+    out = node.output()
+    assert "100 MHz from the clock_hz parameter, which overrides the profile's" in out
+    assert _warnings(out) == [], out
 
 
 def test_sigint_during_start(start_node):

@@ -17,8 +17,11 @@ from rcl_interfaces.srv import DescribeParameters, GetParameters
 from service_msgs.msg import ServiceEventInfo
 
 from cov_accel_node.service_node import PARAMETERS
-from fpga_sim import block_augment, conventional_augment
+from fpga_sim import block_augment, conventional_augment, profiles
+from fpga_sim.engine_format import in_words, out_words, padd_mode_of
 from fpga_sim.scenarios import random_scenario
+
+PROFILE = profiles.default()  # the node on its defaults
 
 DOMAIN_ID = 60
 CASES = [(m, n) for m in (0, 5) for n in (1, 4, 16)]
@@ -53,9 +56,15 @@ def test_golden_bit_exact(golden, m, n):
         assert bits_equal(matrix, block_augment(job.P, job.dydxv, job.dydhd, job.padd))
         t = response.timing
         assert (t.backend, t.num_features, t.state_dim_in, t.lanes) == \
-            ("golden", n, job.state_dim, 36)
+            ("golden", n, job.state_dim, PROFILE.lanes)
         assert t.success and t.multiplications > 0 and t.total_cycles >= t.compute_cycles > 0
-        assert t.fpga_time_s == pytest.approx(t.total_cycles / 125e6)
+        assert t.clock_hz == PROFILE.clock_hz
+        assert t.clock_source == f"profile {PROFILE.name}: {PROFILE.clock_source}"
+        assert t.fpga_time_s == pytest.approx(t.total_cycles / PROFILE.clock_hz)
+        words = (in_words(job.state_dim, n, padd_mode_of(job.padd))
+                 + out_words(job.state_dim, n))
+        assert t.link_time_s == pytest.approx(PROFILE.link.time_s(8 * words))
+        assert t.device_time_s == pytest.approx(t.fpga_time_s + t.link_time_s)
         assert 0 < t.backend_wall_s <= t.service_wall_s
         # validate:=true compares with conventional_augment
         assert 0 <= t.max_abs_error < 1e-12 * np.max(np.abs(matrix))
@@ -128,6 +137,9 @@ def test_timing_topic_and_introspection(golden, ros_context):
         assert mine, f"no AccelTiming for request {response.timing.request_id}: {timings}"
         assert mine[0].header.frame_id == "cam0"
         assert mine[0].service_wall_s == response.timing.service_wall_s
+        for name in ("clock_source", "link_time_s", "device_time_s"):  # the topic carries them
+            assert getattr(mine[0], name) == getattr(response.timing, name), name
+        assert mine[0].link_time_s > 0 and mine[0].clock_source.startswith("profile ")
         kinds = {e.info.event_type for e in events}
         assert ServiceEventInfo.REQUEST_RECEIVED in kinds
         assert ServiceEventInfo.RESPONSE_SENT in kinds
@@ -164,8 +176,9 @@ def test_parameters_described(golden):
                    GetParameters.Request(names=names)).values
     by_name = dict(zip(names, values, strict=True))
     assert by_name["backend"].string_value == "golden"
-    assert by_name["lanes"].integer_value == 36
-    assert by_name["clock_hz"].double_value == 125e6
+    assert by_name["profile"].string_value == PROFILE.name
+    assert by_name["lanes"].integer_value == 0  # the profile's
+    assert by_name["clock_hz"].double_value == 0.0  # the profile's
     assert by_name["introspection"].string_value == "contents"
     assert by_name["timing_log"].string_value == str(node.timing_log)
     assert by_name["publish_timing"].bool_value is True
@@ -196,9 +209,13 @@ def test_default_parameters(start_node, ros_context):
 
 
 def test_bad_parameter_refused(start_node):
-    node = start_node("golden", namespace="badparam", lanes=0)
+    node = start_node("golden", namespace="badparam", lanes=-1)
     assert node.proc.wait(30) == 1
-    assert "lanes is 0" in node.output()
+    assert "lanes is -1" in node.output()
+    node = start_node("golden", namespace="badprofile", profile="no_such_board")
+    assert node.proc.wait(30) == 1
+    assert "unknown hardware profile 'no_such_board'; the profiles are " + \
+        ", ".join(profiles.names()) in node.output()
     node = start_node("no_such_backend", namespace="badbackend")
     assert node.proc.wait(30) == 1
     assert "expected one of rtl, golden, conventional" in node.output()
@@ -229,3 +246,26 @@ def test_documented_service_call(golden):
     response, _ = client.call(request)
     assert response.success, response.message
     assert response.state_dim == 19 and len(response.p) == 361
+
+
+def test_profile_and_clock_override(start_node, ros_context):
+    """profile:= picks another profile (its lanes, clock, link); clock_hz:= overrides the
+    clock, and the record's clock_source and the start-up log say which won."""
+    other = next((profiles.get(n) for n in profiles.names() if n != PROFILE.name), PROFILE)
+    node = start_node("golden", namespace="profiled", profile=other.name, clock_hz=200e6)
+    client = connect(node, ros_context, "profiled_client")
+    try:
+        job = random_scenario(np.random.default_rng(11), 1, 3)
+        response, _, _ = client.compute(job.P, job.dydxv, job.dydhd, job.padd)
+        assert response.success, response.message
+        t = response.timing
+        assert (t.lanes, t.clock_hz) == (other.lanes, 200e6)
+        assert t.clock_source.startswith(f"clock_hz 200 MHz given, overriding profile "
+                                         f"{other.name} ")
+        words = in_words(job.state_dim, 3, padd_mode_of(job.padd)) + out_words(job.state_dim, 3)
+        assert t.link_time_s == pytest.approx(other.link.time_s(8 * words))
+    finally:
+        client.close()
+    out = node.output()
+    assert f"profile {other.name}: {other.device}" in out
+    assert "200 MHz from the clock_hz parameter, which overrides the profile's" in out
