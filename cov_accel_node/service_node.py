@@ -273,9 +273,13 @@ class CovAccelNode(Node):
     def _say(self, text: str, error: bool = False, warning: bool = False) -> None:
         """Log, also after a signal shut the context down (rosout is gone then)."""
         level = "ERROR" if error else "WARN" if warning else "INFO"
-        if self.context.ok():
-            logger = self.get_logger()
-            {"ERROR": logger.error, "WARN": logger.warning, "INFO": logger.info}[level](text)
+        # (rclpy refuses one call site logging at several severities: one call per level)
+        if self.context.ok() and error:
+            self.get_logger().error(text)
+        elif self.context.ok() and warning:
+            self.get_logger().warning(text)
+        elif self.context.ok():
+            self.get_logger().info(text)
         else:
             print(f"[{level}] [{NODE_NAME}]: {text}", file=sys.stderr, flush=True)
 

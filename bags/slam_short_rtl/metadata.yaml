@@ -2,9 +2,9 @@ rosbag2_bagfile_information:
   version: 9
   storage_identifier: mcap
   duration:
-    nanoseconds: 6978927986
+    nanoseconds: 8639196964
   starting_time:
-    nanoseconds_since_epoch: 1797312779781909773
+    nanoseconds_since_epoch: 1797318442984354471
   message_count: 100
   topics_with_message_count:
     - topic_metadata:
@@ -27,7 +27,7 @@ rosbag2_bagfile_information:
               sec: 9223372036
               nsec: 854775807
             avoid_ros_namespace_conventions: false
-        type_description_hash: RIHS01_82b95d3496464eac1ccecc81d7863b20d5b6f3027db8357d14b91d2d0e4a1713
+        type_description_hash: RIHS01_c0ccc151370a865e1db31451000216e39e3fa01ce50b2a922478e03effe87719
       message_count: 100
   compression_format: ""
   compression_mode: ""
@@ -36,9 +36,9 @@ rosbag2_bagfile_information:
   files:
     - path: slam_short_rtl_0.mcap
       starting_time:
-        nanoseconds_since_epoch: 1797312779781909773
+        nanoseconds_since_epoch: 1797318442984354471
       duration:
-        nanoseconds: 6978927986
+        nanoseconds: 8639196964
       message_count: 100
   custom_data:
     cov_accel.backend: rtl
