@@ -34,6 +34,7 @@ from pathlib import Path
 
 from bench import engine_sweep, plots, report, walltime
 from bench.cpu_baselines import blas_info
+from fpga_sim import profiles as hw_profiles
 
 BENCH_DIR = Path(__file__).resolve().parent
 REPO_ROOT = BENCH_DIR.parent
@@ -56,7 +57,7 @@ QUICK = {
     "cpu_repeats": 5, "cosim_repeats": 3,
 }
 RESULT_SECTIONS = ("meta", "engine_builds", "cycles", "multiplications", "walltime", "table3",
-                   "hardware", "targets")
+                   "hardware", "devices", "targets")
 
 
 def default_out(quick: bool) -> Path:
@@ -132,7 +133,9 @@ def run(cfg: dict, out: Path, mode: str, run_synth: bool) -> dict:
                  "platform": platform.platform()},
         "blas": blas_info(),
         "load_average_at_start": os.getloadavg(),
-        "clock_hz_modeled": 125e6,
+        "clock_hz_modeled": 125e6,  # issue 8's targets and the cycle tables' "modeled" times
+        "profiles": {"default": hw_profiles.load().default_name,
+                     "rtl_sha256": hw_profiles.rtl_hash()},
         "inputs": "fpga_sim.scenarios.random_scenario(seed 1000 N + n, dense=True): "
                   "SPD prior with (N-13)/6 map features, dense Jacobians, shared Padd = I",
     }}
@@ -145,6 +148,7 @@ def run(cfg: dict, out: Path, mode: str, run_synth: bool) -> dict:
                                        cfg["cosim_repeats"], _log)
     res["table3"] = report.table3(res)
     res["hardware"] = hardware(run_synth, mode == "quick")
+    res["devices"] = report.device_rows(res)  # per hardware profile (fpga_sim/profiles.json)
     res["targets"] = report.targets(res)
     res["meta"]["run_seconds"] = time.perf_counter() - t0
     res["meta"]["load_average_at_end"] = os.getloadavg()
@@ -185,6 +189,9 @@ def main(argv: list[str] | None = None) -> int:
         out = args.out or args.report_only.resolve().parent
         res = json.loads(args.report_only.read_text())
         res["hardware"]["rows"] = report.hardware_rows(res["hardware"]["synth"])
+        # the profiles as they are now, with this result's cycles and CPU times
+        res["devices"] = report.device_rows(res)
+        res["table3"] = report.table3(res)
         write_outputs(res, out)
         print_targets(res)
         return 0

@@ -9,7 +9,9 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402 - after the backend choice
 
-from bench.paper import PAPER_64_CYCLES  # noqa: E402
+from bench.paper import PAPER_64_CYCLES, PAPER_64_SECONDS  # noqa: E402
+from bench.report import CPU_BLOCK, CPU_BLOCK_EXACT, device_time  # noqa: E402
+from fpga_sim import profiles as hw  # noqa: E402
 
 _LANE_COLORS = {1: "tab:blue", 6: "tab:orange", 36: "tab:green"}
 
@@ -106,8 +108,14 @@ def walltime_plot(res: dict, path: Path) -> None:
             lo = [m - r["methods"][key]["q1_s"] for m, r in zip(med, rows, strict=True)]
             hi = [r["methods"][key]["q3_s"] - m for m, r in zip(med, rows, strict=True)]
             ax.errorbar(ns, med, yerr=[lo, hi], marker="o", capsize=3, label=label)
-        ax.plot(ns, [r["modeled_fpga"]["total_s"] for r in rows], "k--", marker="D",
-                label=f"modeled FPGA, LANES={wt['lanes']}, 125 MHz (total cycles)")
+        for p in hw.load().profiles.values():  # device time of each profile, this run's cycles
+            pts = [(n, _find_cycles(res, p.lanes, N, n)) for n in ns]
+            pts = [(n, device_time(p, c["total_cycles"], N, n)["device_s"])
+                   for n, c in pts if c is not None]
+            if pts:
+                ax.plot(*zip(*pts, strict=True), "--", marker="D", color=_color(p.lanes),
+                        label=f"device time, {p.name} ({p.clock_hz / 1e6:.4g} MHz "
+                              f"{p.clock_kind}, + link)")
         ax.set_xscale("log", base=2)
         ax.set_yscale("log")
         ax.set_xlabel(f"new features n (N = {N})")
@@ -117,20 +125,59 @@ def walltime_plot(res: dict, path: Path) -> None:
     _save(fig, path)
 
 
+def _find_cycles(res: dict, lanes: int, N: int, n: int) -> dict | None:
+    return next((r for r in res["cycles"] if (r["lanes"], r["N"], r["n"]) == (lanes, N, n)),
+                None)
+
+
+def devices_plot(res: dict, path: Path) -> None:
+    """n = 64, N = 13 on each hardware profile: engine and host-link time stacked, next to
+    the paper's 15.6 ms and this machine's CPU block forms (same run)."""
+    rows = [d for d in res.get("devices", []) if "device_s" in d]
+    fig, ax = plt.subplots(figsize=(9, 0.6 * max(len(rows), 1) + 2.2))
+    names = [f"{d['profile']}\nLANES={d['lanes']}, {d['clock_mhz']:.4g} MHz "
+             f"({'P&R' if d['clock_kind'] == hw.PLACE_AND_ROUTE else 'assumed'})" for d in rows]
+    y = range(len(rows))
+    ax.barh(y, [d["fpga_s"] for d in rows], color="tab:green", label="engine (CYCLES at the "
+            "profile's clock)")
+    ax.barh(y, [d["link_s"] for d in rows], left=[d["fpga_s"] for d in rows],
+            color="tab:olive", label="host link (profile's link model)")
+    ax.set_yticks(list(y), names, fontsize=8)
+    ax.invert_yaxis()
+    ax.axvline(PAPER_64_SECONDS, color="tab:gray", ls="-", label="the paper: 15.6 ms")
+    if rows:
+        cpu = rows[0]["cpu_s"]
+        for key, style, label in ((CPU_BLOCK, "--", "CPU here: block form, BLAS"),
+                                  (CPU_BLOCK_EXACT, ":", "CPU here: block form, bit-exact")):
+            if key in cpu:
+                ax.axvline(cpu[key], color="tab:blue", ls=style, label=f"{label}: "
+                           f"{cpu[key] * 1e3:.3g} ms")
+        for i, d in enumerate(rows):
+            ax.text(d["device_s"], i, f" {d['device_s'] * 1e3:.3g} ms", va="center", fontsize=7)
+    ax.set_xscale("log")
+    ax.set_xlabel("seconds, 64 features, N = 13 (log)")
+    ax.set_title("Device time per hardware profile (fpga_sim/profiles.json), this run's cycles",
+                 fontsize=9)
+    ax.grid(True, axis="x", which="both", alpha=0.3)
+    ax.legend(fontsize=7, loc="lower right")
+    _save(fig, path)
+
+
 def table3_plot(res: dict, path: Path) -> None:
     rows = res["table3"]
     fig, ax = plt.subplots(figsize=(9, 0.42 * len(rows) + 1.2))
     names = [r["design"] for r in rows]
     secs = [r["seconds"] for r in rows]
     colors = ["tab:gray" if r["source"] == "paper" else
-              "tab:green" if r["source"] == "ours (modeled)" else "tab:blue" for r in rows]
+              "tab:green" if r["source"] == "ours (profile)" else "tab:blue" for r in rows]
     ax.barh(range(len(rows)), secs, color=colors)
     ax.set_yticks(range(len(rows)), names, fontsize=8)
     ax.invert_yaxis()
     ax.set_xscale("log")
     ax.set_xlabel("seconds, 64 features, N = 13 (log)")
-    ax.set_title("vs the paper's Table 3. Grey: paper; green: our engine, modeled "
-                 "at 125 MHz;\nblue: measured on this machine", fontsize=9)
+    ax.set_title("vs the paper's Table 3. Grey: paper; green: our engine on each hardware "
+                 "profile\n(its clock and host link); blue: measured on this machine",
+                 fontsize=9)
     for i, s in enumerate(secs):
         ax.text(s, i, f" {s * 1e3:.3g} ms", va="center", fontsize=7)
     ax.grid(True, axis="x", which="both", alpha=0.3)
@@ -140,7 +187,8 @@ def table3_plot(res: dict, path: Path) -> None:
 def all_plots(res: dict, out: Path) -> list[str]:
     made = []
     for name, fn in (("cycles.png", cycles_plot), ("multiplications.png", multiplications_plot),
-                     ("walltime.png", walltime_plot), ("table3.png", table3_plot)):
+                     ("walltime.png", walltime_plot), ("table3.png", table3_plot),
+                     ("devices.png", devices_plot)):
         fn(res, out / name)
         made.append(name)
     return made

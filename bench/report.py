@@ -1,9 +1,17 @@
 """Tables of a benchmark result: the comparison with the paper's Table 3, the
-hardware cost next to its Figure 13, the target checks, and their Markdown."""
+hardware cost next to its Figure 13, the per-device table of the hardware profiles
+(``fpga_sim/profiles.json``), the target checks, and their Markdown."""
 
 from __future__ import annotations
 
 from bench.paper import CLOCK_HZ, FIGURE13, PAPER_64_SECONDS, TABLE3
+from fpga_sim import profiles as hw
+from fpga_sim.engine_format import PADD_SHARED, in_words, out_words
+
+# the Table 3 job: 64 new features on the camera state alone, one shared Padd
+TABLE3_N, TABLE3_STATE = 64, 13
+CPU_BLOCK = "blas_block_augment"  # the fastest CPU form measured (numpy @, BLAS)
+CPU_BLOCK_EXACT = "block_augment"  # the bit-exact block form (elementwise numpy)
 
 # Targets of project issue 8 (n = 64, N = 13).
 TARGET_COMPUTE_CYCLES = 33_500
@@ -20,20 +28,72 @@ def _find(rows, **key):
     return None
 
 
+def device_time(profile: hw.Profile, total_cycles: int, state_dim: int, n: int) -> dict:
+    """The engine's time on ``profile`` for a job of ``total_cycles`` (N, n; shared Padd):
+    fpga (cycles at the profile's clock), host link (the job's words over its link model)
+    and device time (their sum)."""
+    fpga = total_cycles / profile.clock_hz
+    link = profile.link_time_s(in_words(state_dim, n, PADD_SHARED), out_words(state_dim, n))
+    return {"fpga_s": fpga, "link_s": link, "device_s": fpga + link}
+
+
+def run_rtl_hash(res: dict) -> str:
+    """The RTL hash of the run that made ``res`` (stored by the run; for an older result,
+    from git at its commit; '' when unknown, e.g. a run on an uncommitted tree)."""
+    meta = res.get("meta", {})
+    stored = meta.get("profiles", {}).get("rtl_sha256")
+    if stored:
+        return stored
+    commit = str(meta.get("git_commit", ""))
+    if not commit or commit.endswith("+dirty") or commit == "unknown":
+        return ""
+    from bench.profiles import git_rtl_hash
+
+    return git_rtl_hash(commit)
+
+
+def device_rows(res: dict, table: hw.ProfileTable | None = None) -> list[dict]:
+    """One row per hardware profile: device, lanes, clock and its source, resources, the
+    n = 64, N = 13 device time (the engine's CYCLES counter of this run at the profile's
+    LANES, the profile's clock and link), its ratio to the paper's 15.6 ms and to the CPU
+    block forms measured in the same run (> 1: the device is faster)."""
+    table = table or hw.load()
+    here = run_rtl_hash(res)
+    w = _find(res.get("walltime", {}).get("rows", []), N=TABLE3_STATE, n=TABLE3_N)
+    cpu = {k: w["methods"][k]["median_s"] for k in (CPU_BLOCK, CPU_BLOCK_EXACT)} if w else {}
+    rows = []
+    for p in table.profiles.values():
+        r = _find(res.get("cycles", []), lanes=p.lanes, N=TABLE3_STATE, n=TABLE3_N)
+        row = {"profile": p.name, "device": p.device, "lanes": p.lanes,
+               "clock_mhz": p.clock_hz / 1e6, "clock_kind": p.clock_kind,
+               "clock_source": p.clock_source, "rtl_sha256": p.rtl_sha256,
+               "rtl_is_this_run": p.rtl_sha256 == here, "link": p.link.describe(),
+               "resources": {k: dict(v) for k, v in p.resources.items()},
+               "default": p.name == table.default_name, "notes": p.notes}
+        if r is not None:
+            t = device_time(p, r["total_cycles"], TABLE3_STATE, TABLE3_N)
+            row.update(total_cycles=r["total_cycles"], **t,
+                       vs_paper=PAPER_64_SECONDS / t["device_s"],
+                       vs_cpu_block={k: v / t["device_s"] for k, v in cpu.items()},
+                       cpu_s=cpu)
+        rows.append(row)
+    return rows
+
+
 def table3(res: dict) -> list[dict]:
-    """The paper's five designs, our engine modeled at 125 MHz (LANES = 1, 6, 36;
-    compute counter and total counter), and the CPU figures measured here; n = 64, N = 13."""
+    """The paper's five designs, our engine on each hardware profile (the run's CYCLES
+    counter at the profile's LANES and clock; with and without the host link), and the
+    CPU figures measured here; n = 64, N = 13."""
     rows = [{"design": name, "seconds": s, "source": "paper"} for name, s in TABLE3]
-    for lanes in sorted({r["lanes"] for r in res["cycles"]}):
-        r = _find(res["cycles"], lanes=lanes, N=13, n=64)
-        if r is None:
+    for d in device_rows(res):
+        if "device_s" not in d:
             continue
-        rows.append({"design": f"ours, LANES={lanes}, compute (COMPUTE counter)",
-                     "seconds": r["compute_cycles"] / CLOCK_HZ, "cycles": r["compute_cycles"],
-                     "source": "ours (modeled)"})
-        rows.append({"design": f"ours, LANES={lanes}, job incl. 64-bit I/O (CYCLES)",
-                     "seconds": r["total_cycles"] / CLOCK_HZ, "cycles": r["total_cycles"],
-                     "source": "ours (modeled)"})
+        kind = "P&R clock" if d["clock_kind"] == hw.PLACE_AND_ROUTE else "assumed clock"
+        what = f"ours, {d['profile']} (LANES={d['lanes']}, {d['clock_mhz']:.4g} MHz, {kind})"
+        rows.append({"design": f"{what}: engine (CYCLES)", "seconds": d["fpga_s"],
+                     "cycles": d["total_cycles"], "source": "ours (profile)"})
+        rows.append({"design": f"{what}: device, incl. host link", "seconds": d["device_s"],
+                     "cycles": d["total_cycles"], "source": "ours (profile)"})
     w = _find(res["walltime"]["rows"], N=13, n=64)
     if w is not None:
         names = {"conventional_augment": "CPU here: conventional J P J' (numpy)",
@@ -152,7 +212,7 @@ def _fmt_s(s: float) -> str:
 
 
 def md_table3(rows: list[dict]) -> str:
-    lines = ["| design | source | time (64 features, N = 13) | cycles at 125 MHz "
+    lines = ["| design | source | time (64 features, N = 13) | cycles (paper: at its 125 MHz) "
              "| x faster than the paper's 15.6 ms |", "|---|---|---:|---:|---:|"]
     for r in rows:
         spread = ""
@@ -228,6 +288,80 @@ def md_hardware(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
+def _res_cell(res: dict, key: str) -> str:
+    r = res.get(key)
+    if not r:
+        return "–"
+    used = "?" if r["used"] is None else f"{r['used']:,.0f}"
+    return f"{used} / {r['available']:,}"
+
+
+def md_devices(rows: list[dict]) -> str:
+    lines = ["| profile | device | LANES | clock | clock source | LUT | FF | DSP | BRAM "
+             "| n = 64 device time (engine + link) | x paper's 15.6 ms | x CPU block (BLAS) "
+             "| x CPU block (bit-exact) |",
+             "|---|---|---:|---|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    for d in rows:
+        res = d["resources"]
+        name = d["profile"] + (" (default)" if d["default"] else "")
+        rtl = "" if d["rtl_is_this_run"] else ", other RTL than this run's"
+        clock = f"{d['clock_mhz']:.4g} MHz, {d['clock_kind']}{rtl}"
+        if "device_s" in d:
+            t = (f"{_fmt_s(d['device_s'])} ({_fmt_s(d['fpga_s'])} + "
+                 f"{_fmt_s(d['link_s'])})")
+            vs = f"{d['vs_paper']:.3g}"
+            cpu = d["vs_cpu_block"]
+            blas = f"{cpu[CPU_BLOCK]:.3g}" if CPU_BLOCK in cpu else "–"
+            exact = f"{cpu[CPU_BLOCK_EXACT]:.3g}" if CPU_BLOCK_EXACT in cpu else "–"
+        else:
+            t, vs, blas, exact = f"not measured (no LANES={d['lanes']} run)", "–", "–", "–"
+        lines.append(f"| {name} | {d['device']} | {d['lanes']} | {clock} | {d['clock_source']} "
+                     f"| {_res_cell(res, 'lut')} | {_res_cell(res, 'ff')} "
+                     f"| {_res_cell(res, 'dsp')} | {_res_cell(res, 'bram')} | {t} | {vs} "
+                     f"| {blas} | {exact} |")
+    return "\n".join(lines)
+
+
+def devices_paragraph(rows: list[dict]) -> str:
+    """Where an FPGA of each class stands against this machine's CPU, in words, from the
+    figures of the run (nothing typed by hand)."""
+    measured = [d for d in rows if "device_s" in d and CPU_BLOCK in d["vs_cpu_block"]]
+    if not measured:
+        return ("No profile's lane count was run with n = 64, N = 13 in this run, so no "
+                "device time is compared with the CPU here.")
+    cpu = measured[0]["cpu_s"]
+    out = [f"Against this machine's CPU (the BLAS block form, median "
+           f"{_fmt_s(cpu[CPU_BLOCK])}; the bit-exact numpy block form "
+           f"{_fmt_s(cpu[CPU_BLOCK_EXACT])}; n = 64, N = 13, same run):", ""]
+    for d in measured:
+        ratio = d["vs_cpu_block"][CPU_BLOCK]
+        verdict = (f"{ratio:.3g}x faster than" if ratio > 1 else
+                   f"{1 / ratio:.3g}x slower than")
+        link_share = d["link_s"] / d["device_s"]
+        clock = ("a placed-and-routed clock" if d["clock_kind"] == hw.PLACE_AND_ROUTE else
+                 "an assumed clock (no P&R for this device)")
+        rtl = "" if d["rtl_is_this_run"] else ", measured on other RTL than this run's"
+        spare = cpu[CPU_BLOCK] - d["link_s"]
+        if ratio > 1:
+            need = ""
+        elif spare > 0:
+            need = (f" To match the CPU it would need {d['total_cycles'] / spare / 1e6:,.0f} "
+                    f"MHz at these cycles (or more lanes).")
+        else:
+            need = " Its host link alone takes longer than the CPU's whole job."
+        out.append(f"* {d['profile']} ({d['device']}, LANES = {d['lanes']}, "
+                   f"{d['clock_mhz']:.4g} MHz, {clock}{rtl}): {_fmt_s(d['device_s'])}, "
+                   f"{verdict} the CPU, {d['vs_paper']:.3g}x the paper's speed; the host link "
+                   f"is {link_share:.0%} of it ({d['link']}).{need}")
+    out.append("")
+    out.append("Device time is the engine's cycle count at the profile's clock plus the "
+               "job's words over the profile's link, one after the other (an upper bound if "
+               "the DMA overlapped the compute); the link figures are nominal or published "
+               "effective rates, not measured on a board; an assumed clock is a placeholder "
+               "until that device is placed and routed.")
+    return "\n".join(out)
+
+
 def md_targets(rows: list[dict]) -> str:
     lines = ["| target | value | limit | status | note |", "|---|---:|---:|:---:|---|"]
     for t in rows:
@@ -260,6 +394,8 @@ def markdown(res: dict) -> str:
         f"{load} at the start, {load_end} at the end (the machine is shared).",
         "### Targets", md_targets(res["targets"]),
         "### Against the paper's Table 3 (64 features, N = 13)", md_table3(res["table3"]),
+        "### Per device: the hardware profiles (fpga_sim/profiles.json), n = 64, N = 13",
+        md_devices(res["devices"]), devices_paragraph(res["devices"]),
         "### Cycles (engine counters)", md_cycles(res["cycles"]),
         "### Multiplications", md_multiplications(res["multiplications"]),
         "### Wall time on this machine (median [min–max])", md_walltime(res["walltime"]),

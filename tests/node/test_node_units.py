@@ -257,3 +257,96 @@ def test_crash_loses_nothing_written(tmp_path):
         assert [r.deserialize(raw, conn.msgtype).request_id
                 for conn, _, raw in r.messages()] == list(range(1, 8))
     assert len(list(iter_records(fixed))) == 7
+
+
+# ---- older AccelTiming layouts ---------------------------------------------------------
+
+OLD_ACCEL_TIMING = """std_msgs/Header header
+uint64 request_id
+string backend
+uint32 num_features
+uint32 state_dim_in
+uint32 lanes
+uint64 compute_cycles
+uint64 total_cycles
+uint64 multiplications
+float64 clock_hz
+float64 fpga_time_s
+float64 backend_wall_s
+float64 service_wall_s
+float64 max_abs_error
+bool success
+"""
+
+
+def _old_log(path: Path, schema_text: str, count: int = 3) -> None:
+    """A timing log as the node wrote it before clock_source / link_time_s / device_time_s:
+    the old schema text and old-layout CDR (serialised by rosbags from the old text)."""
+    from mcap.writer import Writer
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    store.register(get_types_from_msg(OLD_ACCEL_TIMING, "cov_accel_msgs/msg/AccelTiming"))
+    old = store.types["cov_accel_msgs/msg/AccelTiming"]
+    header, stamp = store.types["std_msgs/msg/Header"], store.types["builtin_interfaces/msg/Time"]
+    with open(path, "wb") as stream:
+        writer = Writer(stream)
+        writer.start(profile="ros2")
+        schema = writer.register_schema("cov_accel_msgs/msg/AccelTiming", "ros2msg",
+                                        schema_text.encode())
+        channel = writer.register_channel("/cov_accel/timing", "cdr", schema)
+        for i in range(count):
+            msg = old(header=header(stamp=stamp(sec=i, nanosec=0), frame_id=f"f{i}"),
+                      request_id=i + 1, backend="rtl", num_features=i + 1, state_dim_in=13,
+                      lanes=36, compute_cycles=100 + i, total_cycles=200 + i,
+                      multiplications=300, clock_hz=125e6, fpga_time_s=(200 + i) / 125e6,
+                      backend_wall_s=0.1, service_wall_s=0.2, max_abs_error=float("nan"),
+                      success=True)
+            data = store.serialize_cdr(msg, "cov_accel_msgs/msg/AccelTiming")
+            writer.add_message(channel, log_time=i, data=bytes(data), publish_time=i)
+        writer.finish()
+
+
+def test_old_timing_layout_reads(tmp_path):
+    """A log of the older AccelTiming reads: every old field as written, the appended
+    fields 'not recorded' (empty, NaN)."""
+    path = tmp_path / "old.mcap"
+    _old_log(path, OLD_ACCEL_TIMING)
+    records = read_timings(path)
+    assert [(t.request_id, t.total_cycles, t.header.frame_id) for t in records] == \
+        [(1, 200, "f0"), (2, 201, "f1"), (3, 202, "f2")]
+    assert all(t.fpga_time_s == t.total_cycles / 125e6 and t.success for t in records)
+    assert all(t.clock_source == "" and np.isnan(t.link_time_s) and np.isnan(t.device_time_s)
+               for t in records)
+
+
+def test_other_timing_layouts_are_refused(tmp_path):
+    from cov_accel_node.bags.bag_io import BagError
+
+    path = tmp_path / "changed.mcap"
+    _old_log(path, OLD_ACCEL_TIMING.replace("uint32 lanes", "uint16 lanes"), count=1)
+    with pytest.raises(BagError, match="differ from the installed cov_accel_msgs"):
+        read_timings(path)
+
+
+def test_upgrade_cdr_aligns_the_appended_fields():
+    from rclpy.serialization import deserialize_message, serialize_message
+
+    from cov_accel_node.bags.bag_io import upgrade_cdr
+
+    t = AccelTiming(request_id=5, backend="golden", total_cycles=123, success=True,
+                    clock_source="x", link_time_s=1.0, device_time_s=2.0)
+    new = serialize_message(t)
+    # the same record without the appended fields, as the old layout ends: after `success`
+    t.success = False
+    flipped = serialize_message(t)
+    end = next(i for i in range(len(new)) if new[i] != flipped[i]) + 1
+    old = new[:end]
+    added = [("string", "clock_source"), ("float64", "link_time_s"),
+             ("float64", "device_time_s")]
+    upgraded = upgrade_cdr(old, added)
+    assert len(upgraded) == len(new) - 1  # "x" is one byte longer than ""
+    back = deserialize_message(upgraded, AccelTiming)
+    assert (back.request_id, back.backend, back.total_cycles, back.success) == \
+        (5, "golden", 123, True)
+    assert back.clock_source == "" and np.isnan(back.link_time_s) and np.isnan(back.device_time_s)
