@@ -14,6 +14,7 @@ from bench.report import CPU_BLOCK, CPU_BLOCK_EXACT, device_time  # noqa: E402
 from fpga_sim import profiles as hw  # noqa: E402
 
 _LANE_COLORS = {1: "tab:blue", 6: "tab:orange", 36: "tab:green"}
+_DEVICE_COLORS = {1: "black", 6: "tab:gray", 36: "tab:olive"}  # apart from the CPU methods
 
 
 
@@ -113,7 +114,8 @@ def walltime_plot(res: dict, path: Path) -> None:
             pts = [(n, device_time(p, c["total_cycles"], N, n)["device_s"])
                    for n, c in pts if c is not None]
             if pts:
-                ax.plot(*zip(*pts, strict=True), "--", marker="D", color=_color(p.lanes),
+                ax.plot(*zip(*pts, strict=True), "--", marker="D",
+                        color=_DEVICE_COLORS.get(p.lanes, "tab:cyan"),
                         label=f"device time, {p.name} ({p.clock_hz / 1e6:.4g} MHz "
                               f"{p.clock_kind}, + link)")
         ax.set_xscale("log", base=2)
