@@ -72,3 +72,29 @@ def test_targets_printed_and_outputs_written(quick_run):
     for name in res["plots"]:
         assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert "Table 3" in (out / "results.md").read_text()
+
+
+def test_device_table_from_the_profiles(quick_run):
+    """One row per hardware profile; the n = 64 device time is this run's CYCLES at the
+    profile's clock plus its link, and the ratios are to the paper and this run's CPU."""
+    from fpga_sim import profiles
+
+    out, _ = quick_run
+    res = json.loads((out / "results.json").read_text())
+    rows = {d["profile"]: d for d in res["devices"]}
+    assert list(rows) == profiles.names()
+    measured = [d for d in rows.values() if "device_s" in d]
+    assert measured, "the quick run (LANES = 36) measures at least the 36-lane profile"
+    cycles = {r["lanes"]: r for r in res["cycles"] if (r["N"], r["n"]) == (13, 64)}
+    (w,) = [r for r in res["walltime"]["rows"] if (r["N"], r["n"]) == (13, 64)]
+    for d in measured:
+        p = profiles.get(d["profile"])
+        assert d["fpga_s"] == pytest.approx(cycles[p.lanes]["total_cycles"] / p.clock_hz)
+        assert d["link_s"] == pytest.approx(p.link_time_s(6_322, 78_912))
+        assert d["device_s"] == pytest.approx(d["fpga_s"] + d["link_s"])
+        assert d["vs_paper"] == pytest.approx(0.015615 / d["device_s"])
+        blas = w["methods"]["blas_block_augment"]["median_s"]
+        assert d["vs_cpu_block"]["blas_block_augment"] == pytest.approx(blas / d["device_s"])
+    text = (out / "results.md").read_text()
+    assert "### Per device" in text and "Against this machine's CPU" in text
+    assert "devices.png" in res["plots"]
