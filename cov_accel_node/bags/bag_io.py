@@ -341,6 +341,22 @@ def _check_channel(channel, schema) -> list[tuple[str, str]]:
     return check_schema(schema.name, schema.encoding, schema.data)
 
 
+def installed_layout(data: bytes, cls, missing: list[tuple[str, str]] = ()) -> bytes:
+    """``data`` (a ``cls`` message of a channel whose schema lacks the ``missing``
+    AccelTiming fields) in the installed layout: unchanged when it decodes as it is (no
+    AccelTiming inside, e.g. a request event), else with the fields appended. For copying
+    an older bag's messages into a bag written with the installed schema."""
+    from rclpy.serialization import deserialize_message
+
+    if not missing:
+        return data
+    try:
+        deserialize_message(data, cls)
+    except Exception:  # noqa: BLE001 - the older layout: one AccelTiming short
+        return upgrade_cdr(data, list(missing))
+    return data
+
+
 def deserialize(data: bytes, cls, what: str, missing: list[tuple[str, str]] = ()):
     """``data`` decoded as ``cls`` by rclpy; ``missing``: the AccelTiming fields of an older
     layout (a message that holds no AccelTiming, e.g. a request event, decodes as it is)."""

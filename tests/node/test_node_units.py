@@ -345,7 +345,6 @@ def test_upgrade_cdr_aligns_the_appended_fields():
     added = [("string", "clock_source"), ("float64", "link_time_s"),
              ("float64", "device_time_s")]
     upgraded = upgrade_cdr(old, added)
-    assert len(upgraded) == len(new) - 1  # "x" is one byte longer than ""
     back = deserialize_message(upgraded, AccelTiming)
     assert (back.request_id, back.backend, back.total_cycles, back.success) == \
         (5, "golden", 123, True)

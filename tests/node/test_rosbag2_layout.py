@@ -166,7 +166,13 @@ def test_committed_bag_is_rosbag2s(bag: Path):
 def test_written_bag_round_trip(tmp_path):
     from rclpy.qos import QoSProfile
 
-    src = list(bag_io.iter_messages(OLD_LAYOUT))
+    from cov_accel_msgs.srv import ComputeCovariance
+
+    layouts = {}
+    src = [(topic, type_name, stamp, bag_io.installed_layout(data, ComputeCovariance.Event,
+                                                             layouts[topic]))
+           for topic, type_name, stamp, data in bag_io.iter_messages(OLD_LAYOUT, layouts)]
+    assert layouts[bag_io.EVENT_TOPIC], "the fixture has the older AccelTiming"
     bag = tmp_path / "copy"
     writer = bag_io.ServiceBagWriter(bag)
     writer.add_topic(bag_io.EVENT_TOPIC, EVENT_TYPE, [QoSProfile(depth=100)])
