@@ -164,9 +164,8 @@ def test_committed_bag_is_rosbag2s(bag: Path):
 
 
 def test_written_bag_round_trip(tmp_path):
-    from rclpy.qos import QoSProfile
-
     from cov_accel_msgs.srv import ComputeCovariance
+    from rclpy.qos import QoSProfile
 
     layouts = {}
     src = [(topic, type_name, stamp, bag_io.installed_layout(data, ComputeCovariance.Event,
