@@ -159,7 +159,8 @@ def test_sigint_stops_simulator(rtl):
     assert {r.clock_source for r in records} == {f"profile {PROFILE.name}: "
                                                  f"{PROFILE.clock_source}"}
     done = [r for r in records if r.success]
-    assert done and all(r.device_time_s == pytest.approx(r.fpga_time_s + r.link_time_s) > 0
+    assert done and all(r.device_time_s > 0 and
+                        r.device_time_s == pytest.approx(r.fpga_time_s + r.link_time_s)
                         for r in done)
 
 
