@@ -14,6 +14,7 @@ import pytest
 from node_harness import connect
 from test_node_rtl import kill_simulators
 
+from fpga_sim import profiles
 from fpga_sim.scenarios import random_scenario
 
 DOMAIN_ID = 71
@@ -61,8 +62,10 @@ def test_level_follows_the_simulator(start_node, ros_context, capsys):
     try:
         watch = Watcher(client)
         ok = watch.wait_for("OK", 20.0)
-        assert ok["backend"] == "rtl" and ok["lanes"] == "36" and ok["clock_hz"] == "125000000"
-        assert ok["clock_source"] == "clock_hz parameter (default)"
+        default = profiles.default()  # the node runs on the default profile
+        assert ok["backend"] == "rtl" and ok["lanes"] == str(default.lanes)
+        assert float(ok["clock_hz"]) == pytest.approx(default.clock_hz)
+        assert ok["clock_source"] == profiles.clock_source(default, None)
         assert ok["build_id"] not in ("", "-") and ok["restarts"] == "0"
         first_pid = int(ok["simulator_pids"])
         assert ok["timing_log"] == str(node.timing_log.resolve())
