@@ -87,8 +87,9 @@ def _default_log(message: str) -> None:
 class Coprocessor:
     """The simulated FPGA coprocessor (see the module docstring).
 
-    ``lanes``, ``limits.max_n`` (MAX_N) and ``limits.max_state`` (MAX_STATE)
-    choose the engine build; ``timeout_s`` is the base reply timeout
+    ``lanes``, ``limits.max_n`` (MAX_N), ``limits.max_state`` (MAX_STATE), ``out_words``
+    (OUT_WORDS, 64-bit words per output beat: 1, 2, 4, 8) and ``in_words`` (IN_WORDS, per
+    input beat: 1, 2, 4) choose the engine build; ``timeout_s`` is the base reply timeout
     (None: 10 s), to which an allowance per word moved and per modeled cycle is
     added; ``pool_size`` simulator processes serve jobs in parallel.
     """
@@ -96,6 +97,7 @@ class Coprocessor:
     def __init__(self, lanes: int = 36, clock_hz: float = 125e6, timeout_s: float | None = None,
                  limits: Limits = _DEFAULT_LIMITS, pool_size: int = 1,
                  log: Callable[[str], None] | None = None, *, out_words: int = 4,
+                 in_words: int = 1,
                  harness: bool = True, startup_timeout_s: float = 120.0,
                  cache: Path | None = None, build_log: Callable[[str], None] | None = None,
                  extra_env: dict[str, str] | None = None):
@@ -113,7 +115,8 @@ class Coprocessor:
 
         self.config = SimulatorConfig(
             engine=EngineConfig(lanes=lanes, max_n=limits.max_n,
-                                max_state=limits.max_state, out_words=out_words),
+                                max_state=limits.max_state, out_words=out_words,
+                                in_words=in_words),
             harness=harness, clock_hz=self.clock_hz,
             base_timeout_s=DEFAULT_BASE_TIMEOUT_S if timeout_s is None else float(timeout_s),
             startup_timeout_s=startup_timeout_s, cache=cache, extra_env=dict(extra_env or {}))
