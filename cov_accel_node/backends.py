@@ -33,7 +33,7 @@ from fpga_sim import (
     conventional_multiplications,
     our_multiplications,
 )
-from fpga_sim.engine_format import ideal_cycles, padd_mode_of
+from fpga_sim.engine_format import ALL_COLS, ideal_cycles, padd_mode_of
 
 BACKENDS = ("rtl", "golden", "conventional")
 
@@ -51,6 +51,7 @@ class BackendResult:
     lanes: int
     fpga_time_s: float  # total_cycles / clock_hz
     backend_wall_s: float  # wall time of the computation itself
+    dv_cols: int = ALL_COLS  # DV_COLS mask the engine ran with (rtl; software: all 13)
 
 
 class Backend:
@@ -142,7 +143,7 @@ class RtlBackend(Backend):
     name = "rtl"
 
     def __init__(self, lanes: int, clock_hz: float, limits: Limits, timeout_s: float,
-                 pool_size: int = 1, log=None):
+                 pool_size: int = 1, log=None, skip_zero_columns: bool = True):
         super().__init__(lanes, clock_hz)
         try:
             from fpga_sim import Coprocessor, CoprocessorError
@@ -152,7 +153,8 @@ class RtlBackend(Backend):
                 f"({exc}); use backend:=golden or backend:=conventional.") from None
         self._error_type = CoprocessorError
         self._cop = Coprocessor(lanes=self.lanes, clock_hz=self.clock_hz, timeout_s=timeout_s,
-                                limits=limits, pool_size=pool_size, log=log)
+                                limits=limits, pool_size=pool_size, log=log,
+                                skip_zero_columns=skip_zero_columns)
         self._started = False
 
     def start(self, cancel: threading.Event | None = None) -> None:
@@ -181,17 +183,20 @@ class RtlBackend(Backend):
             multiplications=int(result.multiplications),
             lanes=int(result.lanes),
             fpga_time_s=float(result.fpga_time_s),
-            backend_wall_s=float(wall) if wall is not None else time.perf_counter() - start)
+            backend_wall_s=float(wall) if wall is not None else time.perf_counter() - start,
+            dv_cols=int(getattr(result, "dv_cols", ALL_COLS)))
 
 
 def make_backend(name: str, lanes: int = 36, clock_hz: float = 125e6,
                  limits: Limits | None = None, timeout_s: float | None = None, pool_size: int = 1,
-                 log=None) -> Backend:
-    """The backend called ``name`` (one of ``BACKENDS``), not yet started."""
+                 log=None, skip_zero_columns: bool = True) -> Backend:
+    """The backend called ``name`` (one of ``BACKENDS``), not yet started;
+    ``skip_zero_columns``: the rtl engine leaves all-zero dv columns out (DV_COLS)."""
     if name == "golden":
         return GoldenBackend(lanes, clock_hz)
     if name == "conventional":
         return ConventionalBackend(lanes, clock_hz)
     if name == "rtl":
-        return RtlBackend(lanes, clock_hz, limits or Limits(), timeout_s, pool_size, log)
+        return RtlBackend(lanes, clock_hz, limits or Limits(), timeout_s, pool_size, log,
+                          skip_zero_columns)
     raise ValueError(f"unknown backend {name!r}; expected one of {', '.join(BACKENDS)}")

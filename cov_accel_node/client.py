@@ -94,12 +94,14 @@ class CovAccelClient:
 class DirectCaller:
     """The node's request handler and backend in this process, no ROS transport."""
 
-    def __init__(self, backend: str, lanes: int = 36, clock_hz: float = 125e6):
+    def __init__(self, backend: str, lanes: int = 36, clock_hz: float = 125e6,
+                 skip_zero_columns: bool = True):
         from cov_accel_node.backends import make_backend
         from cov_accel_node.handler import RequestHandler
         from fpga_sim import Limits
 
-        self.backend = make_backend(backend, lanes=lanes, clock_hz=clock_hz)
+        self.backend = make_backend(backend, lanes=lanes, clock_hz=clock_hz,
+                                    skip_zero_columns=skip_zero_columns)
         self.backend.start()
         self.handler = RequestHandler(self.backend, Limits())
         self._ids = 0

@@ -100,6 +100,11 @@ PARAMETERS = {
                           "restarted, and the request answered success = false."),
     "pool_size": (1, ParameterType.PARAMETER_INTEGER,
                   "Number of simulator processes serving requests in parallel (rtl)."),
+    "skip_zero_columns": (True, ParameterType.PARAMETER_BOOL,
+                          "rtl: leave each request's all-zero dv columns out of the engine's "
+                          "L and F chains (DV_COLS; Civera's v, w columns: 7 of 13 kept), "
+                          "bit-exact for the finite inputs validation admits; "
+                          "timing.dv_cols shows the mask used."),
     "validate": (False, ParameterType.PARAMETER_BOOL,
                  "Compare every result with conventional_augment (float64 J P J') and put "
                  "the max abs error in timing.max_abs_error (NaN when off). Costs O(N^3) "
@@ -178,7 +183,8 @@ class CovAccelNode(Node):
                                     clock_hz=cfg["clock_hz"], limits=self.limits,
                                     timeout_s=cfg["request_timeout_s"],
                                     pool_size=cfg["pool_size"],
-                                    log=lambda text: self._say(str(text)))
+                                    log=lambda text: self._say(str(text)),
+                                    skip_zero_columns=cfg["skip_zero_columns"])
         self.backend.start(self.start_cancel)
         logger.info(f"{cfg['backend']} backend ready")
 

@@ -76,6 +76,12 @@ class CoprocessorResult:
     sim_cycles: int = 0  # simulated cycles the job took, AXI4-Lite accesses included
     sim_cpu_s: float = 0.0  # CPU time the simulator process spent on the job
     simulator_pid: int = 0
+    dv_cols: int = fmt.ALL_COLS  # the DV_COLS mask the engine ran with
+
+    @property
+    def skipped_columns(self) -> int:
+        """dv columns left out of the L and F chains (all-zero in every dv_k)."""
+        return fmt.CAMERA_STATE - bin(self.dv_cols).count("1")
 
 
 def _default_log(message: str) -> None:
@@ -89,7 +95,10 @@ class Coprocessor:
 
     ``lanes``, ``limits.max_n`` (MAX_N), ``limits.max_state`` (MAX_STATE), ``out_words``
     (OUT_WORDS, 64-bit words per output beat: 1, 2, 4, 8) and ``in_words`` (IN_WORDS, per
-    input beat: 1, 2, 4) choose the engine build; ``timeout_s`` is the base reply timeout
+    input beat: 1, 2, 4) choose the engine build. ``skip_zero_columns`` (default True):
+    each job's all-zero dv columns are left out of the L and F chains (DV_COLS,
+    ``engine_format.dv_cols_of``), bit-exact for finite inputs, which validation
+    guarantees; ``timeout_s`` is the base reply timeout
     (None: 10 s), to which an allowance per word moved and per modeled cycle is
     added; ``pool_size`` simulator processes serve jobs in parallel.
     """
@@ -97,7 +106,7 @@ class Coprocessor:
     def __init__(self, lanes: int = 36, clock_hz: float = 125e6, timeout_s: float | None = None,
                  limits: Limits = _DEFAULT_LIMITS, pool_size: int = 1,
                  log: Callable[[str], None] | None = None, *, out_words: int = 4,
-                 in_words: int = 1,
+                 in_words: int = 1, skip_zero_columns: bool = True,
                  harness: bool = True, startup_timeout_s: float = 120.0,
                  cache: Path | None = None, build_log: Callable[[str], None] | None = None,
                  extra_env: dict[str, str] | None = None):
@@ -109,6 +118,7 @@ class Coprocessor:
         self.lanes = lanes
         self.clock_hz = float(clock_hz)
         self.pool_size = pool_size
+        self.skip_zero_columns = bool(skip_zero_columns)
         self._log = log or _default_log
         self._build_log = build_log or self._log
         from fpga_sim.build import EngineConfig
@@ -214,7 +224,7 @@ class Coprocessor:
         """The reply timeout for a job of this size."""
         words = (fmt.in_words(state_dim, num_features, padd_mode)
                  + fmt.out_words(state_dim, num_features))
-        muls = fmt.multiplications_issued(state_dim, num_features)
+        muls = fmt.multiplications_issued(state_dim, num_features)  # dense: an upper bound
         cycles = muls / max(self.lanes, 1) + words
         return self.config.base_timeout_s + WORD_ALLOWANCE_S * words + CYCLE_ALLOWANCE_S * cycles
 
@@ -238,7 +248,8 @@ class Coprocessor:
                 f"(MAX_N {engine.max_n}, MAX_STATE {engine.max_state}).")
         padd_mode = fmt.padd_mode_of(job.padd)
         words = fmt.input_words(job.P, job.dydxv, job.dydhd, job.padd)
-        request = wire.JobRequest(job.state_dim, job.num_features, padd_mode, words)
+        dv_cols = fmt.dv_cols_of(job.dydxv) if self.skip_zero_columns else fmt.ALL_COLS
+        request = wire.JobRequest(job.state_dim, job.num_features, padd_mode, words, dv_cols)
         worker = self._acquire()
         try:
             with self._lock:
@@ -261,7 +272,7 @@ class Coprocessor:
                 frame = worker.request(data, seq, timeout)
             except SimulatorFailure as exc:
                 raise self._recover(worker, exc) from None
-            return self._result(job, frame, worker, t0)
+            return self._result(job, frame, worker, t0, dv_cols)
         finally:
             self._release(worker)
 
@@ -296,7 +307,7 @@ class Coprocessor:
                                 f"restarted (new pid {worker.pid}).")
 
     def _result(self, job: Job, frame: wire.Frame, worker: SimulatorProcess,
-                t0: float) -> CoprocessorResult:
+                t0: float, dv_cols: int = fmt.ALL_COLS) -> CoprocessorResult:
         if frame.kind == wire.Kind.ERROR:
             try:
                 err = wire.decode_error(frame)
@@ -326,7 +337,7 @@ class Coprocessor:
             in_words=reply.in_count, out_words=reply.out_count,
             out_beats=-(-reply.out_count // out_words), sim_cycles=reply.sim_cycles,
             sim_cpu_s=reply.sim_cpu_s,
-            simulator_pid=worker.pid)
+            simulator_pid=worker.pid, dv_cols=dv_cols)
 
     # ---- for tests
     def _worker_pids(self) -> list[int]:

@@ -102,6 +102,16 @@ def ob_tiles(lanes: int, la: int, ofifo_words: int = 512) -> int:
     return 1 << (need - 1).bit_length()
 
 
+def dv_cols_of(dydxv: np.ndarray) -> int:
+    """The DV_COLS mask of a job: the dv columns with a nonzero entry in some dv_k
+    (+0.0 and -0.0 count as zero; at least column 0, since DV_COLS = 0 is an error). With
+    finite inputs skipping the others is bit-exact (rtl/README.md, Skipping zero dv
+    columns)."""
+    nonzero = np.any(np.asarray(dydxv) != 0.0, axis=(0, 1))
+    mask = sum(1 << j for j in range(CAMERA_STATE) if nonzero[j])
+    return mask or 1
+
+
 def padd_mode_of(padd: np.ndarray) -> int:
     return PADD_SHARED if np.ndim(padd) == 2 else PADD_PER_FEATURE
 

@@ -18,8 +18,10 @@ All integers and floats are little-endian; arrays are raw IEEE-754 binary64
   ``u32 x 10``: engine MAGIC, VERSION, LANES, MAX_N, MAX_STATE, OUT_WORDS,
   FP_LATENCY, GEOMETRY, server pid, harness (1 if the wide sim harness is used).
   Then ``u32 clock period in ps``.
-* JOB (client -> server): ``u32 N, u32 n, u32 padd_mode, u32 0, u64 count`` then
-  ``count`` float64: the engine's input stream (``fpga_sim.engine_format``).
+* JOB (client -> server): ``u32 N, u32 n, u32 padd_mode, u32 dv_cols, u64 count`` then
+  ``count`` float64: the engine's input stream (``fpga_sim.engine_format``). ``dv_cols``
+  is the engine's DV_COLS mask (the dv columns that take part); 0 means all 13 (0x1FFF).
+
 * RESULT (server -> client): ``u64 cycles, compute, muls, in_count, out_count,
   sim_cycles, f64 sim_wall_s, f64 sim_cpu_s, u64 count`` then ``count`` float64: the output
   stream words in stream order.
@@ -57,6 +59,7 @@ _HELLO = struct.Struct("<11I")
 _JOB = struct.Struct("<IIIIQ")
 _RESULT = struct.Struct("<QQQQQQddQ")
 _ERROR = struct.Struct("<II")
+ALL_DV_COLS = 0x1FFF  # DV_COLS with every dv column taking part
 
 
 class Kind(enum.IntEnum):
@@ -117,6 +120,7 @@ class JobRequest:
     num_features: int
     padd_mode: int
     words: np.ndarray  # float64, the input stream
+    dv_cols: int = ALL_DV_COLS  # DV_COLS: the dv columns that take part (1..0x1FFF)
 
 
 @dataclass(frozen=True)
@@ -160,8 +164,9 @@ def encode_hello(hello: Hello) -> bytes:
 
 def encode_job(seq: int, job: JobRequest) -> bytes:
     words = _f64(job.words)
-    return encode(Kind.JOB, seq, _JOB.pack(job.state_dim, job.num_features, job.padd_mode, 0,
-                                           len(words) // 8) + words)
+    dv_cols = 0 if job.dv_cols == ALL_DV_COLS else job.dv_cols
+    return encode(Kind.JOB, seq, _JOB.pack(job.state_dim, job.num_features, job.padd_mode,
+                                           dv_cols, len(words) // 8) + words)
 
 
 def encode_result(seq: int, reply: JobReply) -> bytes:
@@ -224,9 +229,9 @@ def decode_job(frame: Frame) -> JobRequest:
     if len(frame.payload) < _JOB.size:
         raise ProtocolError(f"JOB payload is {len(frame.payload)} bytes, shorter than its "
                             f"{_JOB.size}-byte fixed part")
-    N, n, padd_mode, _zero, count = _JOB.unpack_from(frame.payload)
+    N, n, padd_mode, dv_cols, count = _JOB.unpack_from(frame.payload)
     words = _words(frame.payload, _JOB.size, count, "JOB")
-    return JobRequest(N, n, padd_mode, words)
+    return JobRequest(N, n, padd_mode, words, dv_cols or ALL_DV_COLS)
 
 
 def decode_result(frame: Frame) -> JobReply:

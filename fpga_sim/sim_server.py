@@ -112,6 +112,8 @@ def _check_job(job: wire.JobRequest, hello: wire.Hello) -> str | None:
         return f"N = {N} is outside {CAMERA_STATE}..{hello.max_state} (this engine's MAX_STATE)"
     if job.padd_mode not in (fmt.PADD_SHARED, fmt.PADD_PER_FEATURE):
         return f"padd_mode {job.padd_mode} is not 0 (shared) or 1 (per feature)"
+    if not 1 <= job.dv_cols <= fmt.ALL_COLS:
+        return f"dv_cols 0x{job.dv_cols:x} is outside 0x1..0x1fff (DV_COLS)"
     expected = fmt.in_words(N, n, job.padd_mode)
     if len(job.words) != expected:
         return f"the job carries {len(job.words)} input words; N = {N}, n = {n} need {expected}"
@@ -131,7 +133,7 @@ async def _job(frame: wire.Frame, driver: EngineDriver, hello: wire.Hello, dut) 
     out_count = fmt.out_words(job.state_dim, job.num_features)
     try:
         words, counters = await driver.run_job(job.state_dim, job.num_features, job.padd_mode,
-                                               job.words, out_count)
+                                               job.words, out_count, job.dv_cols)
     except EngineError as exc:
         dut._log.error("job %d failed: %s", frame.seq, exc)
         await driver.abort()

@@ -225,6 +225,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="no ROS: compute with a backend in this process")
     p.add_argument("--backend", choices=("rtl", "golden", "conventional"), default="golden",
                    help="backend for --direct (default golden)")
+    p.add_argument("--skip-zero-columns", action=argparse.BooleanOptionalAction, default=True,
+                   help="--direct rtl: leave all-zero dv columns out of the engine's chains "
+                        "(DV_COLS, the node's skip_zero_columns; bit-exact either way)")
     p.add_argument("--service", default=SERVICE)
     p.add_argument("--wait", type=float, default=30.0, help="seconds to wait for the service")
     p.add_argument("--timeout", type=float, default=120.0, help="seconds per request")
@@ -262,7 +265,7 @@ def main(argv=None) -> int:
         timing = open_timing_log(path)
     try:
         if args.direct:
-            caller = DirectCaller(args.backend)
+            caller = DirectCaller(args.backend, skip_zero_columns=args.skip_zero_columns)
             try:
                 summary = replay(records, caller, args.tolerance, timing, progress)
             finally:

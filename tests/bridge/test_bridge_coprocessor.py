@@ -9,6 +9,7 @@ import pytest
 from bridge_jobs import SMALL_LIMITS, assert_bit_identical, random_job
 
 from fpga_sim import ValidationError
+from fpga_sim import engine_format as fmt
 from fpga_sim.coprocessor import Coprocessor
 
 
@@ -20,10 +21,44 @@ def test_random_jobs_small_config(small_cop, m):
         result = small_cop.compute(*job)
         assert_bit_identical(result.covariance, job)
         N = 13 + 6 * m
-        assert result.multiplications == 78 * N * n + 234 * n * (n - 1) + 390 * n
+        # Civera's zero dv columns 7..12 are skipped by default (skip_zero_columns)
+        assert result.dv_cols == fmt.CIVERA_COLS and result.skipped_columns == 6
+        assert result.multiplications == fmt.multiplications_issued(N, n, 7)
         assert result.lanes == 6
         assert result.in_words == 13 * N + (105 * n if n % 5 == 0 else 96 * n + 9)
         assert result.out_words == 6 * n * N + 18 * n * (n - 1) + 21 * n
+
+
+def test_skip_zero_columns_bit_exact_either_way(small_cop):
+    """The same jobs with and without DV_COLS: identical bits, fewer multiplications and
+    cycles with skipping; a dense job keeps every column; an all-zero dv keeps column 0."""
+    rng = np.random.default_rng(77)
+    with Coprocessor(lanes=6, limits=SMALL_LIMITS, timeout_s=20.0, log=lambda m: None,
+                     skip_zero_columns=False) as dense_cop:
+        for m, n in ((0, 3), (2, 5)):
+            job = random_job(rng, m, n)
+            job[1][:, 2, 7] = -0.0  # a signed zero still counts as zero
+            sparse, dense = small_cop.compute(*job), dense_cop.compute(*job)
+            assert_bit_identical(sparse.covariance, job)
+            assert np.array_equal(sparse.covariance.view(np.uint64),
+                                  dense.covariance.view(np.uint64))
+            assert (sparse.dv_cols, dense.dv_cols) == (fmt.CIVERA_COLS, fmt.ALL_COLS)
+            N = 13 + 6 * m
+            assert dense.multiplications == fmt.multiplications_issued(N, n)
+            assert sparse.multiplications == fmt.multiplications_issued(N, n, 7)
+            assert sparse.compute_cycles < dense.compute_cycles
+        P, dv, dd, padd = random_job(rng, 1, 2)
+        dv[:, :, 4] = 1.5  # column 4 nonzero too
+        r = small_cop.compute(P, dv, dd, padd)
+        assert r.dv_cols == fmt.CIVERA_COLS and r.skipped_columns == 6
+        dv[:, :, 7] = 0.25
+        r = small_cop.compute(P, dv, dd, padd)
+        assert r.dv_cols == 0xFF and r.skipped_columns == 5
+        assert_bit_identical(r.covariance, (P, dv, dd, padd))
+        dv[:] = 0.0
+        r = small_cop.compute(P, dv, dd, padd)
+        assert r.dv_cols == 1 and r.multiplications == fmt.multiplications_issued(19, 2, 1)
+        assert_bit_identical(r.covariance, (P, dv, dd, padd))
 
 
 def test_result_fields(small_cop):

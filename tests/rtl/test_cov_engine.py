@@ -6,7 +6,8 @@ CI part (``pytest -m "not slow" tests/rtl/test_cov_engine.py``):
   into build/sim/engine_<config>/ and one simulator run of the cocotb module
   cocotb_cov_engine.py: registers, bit-exact jobs (m in {0, 1, 5}, n in {1, 2, 3, 7, 16},
   shared and per-feature Padd), back-pressure and gaps, output stall patterns, every
-  error path; and LANES = 1 and 6 with OUT_WORDS = 8 (512-bit output stream).
+  error path; and LANES = 1 and 6 with OUT_WORDS = 8 (512-bit output stream) and with
+  IN_WORDS = 4 (256-bit input stream, compute overlapping the input; LANES = 36 slow).
 
 Slow part (``-m slow``): the big config (MAX_N=64, MAX_STATE=613) per LANES with an
 n = 64, N = 13 job and an n = 16, N = 133 job, bit-exact and counters checked; LANES = 36
@@ -125,7 +126,7 @@ def test_engine_out8(lanes):
                         "output_stalls"], out_words=8, tag="o8")
 
 
-@pytest.mark.parametrize("lanes", (1, 6, 36))
+@pytest.mark.parametrize("lanes", (1, 6, pytest.param(36, marks=pytest.mark.slow)))
 def test_engine_in4(lanes):
     """IN_WORDS = 4 (a 256-bit input stream, 4 words written a cycle): jobs bit-exact with
     the counters of the overlap model, input gaps and output back-pressure, errors."""
