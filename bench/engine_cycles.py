@@ -8,7 +8,8 @@ it runs, through ``fpga_sim.Coprocessor`` (Verilator model, the sim harness, the
 engine's own AXI4-Lite counters), the jobs of the issue's cycle targets:
 
 * n = 64, N = 13 dense Jacobians (every dv column nonzero: DV_COLS = 0x1FFF);
-* n = 64, N = 13 Civera-sparse (dv columns 7..12 zero: the Coprocessor sets DV_COLS = 0x7F);
+* n = 64, N = 13 Civera-sparse (dv columns 7..12 zero: the Coprocessor sets DV_COLS = 0x7F
+  and sends the packed stream, DV_PACKED);
 * n = 8, N = 613 Civera-sparse;
 
 checks every result bit for bit against ``fpga_sim.block_augment``, and prints COMPUTE,
@@ -34,7 +35,6 @@ from fpga_sim.scenarios import random_scenario
 # (name, N, n, dense)
 JOBS = (("dense n=64 N=13", 13, 64, True), ("Civera n=64 N=13", 13, 64, False),
         ("Civera n=8 N=613", 613, 8, False))
-FP_LAT = (4, 4)  # fp_latency.vh as shipped (the model takes them from the engine otherwise)
 
 
 def targets(name: str, lanes: int, out_words: int, compute: int, total: int) -> list[str]:
@@ -71,15 +71,20 @@ def run(lanes_list, configs, log=print) -> list[dict]:
                         r.covariance.view(np.uint64),
                         block_augment(job.P, job.dydxv, job.dydhd, job.padd).view(np.uint64)))
                     k = bin(r.dv_cols).count("1")
-                    model = fmt.compute_model(n, N, lanes, *FP_LAT, k, in_words=in_w,
-                                              padd_mode=fmt.padd_mode_of(job.padd))
+                    hello = cop.hello
+                    lm, la = hello.fp_latency & 0xFF, (hello.fp_latency >> 8) & 0xFF
+                    model = fmt.compute_model(n, N, lanes, lm, la, k,
+                                              (hello.geometry >> 24) & 0xFF, in_words=in_w,
+                                              padd_mode=fmt.padd_mode_of(job.padd),
+                                              packed=r.dv_cols != fmt.ALL_COLS)
                     row = {"lanes": lanes, "in_words": in_w, "out_words": out_w, "job": name,
                            "N": N, "n": n, "dv_cols": r.dv_cols, "k": k,
                            "compute_cycles": r.compute_cycles, "total_cycles": r.total_cycles,
                            "multiplications": r.multiplications,
                            "model_compute": model["compute"], "model_exact": model["exact"],
                            "model_input_bound": model["input_bound"],
-                           "in_beats": fmt.in_beats(N, n, fmt.padd_mode_of(job.padd), in_w),
+                           "in_words_sent": r.in_words,
+                           "in_beats": -(-r.in_words // in_w),
                            "out_beats": r.out_beats, "bit_exact": exact,
                            "targets": targets(name, lanes, out_w, r.compute_cycles,
                                               r.total_cycles)}

@@ -45,6 +45,7 @@ def row(lanes: int, out_words: int, state_dim: int, n: int, r, bit_exact: bool,
         "compute_over_bound": r.compute_cycles / lb_mul,
         "in_words": r.in_words, "out_words": r.out_words, "out_beats": r.out_beats,
         "out_words_per_beat": out_words,
+        "dv_cols": r.dv_cols,  # DV_COLS the engine ran with (skip_zero_columns)
         # transfer bound: 64-bit input one word per cycle, output OUT_WORDS per beat
         "lower_bound_transfer_cycles": r.in_words + r.out_beats,
         "paper_cycles_fig9": paper_cycles(n, state_dim),

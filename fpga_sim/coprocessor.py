@@ -97,8 +97,8 @@ class Coprocessor:
     (OUT_WORDS, 64-bit words per output beat: 1, 2, 4, 8) and ``in_words`` (IN_WORDS, per
     input beat: 1, 2, 4) choose the engine build. ``skip_zero_columns`` (default True):
     each job's all-zero dv columns are left out of the L and F chains (DV_COLS,
-    ``engine_format.dv_cols_of``), bit-exact for finite inputs, which validation
-    guarantees; ``timeout_s`` is the base reply timeout
+    ``engine_format.dv_cols_of``) and of the input stream (DV_PACKED), bit-exact for
+    finite inputs, which validation guarantees; ``timeout_s`` is the base reply timeout
     (None: 10 s), to which an allowance per word moved and per modeled cycle is
     added; ``pool_size`` simulator processes serve jobs in parallel.
     """
@@ -216,6 +216,12 @@ class Coprocessor:
         return self._closed or not self._started
 
     @property
+    def hello(self) -> wire.Hello | None:
+        """The engine's capabilities as the first simulator reported them (LANES,
+        OUT_WORDS, FP_LATENCY, GEOMETRY, ...), None before start()."""
+        return self._workers[0].hello if self._workers else None
+
+    @property
     def pids(self) -> list[int]:
         return [w.pid for w in self._workers if w.proc is not None and w.proc.poll() is None]
 
@@ -247,9 +253,15 @@ class Coprocessor:
                 f"the job (n = {job.num_features}, N = {job.state_dim}) exceeds the engine "
                 f"(MAX_N {engine.max_n}, MAX_STATE {engine.max_state}).")
         padd_mode = fmt.padd_mode_of(job.padd)
-        words = fmt.input_words(job.P, job.dydxv, job.dydhd, job.padd)
-        dv_cols = fmt.dv_cols_of(job.dydxv) if self.skip_zero_columns else fmt.ALL_COLS
-        request = wire.JobRequest(job.state_dim, job.num_features, padd_mode, words, dv_cols)
+        if self.skip_zero_columns:
+            # the zero columns are left out of the chains and of the stream (DV_PACKED)
+            dv_cols = fmt.dv_cols_of(job.dydxv)
+            words = fmt.input_words(job.P, job.dydxv, job.dydhd, job.padd, dv_cols)
+            register = dv_cols | fmt.DV_PACKED if dv_cols != fmt.ALL_COLS else dv_cols
+        else:
+            dv_cols = register = fmt.ALL_COLS
+            words = fmt.input_words(job.P, job.dydxv, job.dydhd, job.padd)
+        request = wire.JobRequest(job.state_dim, job.num_features, padd_mode, words, register)
         worker = self._acquire()
         try:
             with self._lock:

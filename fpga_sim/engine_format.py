@@ -48,8 +48,10 @@ ERROR_NAMES = {E_N_ZERO: "N_FEAT_ZERO", E_N_RANGE: "N_FEAT_RANGE", E_STATE: "N_S
                E_SHORT: "INPUT_SHORT", E_LONG: "INPUT_LONG", E_BUSY: "START_BUSY",
                E_COLS: "DV_COLS_ZERO", E_COLS_NZ: "DV_COLS_NONZERO"}
 
-# DV_COLS: which dv columns take part; Civera's columns 7..12 (v, w) are zero
+# DV_COLS: which dv columns take part; Civera's columns 7..12 (v, w) are zero.
+# DV_PACKED (bit 15): the input stream carries only those columns of each dv_k.
 ALL_COLS, CIVERA_COLS = 0x1FFF, 0x007F
+DV_PACKED = 0x8000
 
 PADD_SHARED, PADD_PER_FEATURE = 0, 1
 
@@ -59,10 +61,18 @@ DD_WORDS = FEATURE_DIM * MEASUREMENT_DIM  # 18 per dydhd block
 PADD_WORDS = MEASUREMENT_DIM * MEASUREMENT_DIM  # 9 per Padd
 
 
-def in_words(N: int, n: int, padd_mode: int) -> int:
-    """Input stream words: Pv, dv and dd per feature, one Padd or n (input_words)."""
+def dv_words(packed_cols: int | None = None) -> int:
+    """dv words per feature record: 78, or 6 per column of a packed stream's DV_COLS."""
+    if packed_cols is None:
+        return DV_WORDS
+    return FEATURE_DIM * bin(packed_cols & ALL_COLS).count("1")
+
+
+def in_words(N: int, n: int, padd_mode: int, packed_cols: int | None = None) -> int:
+    """Input stream words: Pv, dv and dd per feature, one Padd or n (input_words);
+    ``packed_cols``: the DV_COLS of a packed stream (only those dv columns are sent)."""
     padd = PADD_WORDS * n if padd_mode == PADD_PER_FEATURE else PADD_WORDS
-    return CAMERA_STATE * N + (DV_WORDS + DD_WORDS) * n + padd
+    return CAMERA_STATE * N + (dv_words(packed_cols) + DD_WORDS) * n + padd
 
 
 def out_words(N: int, n: int) -> int:
@@ -74,26 +84,28 @@ def out_beats(N: int, n: int, words_per_beat: int = DEFAULT_OUT_WORDS) -> int:
     return math.ceil(out_words(N, n) / words_per_beat)
 
 
-def in_beats(N: int, n: int, padd_mode: int, words_per_beat: int = DEFAULT_IN_WORDS) -> int:
-    return math.ceil(in_words(N, n, padd_mode) / words_per_beat)
+def in_beats(N: int, n: int, padd_mode: int, words_per_beat: int = DEFAULT_IN_WORDS,
+             packed_cols: int | None = None) -> int:
+    return math.ceil(in_words(N, n, padd_mode, packed_cols) / words_per_beat)
 
 
-def record_words(padd_mode: int) -> int:
+def record_words(padd_mode: int, packed_cols: int | None = None) -> int:
     """Words of one feature record (dv_k, dd_k and, per feature, Padd_k)."""
-    return DV_WORDS + DD_WORDS + (PADD_WORDS if padd_mode == PADD_PER_FEATURE else 0)
+    return (dv_words(packed_cols) + DD_WORDS
+            + (PADD_WORDS if padd_mode == PADD_PER_FEATURE else 0))
 
 
-def input_marks(N: int, n: int, padd_mode: int) -> dict:
+def input_marks(N: int, n: int, padd_mode: int, packed_cols: int | None = None) -> dict:
     """Stream positions (word index of the last word) the L phase waits for:
     ``record_end[k]`` of feature record k, ``pv_col_end[c]`` of Pv column c, and
     ``last`` of the whole input (rtl/README.md, Input stream)."""
     head = PADD_WORDS if padd_mode == PADD_SHARED else 0
-    rec = record_words(padd_mode)
+    rec = record_words(padd_mode, packed_cols)
     pv0 = head + rec
     record_end = [head + rec - 1] + [pv0 + CAMERA_STATE * N + k * rec - 1 for k in range(1, n)]
     pv_col_end = [pv0 + CAMERA_STATE * (c + 1) - 1 for c in range(N)]
     return {"record_end": record_end, "pv_col_end": pv_col_end,
-            "last": in_words(N, n, padd_mode) - 1}
+            "last": in_words(N, n, padd_mode, packed_cols) - 1}
 
 
 def ob_tiles(lanes: int, la: int, ofifo_words: int = 512) -> int:
@@ -183,7 +195,8 @@ def tile_groups(n: int, N: int, lanes: int, G: int, k: int = CAMERA_STATE,
 
 def compute_model(n: int, N: int, lanes: int, lm: int, la: int, k: int = CAMERA_STATE,
                   opd: int = OPERAND_PIPELINE_DEPTH, *, in_words: int | None = None,
-                  padd_mode: int = PADD_SHARED, ofifo_words: int = 512) -> dict:
+                  padd_mode: int = PADD_SHARED, ofifo_words: int = 512,
+                  packed: bool = False) -> dict:
     """Cycle model of rtl/README.md (no output back-pressure): the COMPUTE counter,
     the multiplications and the issue slots. ``lm``/``la``: FP multiplier/adder latency;
     ``opd``: cycles from an op to its multiplier issue (the engine reports it in
@@ -196,7 +209,8 @@ def compute_model(n: int, N: int, lanes: int, lm: int, la: int, k: int = CAMERA_
     input's first beat, ``input_bound`` the cycles groups waited for input, and
     ``exact`` False when the results computed before the input's end would not fit the
     result tile buffer (the output is held until then): the counter is larger then.
-    None: all input in before the first group (the compute-bound figure)."""
+    None: all input in before the first group (the compute-bound figure). ``packed``: the
+    stream carries only the ``k`` DV_COLS columns of each dv_k (DV_PACKED)."""
     G = la
     PD = opd + lm + la
     t = 0
@@ -205,9 +219,10 @@ def compute_model(n: int, N: int, lanes: int, lm: int, la: int, k: int = CAMERA_
     muls = 0
     issue = 0
     groups = tile_groups(n, N, lanes, G, k, with_tiles=True)
-    ready = _group_ready(groups, n, N, padd_mode, in_words)
+    packed_cols = (1 << k) - 1 if packed else None  # any k columns: only the count matters
+    ready = _group_ready(groups, n, N, padd_mode, in_words, packed_cols)
     t0 = ready[0]
-    release = (input_marks(N, n, padd_mode)["last"] // in_words + 2 - t0
+    release = (input_marks(N, n, padd_mode, packed_cols)["last"] // in_words + 2 - t0
                if in_words else -10 ** 9)
     held = 0
     exact = True
@@ -233,11 +248,12 @@ def compute_model(n: int, N: int, lanes: int, lm: int, la: int, k: int = CAMERA_
             "input_bound": waited, "exact": exact}
 
 
-def _group_ready(groups, n: int, N: int, padd_mode: int, in_words: int | None) -> list[int]:
+def _group_ready(groups, n: int, N: int, padd_mode: int, in_words: int | None,
+                 packed_cols: int | None) -> list[int]:
     """Per group the cycle (after the input's first beat) it may start at the earliest."""
     if not in_words:
         return [0] * len(groups)
-    marks = input_marks(N, n, padd_mode)
+    marks = input_marks(N, n, padd_mode, packed_cols)
     last = marks["last"] // in_words + 2
     ready = []
     for name, _steps, _g, tile in groups:
@@ -274,13 +290,17 @@ def ideal_cycles(multiplications: int, lanes: int, N: int, n: int, padd_mode: in
 # -- stream layouts ---------------------------------------------------------------------------
 
 def input_words(P: np.ndarray, dydxv: np.ndarray, dydhd: np.ndarray,
-                padd: np.ndarray) -> np.ndarray:
+                padd: np.ndarray, packed_cols: int | None = None) -> np.ndarray:
     """The input stream of a job (rtl/README.md, Input stream): the shared Padd
     (row-major), feature record 0, Pv column by column, feature records 1..n-1; a record
-    is dv_k and dd_k column by column, then (per-feature mode) Padd_k row-major."""
+    is dv_k and dd_k column by column, then (per-feature mode) Padd_k row-major.
+    ``packed_cols``: a packed stream (DV_PACKED) with only these dv columns."""
     n = dydxv.shape[0]
     padd = np.asarray(padd)
-    parts = [dydxv.transpose(0, 2, 1).reshape(n, DV_WORDS),
+    dv = np.asarray(dydxv)
+    if packed_cols is not None:
+        dv = dv[:, :, [j for j in range(CAMERA_STATE) if packed_cols >> j & 1]]
+    parts = [dv.transpose(0, 2, 1).reshape(n, -1),
              dydhd.transpose(0, 2, 1).reshape(n, DD_WORDS)]
     head = np.empty(0)
     if padd.ndim == 3:

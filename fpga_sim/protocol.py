@@ -20,7 +20,8 @@ All integers and floats are little-endian; arrays are raw IEEE-754 binary64
   Then ``u32 clock period in ps``.
 * JOB (client -> server): ``u32 N, u32 n, u32 padd_mode, u32 dv_cols, u64 count`` then
   ``count`` float64: the engine's input stream (``fpga_sim.engine_format``). ``dv_cols``
-  is the engine's DV_COLS mask (the dv columns that take part); 0 means all 13 (0x1FFF).
+  is the engine's DV_COLS register (bits 12:0 the dv columns that take part, bit 15 =
+  the stream carries only those columns); 0 means all 13 (0x1FFF).
 
 * RESULT (server -> client): ``u64 cycles, compute, muls, in_count, out_count,
   sim_cycles, f64 sim_wall_s, f64 sim_cpu_s, u64 count`` then ``count`` float64: the output
@@ -120,7 +121,7 @@ class JobRequest:
     num_features: int
     padd_mode: int
     words: np.ndarray  # float64, the input stream
-    dv_cols: int = ALL_DV_COLS  # DV_COLS: the dv columns that take part (1..0x1FFF)
+    dv_cols: int = ALL_DV_COLS  # DV_COLS register: columns (bits 12:0), bit 15 packed
 
 
 @dataclass(frozen=True)

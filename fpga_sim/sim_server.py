@@ -112,9 +112,10 @@ def _check_job(job: wire.JobRequest, hello: wire.Hello) -> str | None:
         return f"N = {N} is outside {CAMERA_STATE}..{hello.max_state} (this engine's MAX_STATE)"
     if job.padd_mode not in (fmt.PADD_SHARED, fmt.PADD_PER_FEATURE):
         return f"padd_mode {job.padd_mode} is not 0 (shared) or 1 (per feature)"
-    if not 1 <= job.dv_cols <= fmt.ALL_COLS:
-        return f"dv_cols 0x{job.dv_cols:x} is outside 0x1..0x1fff (DV_COLS)"
-    expected = fmt.in_words(N, n, job.padd_mode)
+    cols, packed = job.dv_cols & fmt.ALL_COLS, job.dv_cols & fmt.DV_PACKED
+    if cols == 0 or job.dv_cols & ~(fmt.ALL_COLS | fmt.DV_PACKED):
+        return f"dv_cols 0x{job.dv_cols:x} is not a DV_COLS value (columns 0x1..0x1fff, bit 15)"
+    expected = fmt.in_words(N, n, job.padd_mode, cols if packed else None)
     if len(job.words) != expected:
         return f"the job carries {len(job.words)} input words; N = {N}, n = {n} need {expected}"
     return None

@@ -158,6 +158,7 @@ module cov_engine #(
   wire [15:0] cfg_n, cfg_state;
   wire        cfg_pf;
   wire [12:0] cfg_dv_cols;
+  wire        cfg_dv_pack;
   wire        ctrl_start, ctrl_soft_reset, ctrl_clear;
 
   reg  [1:0]  state_q;
@@ -171,16 +172,29 @@ module cov_engine #(
   // EXPECT_IN / EXPECT_OUT for the register file only (the datapath counts its
   // input by position and its output by tiles): two register stages behind the
   // configuration registers, so no product sits in a single cycle with a sum.
-  reg  [31:0] ex_nn_q, ex_nns_q, ex_in_a_q, ex_in_b_q;
+  reg  [31:0] ex_nn_q, ex_nns_q, ex_in_a_q;
   reg  [31:0] expect_in, expect_out;
+  // dv words per feature record: 78, or 6 K when the stream is packed (DV_COLS bit 15);
+  // registered one cycle behind DV_COLS (the START that uses it is writes later)
+  reg  [6:0]  cfg_dvw_q, ex_rec_q;
+  integer pc;
+  reg  [3:0]  pop_c;
+  always @* begin
+    pop_c = 4'd0;
+    for (pc = 0; pc < 13; pc = pc + 1) pop_c = pop_c + {3'd0, cfg_dv_cols[pc]};
+  end
+  always @(posedge clk) begin
+    cfg_dvw_q <= cfg_dv_pack ? {1'b0, pop_c, 2'b00} + {2'b00, pop_c, 1'b0} : 7'd78;
+    // words per feature record
+    ex_rec_q  <= (cfg_dv_pack ? {1'b0, pop_c, 2'b00} + {2'b00, pop_c, 1'b0} : 7'd78)
+                 + 7'd18 + (cfg_pf ? 7'd9 : 7'd0);
+  end
   always @(posedge clk) begin
     ex_nns_q  <= {16'd0, cfg_n} * {16'd0, cfg_state};          // n N
     ex_nn_q   <= {16'd0, cfg_n} * ({16'd0, cfg_n} - 32'd1);      // n (n - 1)
     ex_in_a_q <= {12'd0, cfg_state, 4'd0} - {16'd0, cfg_state} - {16'd0, cfg_state}
-                 - {16'd0, cfg_state};                           // 13 N
-    ex_in_b_q <= {9'd0, cfg_n, 7'd0} - {11'd0, cfg_n, 5'd0}      // 96 n
-                 + (cfg_pf ? {12'd0, cfg_n, 3'd0} + {16'd0, cfg_n} : 32'd9);
-    expect_in  <= ex_in_a_q + ex_in_b_q;
+                 - {16'd0, cfg_state} + (cfg_pf ? 32'd0 : 32'd9); // 13 N (+ shared Padd)
+    expect_in  <= ex_in_a_q + {16'd0, cfg_n} * {25'd0, ex_rec_q};
     expect_out <= {ex_nns_q[29:0], 2'b00} + {ex_nns_q[30:0], 1'b0}   // 6 n N
                 + {ex_nn_q[27:0], 4'd0} + {ex_nn_q[30:0], 1'b0}     // 18 n (n - 1)
                 + {11'd0, cfg_n, 4'd0} + {14'd0, cfg_n, 2'd0} + {16'd0, cfg_n};  // 21 n
@@ -203,7 +217,7 @@ module cov_engine #(
     .s_axil_rdata (s_axil_rdata), .s_axil_rresp (s_axil_rresp),
     .s_axil_rvalid (s_axil_rvalid), .s_axil_rready (s_axil_rready),
     .cfg_n_o (cfg_n), .cfg_state_o (cfg_state), .cfg_padd_mode_o (cfg_pf),
-    .cfg_dv_cols_o (cfg_dv_cols),
+    .cfg_dv_cols_o (cfg_dv_cols), .cfg_dv_pack_o (cfg_dv_pack),
     .ctrl_start_o (ctrl_start), .ctrl_soft_reset_o (ctrl_soft_reset),
     .ctrl_clear_o (ctrl_clear),
     .st_busy_i (busy_q), .st_done_i (done_q), .st_err_i (err_q), .st_phase_i (phase_st),
@@ -222,6 +236,8 @@ module cov_engine #(
   reg           pf_q;
   reg           comp_q;
   reg  [12:0]   dv_cols_q;    // dv columns that take part in the L and F chains
+  reg           pack_q;       // the stream carries only those columns (packed dv_k)
+  reg  [6:0]    dvw_q;        // dv words per record: 78, or 6 K packed
   reg  [3:0]    kcols_q;      // their number K
   reg  [55:0]   col_list_q;   // entry s at [4s +: 4]: the s-th column of DV_COLS
   reg  [3:0]    cl_idx_q;     // column list builder: next column to look at
@@ -267,6 +283,8 @@ module cov_engine #(
       nst_q      <= 16'd13;
       pf_q       <= 1'b0;
       dv_cols_q  <= 13'h1FFF;
+      pack_q     <= 1'b0;
+      dvw_q      <= 7'd78;
       cols_nz_q  <= 1'b0;
     end else begin
       if (busy_q) cycles_q <= cycles_q + 64'd1;
@@ -293,6 +311,8 @@ module cov_engine #(
             nst_q     <= cfg_state;
             pf_q      <= cfg_pf;
             dv_cols_q <= cfg_dv_cols;
+            pack_q    <= cfg_dv_pack;
+            dvw_q     <= cfg_dvw_q;
             cols_nz_q <= 1'b0;
           end
         end
@@ -506,7 +526,9 @@ module cov_engine #(
   // stage-0 read addresses
   // Pv, column-major in its buffer: row j of column c at offset 13c + j
   wire [31:0] pv_p032 = op_ct32 * (13 * C) + op_step32;
-  wire [31:0] dv_ra32 = dv_feat32 * 13 + op_step32;
+  // dv_k is kept as streamed: column j at 13k + j, or (packed) the s-th DV_COLS column
+  // at 13k + s
+  wire [31:0] dv_ra32 = dv_feat32 * 13 + (pack_q ? {28'd0, op_step} : op_step32);
   wire [31:0] dd_ra32 = op_k32 * 3 + op_step32;
   wire [31:0] pa_ra32 = (pf_q ? op_k32 * 3 : 32'd0) + op_step32;
   wire [31:0] s_ra32  = op_k32 * SW + s_div32;
@@ -556,7 +578,8 @@ module cov_engine #(
   ) u_in (
     .clk (clk), .rst (core_rst), .start_i (job_start),
     .n_i (sched_n), .state_i (sched_state), .pf_i (job_start ? cfg_pf : pf_q),
-    .dv_cols_i (dv_cols_q),
+    .dv_cols_i (dv_cols_q), .packed_i (job_start ? cfg_dv_pack : pack_q),
+    .dv_words_i (job_start ? cfg_dvw_q : dvw_q),
     .s_axis_tdata (s_axis_tdata), .s_axis_tkeep (s_axis_tkeep),
     .s_axis_tvalid (s_axis_tvalid), .s_axis_tready (s_axis_tready),
     .s_axis_tlast (s_axis_tlast),

@@ -47,6 +47,8 @@ module cov_engine_in #(
   input  wire [15:0]            state_i,
   input  wire                   pf_i,
   input  wire [12:0]            dv_cols_i,
+  input  wire                   packed_i,    // dv_k holds only the DV_COLS columns
+  input  wire [6:0]             dv_words_i,  // dv words per record: 78, or 6 K packed
 
   input  wire [IN_WORDS*64-1:0] s_axis_tdata,
   input  wire [IN_WORDS*8-1:0]  s_axis_tkeep,
@@ -197,10 +199,10 @@ module cov_engine_in #(
     endcase
   end
 
-  function [19:0] sec_len(input [2:0] s, input [19:0] pvlen);
+  function [19:0] sec_len(input [2:0] s, input [19:0] pvlen, input [6:0] dvw);
     case (s)
       SEC_PAS, SEC_PAF: sec_len = 20'd9;
-      SEC_DV:           sec_len = 20'd78;
+      SEC_DV:           sec_len = {13'd0, dvw};
       SEC_DD:           sec_len = 20'd18;
       SEC_PV:           sec_len = pvlen;
       default:          sec_len = REM_END;
@@ -267,7 +269,8 @@ module cov_engine_in #(
       w_lo[wi*4 +: 4]   = adv[3:0];
       w_hi[wi*16 +: 16] = adv[19:4];
       w_ok[wi] = (wi[2:0] < bnw_q) && (w_sec[wi*3 +: 3] != SEC_END);
-      w_nz[wi] = w_ok[wi] && (w_sec[wi*3 +: 3] == SEC_DV) && !dv_cols_i[adv[7:4]] &&
+      // (a packed stream holds no word of a skipped column)
+      w_nz[wi] = w_ok[wi] && (w_sec[wi*3 +: 3] == SEC_DV) && !packed_i && !dv_cols_i[adv[7:4]] &&
                  (bdata_q[wi*64 +: 63] != 63'd0);
     end
   end
@@ -283,7 +286,7 @@ module cov_engine_in #(
     if (rst || start_i) begin
       // shared Padd first, or record 0 (pf_i: the job's PADD_MODE at start_i)
       sec_q     <= pf_i ? SEC_DV : SEC_PAS;
-      rem_q     <= pf_i ? 20'd78 : 20'd9;
+      rem_q     <= pf_i ? {13'd0, dv_words_i} : 20'd9;
       lo_q      <= 4'd0;
       hi_q      <= 16'd0;
       k_q       <= {KW{1'b0}};
@@ -304,7 +307,7 @@ module cov_engine_in #(
         end
       end else begin
         sec_q <= nsec;
-        rem_q <= sec_len(nsec, pvlen_q) - {17'd0, over};
+        rem_q <= sec_len(nsec, pvlen_q, dv_words_i) - {17'd0, over};
         lo_q  <= adv_nxt[3:0];
         hi_q  <= adv_nxt[19:4];
         if (nk_inc) begin

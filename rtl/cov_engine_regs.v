@@ -50,6 +50,7 @@ module cov_engine_regs #(
   output reg  [15:0]       cfg_state_o,
   output reg               cfg_padd_mode_o,
   output reg  [12:0]       cfg_dv_cols_o,
+  output reg               cfg_dv_pack_o,   // DV_COLS bit 15: the stream omits the other columns
   output reg               ctrl_start_o,
   output reg               ctrl_soft_reset_o,
   output reg               ctrl_clear_o,
@@ -104,6 +105,7 @@ module cov_engine_regs #(
       cfg_state_o     <= 16'd13;
       cfg_padd_mode_o <= 1'b0;
       cfg_dv_cols_o   <= 13'h1FFF;
+      cfg_dv_pack_o   <= 1'b0;
     end else begin
       if (bvalid_q && s_axil_bready) bvalid_q <= 1'b0;
       if (wr_fire) begin
@@ -117,7 +119,10 @@ module cov_engine_regs #(
           12'h010: cfg_n_o         <= s_axil_wdata[15:0];
           12'h014: cfg_state_o     <= s_axil_wdata[15:0];
           12'h018: cfg_padd_mode_o <= s_axil_wdata[0];
-          12'h01C: cfg_dv_cols_o   <= s_axil_wdata[12:0];
+          12'h01C: begin
+            cfg_dv_cols_o <= s_axil_wdata[12:0];
+            cfg_dv_pack_o <= s_axil_wdata[15];
+          end
           default: ;
         endcase
       end
@@ -149,7 +154,7 @@ module cov_engine_regs #(
       12'h010: rd_mux = {16'd0, cfg_n_o};
       12'h014: rd_mux = {16'd0, cfg_state_o};
       12'h018: rd_mux = {31'd0, cfg_padd_mode_o};
-      12'h01C: rd_mux = {19'd0, cfg_dv_cols_o};
+      12'h01C: rd_mux = {16'd0, cfg_dv_pack_o, 2'd0, cfg_dv_cols_o};
       12'h020: rd_mux = st_cycles_i[31:0];
       12'h024: rd_mux = cycles_hi_q;
       12'h028: rd_mux = st_compute_i[31:0];

@@ -25,7 +25,8 @@ def test_random_jobs_small_config(small_cop, m):
         assert result.dv_cols == fmt.CIVERA_COLS and result.skipped_columns == 6
         assert result.multiplications == fmt.multiplications_issued(N, n, 7)
         assert result.lanes == 6
-        assert result.in_words == 13 * N + (105 * n if n % 5 == 0 else 96 * n + 9)
+        # packed stream: 7 of the 13 dv columns (42 of 78 words per feature)
+        assert result.in_words == 13 * N + (69 * n if n % 5 == 0 else 60 * n + 9)
         assert result.out_words == 6 * n * N + 18 * n * (n - 1) + 21 * n
 
 
@@ -45,6 +46,8 @@ def test_skip_zero_columns_bit_exact_either_way(small_cop):
             assert (sparse.dv_cols, dense.dv_cols) == (fmt.CIVERA_COLS, fmt.ALL_COLS)
             N = 13 + 6 * m
             assert dense.multiplications == fmt.multiplications_issued(N, n)
+            assert dense.in_words == fmt.in_words(N, n, 0)
+            assert sparse.in_words == fmt.in_words(N, n, 0, fmt.CIVERA_COLS)
             assert sparse.multiplications == fmt.multiplications_issued(N, n, 7)
             assert sparse.compute_cycles < dense.compute_cycles
         P, dv, dd, padd = random_job(rng, 1, 2)

@@ -127,3 +127,21 @@ def test_input_words_order():
     assert len(w) == fmt.in_words(19, 2, 1)
     ref = np.concatenate([record(0), pf[0].ravel(), P[:13].T.ravel(), record(1), pf[1].ravel()])
     assert np.array_equal(w, ref)
+    # packed (DV_PACKED): only the DV_COLS columns of each dv_k, in increasing order
+    cols = 0b1000000100101
+    w = fmt.input_words(P, dv, dd, padd, cols)
+    assert len(w) == fmt.in_words(19, 2, 0, cols) == 13 * 19 + (24 + 18) * 2 + 9
+
+    def packed(k):
+        return np.concatenate([dv[k][:, [0, 2, 5, 12]].T.ravel(), dd[k].T.ravel()])
+
+    assert np.array_equal(w, np.concatenate([padd.ravel(), packed(0), P[:13].T.ravel(),
+                                             packed(1)]))
+
+
+def test_job_frame_carries_dv_cols():
+    words = np.arange(5.0)
+    for reg, back in ((fmt.ALL_COLS, fmt.ALL_COLS), (fmt.CIVERA_COLS | fmt.DV_PACKED,
+                                                      fmt.CIVERA_COLS | fmt.DV_PACKED)):
+        frame = wire.parse_body(wire.encode_job(3, wire.JobRequest(13, 1, 0, words, reg))[4:])
+        assert wire.decode_job(frame).dv_cols == back

@@ -7,7 +7,8 @@ rtl/README.md, and the error paths.
 
 Environment:
   COV_JOBS   jobs for ``jobs_bit_exact``: "m:n:mode,..." (mode s = shared Padd,
-             f = per feature, trailing z = skip Civera's zero dv columns), default a CI set
+             f = per feature, z = skip Civera's zero dv columns, p = and leave them out
+             of the stream, DV_PACKED), default a CI set
   COV_SEED   random seed (default 1)
 """
 
@@ -59,7 +60,7 @@ from fpga_sim.engine_format import out_words as expect_out
 from fpga_sim.engine_format import output_words as expected_words
 from fpga_sim.golden import block_augment
 
-DEFAULT_JOBS = "0:1:s,1:2:f,5:3:s,0:7:f,1:16:s,5:16:f,5:7:s,0:2:s,1:7:sz,5:3:fz"
+DEFAULT_JOBS = "0:1:s,1:2:f,5:3:s,0:7:f,1:16:s,5:16:f,5:7:s,0:2:s,1:7:sz,5:3:fz,1:7:szp,5:3:fzp"
 
 
 # ---------------------------------------------------------------------------
@@ -153,10 +154,11 @@ class Tb:
         self.la = (self.caps["lat"] >> 8) & 0xFF
         self.opd = (self.caps["geo"] >> 24) & 0xFF
 
-    def model(self, n: int, N: int, k: int, per_feature: bool) -> dict:
+    def model(self, n: int, N: int, k: int, per_feature: bool, packed: bool = False) -> dict:
         """compute_model for this build, input arriving without gaps (IN_WORDS a beat)."""
         return compute_model(n, N, self.caps["lanes"], self.lm, self.la, k, self.opd,
-                             in_words=self.caps["in_words"], padd_mode=int(per_feature))
+                             in_words=self.caps["in_words"], padd_mode=int(per_feature),
+                             packed=packed)
 
     async def rd(self, addr: int) -> int:
         return await self.axil.read_dword(addr)
@@ -190,13 +192,17 @@ class Tb:
         n, N = dv.shape[0], P.shape[0]
         per_feature = np.asarray(padd).ndim == 3
         await self.program(n, N, per_feature, dv_cols)
-        assert await self.rd(reg.EXPECT_IN) == expect_in(N, n, per_feature)
+        packed = dv_cols & reg.DV_PACKED
+        cols = dv_cols & ALL_COLS
+        assert await self.rd(reg.DV_COLS) == dv_cols
+        assert await self.rd(reg.EXPECT_IN) == in_words(N, n, int(per_feature),
+                                                        cols if packed else None)
         assert await self.rd(reg.EXPECT_OUT) == expect_out(N, n)
         await self.wr(reg.CTRL, START)
         busy, done, err = await self.status()
         assert (busy, done, err) == (1, 0, E_OK), (busy, done, err)
         if words is None:
-            words = input_words(P, dv, dd, padd)
+            words = input_words(P, dv, dd, padd, cols if packed else None)
         await self.src.send(AxiStreamFrame(words.astype("<f8").tobytes()))
         if busy_start:
             await self.wr(reg.CTRL, START)
@@ -228,18 +234,19 @@ class Tb:
             full = assemble(got.view("<f8"), P, n)
             assert np.array_equal(full.view("<u8"), ref.view("<u8"))
             assert cnt["in"] == words.size and cnt["out"] == exp.size
-            k = bin(dv_cols).count("1")
+            k = bin(cols).count("1")
             assert cnt["muls"] == muls_issued(N, n, k), (cnt["muls"], muls_issued(N, n, k))
         return got, cnt
 
 
 def parse_jobs(spec: str):
-    """"m:n:mode,...": mode s = shared Padd, f = per feature, a trailing z = DV_COLS
-    marks Civera's zero dv columns 7..12 (skipped)."""
+    """"m:n:mode,...": mode s = shared Padd, f = per feature, z = DV_COLS marks Civera's
+    zero dv columns 7..12 (skipped), p = and the stream leaves them out (DV_PACKED)."""
     jobs = []
     for item in spec.split(","):
         m, n, mode = item.split(":")
-        jobs.append((int(m), int(n), "f" in mode, CIVERA_COLS if "z" in mode else ALL_COLS))
+        cols = CIVERA_COLS if "z" in mode else ALL_COLS
+        jobs.append((int(m), int(n), "f" in mode, cols | (reg.DV_PACKED if "p" in mode else 0)))
     return jobs
 
 
@@ -285,10 +292,10 @@ async def jobs_bit_exact(dut):
             continue
         P, dv, dd, padd = make_job(rng, m, n, pf)
         _, cnt = await tb.run_job(P, dv, dd, padd, dv_cols=cols)
-        k = bin(cols).count("1")
-        model = tb.model(n, N, k, pf)
-        dut._log.info("m=%d n=%d %s K=%d: %s model=%s", m, n, "pf" if pf else "shared", k,
-                      cnt, model)
+        k = bin(cols & ALL_COLS).count("1")
+        model = tb.model(n, N, k, pf, bool(cols & reg.DV_PACKED))
+        dut._log.info("m=%d n=%d %s K=%d%s: %s model=%s", m, n, "pf" if pf else "shared", k,
+                      " packed" if cols & reg.DV_PACKED else "", cnt, model)
         if model["exact"]:
             assert cnt["compute"] == model["compute"], (cnt["compute"], model["compute"])
         else:
@@ -443,6 +450,20 @@ async def error_paths(dut):
     assert tb.sink.empty(), "an input error must produce no output"
     await small_job(tb, rng)
 
+    # packed stream (DV_PACKED): its own word count; a full-length stream is too long
+    P, dv, dd, padd = make_job(rng, 1, 3, True)
+    await tb.program(3, 19, True, dv_cols=CIVERA_COLS | reg.DV_PACKED)
+    assert await tb.rd(reg.EXPECT_IN) == in_words(19, 3, 1, CIVERA_COLS)
+    await tb.wr(reg.CTRL, START)
+    full = input_words(P, dv, dd, padd)
+    await tb.src.send(AxiStreamFrame(full.astype("<f8").tobytes()))
+    await tb.wait_done(1000)
+    assert await tb.status() == (0, 1, E_LONG)
+    assert await tb.rd(reg.IN_COUNT) == full.size
+    await ClockCycles(dut.clk, 20)
+    assert tb.sink.empty()
+    await tb.run_job(P, dv, dd, padd, dv_cols=CIVERA_COLS | reg.DV_PACKED)
+
     # start while busy: non-fatal, the running job completes bit-exact
     P, dv, dd, padd = make_job(rng, 1, 3, True)
     await tb.run_job(P, dv, dd, padd, busy_start=True)
@@ -492,8 +513,8 @@ async def bench_jobs(dut):
         N = 13 + 6 * m
         P, dv, dd, padd = make_job(rng, m, n, pf)
         _, cnt = await tb.run_job(P, dv, dd, padd, dv_cols=cols)
-        k = bin(cols).count("1")
-        model = tb.model(n, N, k, pf)
+        k = bin(cols & ALL_COLS).count("1")
+        model = tb.model(n, N, k, pf, bool(cols & reg.DV_PACKED))
         rows.append({"lanes": tb.caps["lanes"], "out_words": tb.caps["out_words"],
                      "in_words": tb.caps["in_words"], "n": n, "N": N, "k": k,
                      "model_compute": model["compute"], "model_exact": model["exact"],
