@@ -24,7 +24,7 @@
     pool_size: 1
     # rtl: leave each request's all-zero dv columns out of the engine's L and F chains
     # (DV_COLS; Civera's v, w columns: 7 of 13 kept), bit-exact for the finite inputs
-    # validation admits; timing.dv_cols shows the mask used.
+    # validation admits; timing.multiplications counts what the engine issued.
     skip_zero_columns: true
     # Compare every result with conventional_augment (float64 J P J') and put the max abs
     # error in timing.max_abs_error (NaN when off). Costs O(N^3) per feature.

@@ -81,7 +81,6 @@ class RequestHandler:
         timing.multiplications = result.multiplications
         timing.lanes = result.lanes
         timing.fpga_time_s = result.fpga_time_s
-        timing.dv_cols = int(result.dv_cols)
         covariance = result.covariance
         if covariance.shape != (job.output_dim, job.output_dim):
             return (f"the {self.backend.name} backend returned a {covariance.shape} matrix; "

@@ -104,7 +104,7 @@ PARAMETERS = {
                           "rtl: leave each request's all-zero dv columns out of the engine's "
                           "L and F chains (DV_COLS; Civera's v, w columns: 7 of 13 kept), "
                           "bit-exact for the finite inputs validation admits; "
-                          "timing.dv_cols shows the mask used."),
+                          "timing.multiplications counts what the engine issued."),
     "validate": (False, ParameterType.PARAMETER_BOOL,
                  "Compare every result with conventional_augment (float64 J P J') and put "
                  "the max abs error in timing.max_abs_error (NaN when off). Costs O(N^3) "

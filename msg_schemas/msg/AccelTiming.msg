@@ -15,4 +15,3 @@ float64 backend_wall_s
 float64 service_wall_s
 float64 max_abs_error     # vs the float64 J P J' reference when validation is on, else NaN
 bool success
-uint16 dv_cols            # DV_COLS mask the engine ran with: the dv columns in the L and F chains (0x1FFF = all 13; 0x007F = Civera's v, w columns skipped); 0 when the request failed

@@ -8,7 +8,7 @@ RESPONSE_FIELDS = {"success", "message", "state_dim", "p", "timing"}
 TIMING_FIELDS = {
     "header", "request_id", "backend", "num_features", "state_dim_in", "lanes",
     "compute_cycles", "total_cycles", "multiplications", "clock_hz", "fpga_time_s",
-    "backend_wall_s", "service_wall_s", "max_abs_error", "success", "dv_cols",
+    "backend_wall_s", "service_wall_s", "max_abs_error", "success",
 }
 
 
