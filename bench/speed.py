@@ -23,7 +23,6 @@ upper bounds of what a quiet one gives, the ratios are the same-run comparison.
 from __future__ import annotations
 
 import argparse
-import inspect
 import os
 import statistics
 import sys
@@ -31,12 +30,10 @@ import time
 
 import numpy as np
 
-from fpga_sim import engine_format as fmt
 from fpga_sim.coprocessor import Coprocessor
 from fpga_sim.golden import block_augment
 from fpga_sim.reference import conventional_augment
 from fpga_sim.scenarios import bridge_job
-from fpga_sim.sim_server import DV_COLS_ENV
 
 FRAME_S = 1 / 30
 SLAM_LANES = 6
@@ -45,12 +42,8 @@ SLAM_MAX_STATE = 613
 
 def _skip_zero_columns_kwargs() -> tuple[dict, dict, str]:
     """(Coprocessor kwargs, extra_env, how) that make the engine skip Civera's zero
-    columns: the Coprocessor's own per-job mask if it has one, else a fixed DV_COLS of
-    0x7F for every job (only Civera-sparse jobs run through it, and every answer is
-    checked against block_augment)."""
-    if "skip_zero_columns" in inspect.signature(Coprocessor).parameters:
-        return {"skip_zero_columns": True}, {}, "Coprocessor(skip_zero_columns=True)"
-    return {}, {DV_COLS_ENV: hex(fmt.CIVERA_COLS)}, f"DV_COLS = {fmt.CIVERA_COLS:#x} fixed"
+    columns: the Coprocessor's per-job mask (DV_COLS and the packed stream)."""
+    return {"skip_zero_columns": True}, {}, "Coprocessor(skip_zero_columns=True)"
 
 
 def _exact(a: np.ndarray, b: np.ndarray) -> bool:

@@ -39,7 +39,7 @@ from fpga_sim import (
     our_multiplications,
     profiles,
 )
-from fpga_sim.engine_format import ideal_cycles, in_words, out_words, padd_mode_of
+from fpga_sim.engine_format import ALL_COLS, ideal_cycles, in_words, out_words, padd_mode_of
 
 BACKENDS = ("rtl", "golden", "conventional")
 
@@ -59,6 +59,7 @@ class BackendResult:
     backend_wall_s: float  # wall time of the computation itself
     link_time_s: float = 0.0  # the job's words over the profile's host link
     device_time_s: float = 0.0  # fpga_time_s + link_time_s
+    dv_cols: int = ALL_COLS  # DV_COLS mask the engine ran with (rtl; software: all 13)
 
 
 class Backend:
@@ -166,7 +167,7 @@ class RtlBackend(Backend):
 
     def __init__(self, lanes: int | None, clock_hz: float | None, limits: Limits | None,
                  timeout_s: float | None, pool_size: int = 1, log=None, profile=None,
-                 warn=None):
+                 warn=None, skip_zero_columns: bool = True):
         super().__init__(lanes, clock_hz, profile)
         try:
             from fpga_sim import Coprocessor, CoprocessorError
@@ -177,7 +178,8 @@ class RtlBackend(Backend):
         self._error_type = CoprocessorError
         self._cop = Coprocessor(lanes=self.lanes, clock_hz=self.clock_hz if self.clock_given
                                 else None, timeout_s=timeout_s, limits=limits,
-                                pool_size=pool_size, log=log, profile=self.profile, warn=warn)
+                                pool_size=pool_size, log=log, profile=self.profile, warn=warn,
+                                skip_zero_columns=skip_zero_columns)
         self._started = False
 
     def start(self, cancel: threading.Event | None = None) -> None:
@@ -215,19 +217,22 @@ class RtlBackend(Backend):
             lanes=int(result.lanes),
             fpga_time_s=float(result.fpga_time_s),
             backend_wall_s=float(wall) if wall is not None else time.perf_counter() - start,
-            link_time_s=float(result.link_time_s), device_time_s=float(result.device_time_s))
+            link_time_s=float(result.link_time_s), device_time_s=float(result.device_time_s),
+            dv_cols=int(getattr(result, "dv_cols", ALL_COLS)))
 
 
 def make_backend(name: str, lanes: int | None = None, clock_hz: float | None = None,
                  limits: Limits | None = None, timeout_s: float | None = None, pool_size: int = 1,
                  log=None, profile: str | profiles.Profile | None = None,
-                 warn=None) -> Backend:
+                 warn=None, skip_zero_columns: bool = True) -> Backend:
     """The backend called ``name`` (one of ``BACKENDS``), not yet started; ``lanes`` and
-    ``clock_hz`` left at None come from ``profile`` (None: the default profile)."""
+    ``clock_hz`` left at None come from ``profile`` (None: the default profile);
+    ``skip_zero_columns``: the rtl engine leaves all-zero dv columns out (DV_COLS)."""
     if name == "golden":
         return GoldenBackend(lanes, clock_hz, profile)
     if name == "conventional":
         return ConventionalBackend(lanes, clock_hz, profile)
     if name == "rtl":
-        return RtlBackend(lanes, clock_hz, limits, timeout_s, pool_size, log, profile, warn)
+        return RtlBackend(lanes, clock_hz, limits, timeout_s, pool_size, log, profile, warn,
+                          skip_zero_columns)
     raise ValueError(f"unknown backend {name!r}; expected one of {', '.join(BACKENDS)}")

@@ -95,13 +95,14 @@ class DirectCaller:
     """The node's request handler and backend in this process, no ROS transport."""
 
     def __init__(self, backend: str, lanes: int | None = None, clock_hz: float | None = None,
-                 profile: str | None = None):
+                 profile: str | None = None, skip_zero_columns: bool = True):
         from cov_accel_node.backends import make_backend
         from cov_accel_node.handler import RequestHandler
         from fpga_sim import Limits
 
         # lanes and clock_hz left at None: the hardware profile's (None: the default one)
-        self.backend = make_backend(backend, lanes=lanes, clock_hz=clock_hz, profile=profile)
+        self.backend = make_backend(backend, lanes=lanes, clock_hz=clock_hz, profile=profile,
+                                    skip_zero_columns=skip_zero_columns)
         self.backend.start()
         self.handler = RequestHandler(self.backend, Limits())
         self._ids = 0

@@ -112,6 +112,11 @@ PARAMETERS = {
                           "restarted, and the request answered success = false."),
     "pool_size": (1, ParameterType.PARAMETER_INTEGER,
                   "Number of simulator processes serving requests in parallel (rtl)."),
+    "skip_zero_columns": (True, ParameterType.PARAMETER_BOOL,
+                          "rtl: leave each request's all-zero dv columns out of the engine's "
+                          "L and F chains (DV_COLS; Civera's v, w columns: 7 of 13 kept), "
+                          "bit-exact for the finite inputs validation admits; "
+                          "timing.multiplications counts what the engine issued."),
     "validate": (False, ParameterType.PARAMETER_BOOL,
                  "Compare every result with conventional_augment (float64 J P J') and put "
                  "the max abs error in timing.max_abs_error (NaN when off). Costs O(N^3) "
@@ -230,7 +235,8 @@ class CovAccelNode(Node):
                                     timeout_s=cfg["request_timeout_s"],
                                     pool_size=cfg["pool_size"],
                                     log=lambda text: self._say(str(text)), profile=profile,
-                                    warn=lambda text: self._say(str(text), warning=True))
+                                    warn=lambda text: self._say(str(text), warning=True),
+                                    skip_zero_columns=cfg["skip_zero_columns"])
         self.backend.start(self.start_cancel)
         logger.info(f"{cfg['backend']} backend ready")
 

@@ -91,6 +91,12 @@ class CoprocessorResult:
     link_time_s: float = 0.0  # in_words + out_words over the profile's host link model
     device_time_s: float = 0.0  # fpga_time_s + link_time_s
     clock_source: str = ""  # where clock_hz comes from (profile record, or given)
+    dv_cols: int = fmt.ALL_COLS  # the DV_COLS mask the engine ran with
+
+    @property
+    def skipped_columns(self) -> int:
+        """dv columns left out of the L and F chains (all-zero in every dv_k)."""
+        return fmt.CAMERA_STATE - bin(self.dv_cols & fmt.ALL_COLS).count("1")
 
 
 @dataclass(frozen=True)
@@ -114,9 +120,13 @@ class Coprocessor:
 
     ``profile`` names the hardware profile (``fpga_sim.profiles``; None: the default
     profile, one whose clock is placed and routed; an unknown name is a ValueError
-    listing the known ones). ``lanes``, ``out_words``, ``limits.max_n`` (MAX_N) and
-    ``limits.max_state`` (MAX_STATE) choose the engine build and ``clock_hz`` the clock;
-    each left at None comes from the profile. ``timeout_s`` is the base reply timeout
+    listing the known ones). ``lanes``, ``out_words`` (OUT_WORDS, 64-bit words per output
+    beat: 1, 2, 4, 8), ``in_words`` (IN_WORDS, per input beat: 1, 2, 4), ``limits.max_n``
+    (MAX_N) and ``limits.max_state`` (MAX_STATE) choose the engine build and ``clock_hz``
+    the clock; each left at None comes from the profile. ``skip_zero_columns`` (default
+    True): each job's all-zero dv columns are left out of the L and F chains (DV_COLS,
+    ``engine_format.dv_cols_of``) and of the input stream (DV_PACKED), bit-exact for
+    finite inputs, which validation guarantees. ``timeout_s`` is the base reply timeout
     (None: 10 s), to which an allowance per word moved and per modeled cycle is added;
     ``pool_size`` simulator processes serve jobs in parallel. ``warn`` receives the
     start-up warnings (default: ``log`` with a "warning:" prefix).
@@ -125,7 +135,8 @@ class Coprocessor:
     def __init__(self, lanes: int | None = None, clock_hz: float | None = None,
                  timeout_s: float | None = None, limits: Limits | None = None,
                  pool_size: int = 1, log: Callable[[str], None] | None = None, *,
-                 out_words: int | None = None, profile: str | Profile | None = None,
+                 out_words: int | None = None, in_words: int | None = None,
+                 skip_zero_columns: bool = True, profile: str | Profile | None = None,
                  harness: bool = True, startup_timeout_s: float = 120.0,
                  cache: Path | None = None, build_log: Callable[[str], None] | None = None,
                  extra_env: dict[str, str] | None = None,
@@ -137,6 +148,7 @@ class Coprocessor:
             raise ValueError(f"clock_hz must be positive, got {clock_hz}")
         lanes = self.profile.lanes if lanes is None else lanes
         out_words = self.profile.out_words if out_words is None else out_words
+        in_words = self.profile.in_words if in_words is None else in_words
         limits = limits or Limits(max_n=self.profile.max_n, max_state=self.profile.max_state)
         self.limits = limits
         self.lanes = lanes
@@ -144,6 +156,7 @@ class Coprocessor:
         self.clock_source = profiles.clock_source(self.profile,
                                                   None if clock_hz is None else self.clock_hz)
         self.pool_size = pool_size
+        self.skip_zero_columns = bool(skip_zero_columns)
         self._log = log or _default_log
         self._warn = warn or (lambda text: self._log(f"warning: {text}"))
         self._build_log = build_log or self._log
@@ -151,7 +164,8 @@ class Coprocessor:
 
         self.config = SimulatorConfig(
             engine=EngineConfig(lanes=lanes, max_n=limits.max_n,
-                                max_state=limits.max_state, out_words=out_words),
+                                max_state=limits.max_state, out_words=out_words,
+                                in_words=in_words),
             harness=harness, clock_hz=self.clock_hz,
             base_timeout_s=DEFAULT_BASE_TIMEOUT_S if timeout_s is None else float(timeout_s),
             startup_timeout_s=startup_timeout_s, cache=cache, extra_env=dict(extra_env or {}))
@@ -174,6 +188,7 @@ class Coprocessor:
         engine, p = self.config.engine, self.profile
         differ = [f"{name} {mine} (profile {theirs})" for name, mine, theirs in (
             ("LANES", engine.lanes, p.lanes), ("OUT_WORDS", engine.out_words, p.out_words),
+            ("IN_WORDS", engine.in_words, p.in_words),
             ("MAX_N", engine.max_n, p.max_n), ("MAX_STATE", engine.max_state, p.max_state))
             if mine != theirs]
         if differ:
@@ -262,6 +277,12 @@ class Coprocessor:
         return self._closed or not self._started
 
     @property
+    def hello(self) -> wire.Hello | None:
+        """The engine's capabilities as the first simulator reported them (LANES,
+        OUT_WORDS, FP_LATENCY, GEOMETRY, ...), None before start()."""
+        return self._workers[0].hello if self._workers else None
+
+    @property
     def pids(self) -> list[int]:
         return [w.pid for w in self._workers if w.proc is not None and w.proc.poll() is None]
 
@@ -275,7 +296,7 @@ class Coprocessor:
         """The reply timeout for a job of this size."""
         words = (fmt.in_words(state_dim, num_features, padd_mode)
                  + fmt.out_words(state_dim, num_features))
-        muls = fmt.multiplications_issued(state_dim, num_features)
+        muls = fmt.multiplications_issued(state_dim, num_features)  # dense: an upper bound
         cycles = muls / max(self.lanes, 1) + words
         return self.config.base_timeout_s + WORD_ALLOWANCE_S * words + CYCLE_ALLOWANCE_S * cycles
 
@@ -298,8 +319,15 @@ class Coprocessor:
                 f"the job (n = {job.num_features}, N = {job.state_dim}) exceeds the engine "
                 f"(MAX_N {engine.max_n}, MAX_STATE {engine.max_state}).")
         padd_mode = fmt.padd_mode_of(job.padd)
-        words = fmt.input_words(job.P, job.dydxv, job.dydhd, job.padd)
-        request = wire.JobRequest(job.state_dim, job.num_features, padd_mode, words)
+        if self.skip_zero_columns:
+            # the zero columns are left out of the chains and of the stream (DV_PACKED)
+            dv_cols = fmt.dv_cols_of(job.dydxv)
+            words = fmt.input_words(job.P, job.dydxv, job.dydhd, job.padd, dv_cols)
+            register = dv_cols | fmt.DV_PACKED if dv_cols != fmt.ALL_COLS else dv_cols
+        else:
+            dv_cols = register = fmt.ALL_COLS
+            words = fmt.input_words(job.P, job.dydxv, job.dydhd, job.padd)
+        request = wire.JobRequest(job.state_dim, job.num_features, padd_mode, words, register)
         worker = self._acquire()
         try:
             with self._lock:
@@ -322,7 +350,7 @@ class Coprocessor:
                 frame = worker.request(data, seq, timeout)
             except SimulatorFailure as exc:
                 raise self._recover(worker, exc) from None
-            return self._result(job, frame, worker, t0)
+            return self._result(job, frame, worker, t0, dv_cols)
         finally:
             self._release(worker)
 
@@ -357,7 +385,7 @@ class Coprocessor:
                                 f"restarted (new pid {worker.pid}).")
 
     def _result(self, job: Job, frame: wire.Frame, worker: SimulatorProcess,
-                t0: float) -> CoprocessorResult:
+                t0: float, dv_cols: int = fmt.ALL_COLS) -> CoprocessorResult:
         if frame.kind == wire.Kind.ERROR:
             try:
                 err = wire.decode_error(frame)
@@ -390,7 +418,8 @@ class Coprocessor:
             out_beats=-(-reply.out_count // out_words), sim_cycles=reply.sim_cycles,
             sim_cpu_s=reply.sim_cpu_s, driver_wakeups=reply.wakeups,
             simulator_pid=worker.pid, link_time_s=link_time_s,
-            device_time_s=fpga_time_s + link_time_s, clock_source=self.clock_source)
+            device_time_s=fpga_time_s + link_time_s, clock_source=self.clock_source,
+            dv_cols=dv_cols)
 
     # ---- for tests
     def _worker_pids(self) -> list[int]:

@@ -33,9 +33,6 @@ from fpga_sim.shapes import CAMERA_STATE
 SOCKET_ENV = wire.SOCKET_ENV
 PERIOD_ENV = wire.PERIOD_ENV
 BACKPRESSURE_ENV = "COV_ACCEL_SIM_BACKPRESSURE"
-# A DV_COLS mask written before every job (bench.speed's stand-in while the Coprocessor
-# does not set it per job): only for jobs whose other dv columns are all zero.
-DV_COLS_ENV = "COV_ACCEL_SIM_DV_COLS"
 
 
 class _Reconnect(Exception):
@@ -52,7 +49,6 @@ async def serve(dut):
         period_ps = int(os.environ.get(PERIOD_ENV, "8000"))
         Clock(dut.clk, period_ps, unit="ps").start()
     driver = EngineDriver(dut, period_ps, back_pressure)
-    dv_cols = int(os.environ.get(DV_COLS_ENV) or str(fmt.ALL_COLS), 0)
     await driver.reset()
     caps = await driver.read_caps()
     hello = wire.Hello(engine_magic=caps["magic"], engine_version=caps["version"],
@@ -67,7 +63,7 @@ async def serve(dut):
             return
         try:
             wire.send_frame(sock, wire.encode_hello(hello))
-            if not await _serve_connection(sock, driver, hello, dut, dv_cols):
+            if not await _serve_connection(sock, driver, hello, dut):
                 return
         except _Reconnect:
             dut._log.warning("framing lost; reconnecting to %s", path)
@@ -89,8 +85,7 @@ def _connect(path: str, attempts: int = 50) -> socket.socket | None:
     return None
 
 
-async def _serve_connection(sock, driver: EngineDriver, hello: wire.Hello, dut,
-                            dv_cols: int) -> bool:
+async def _serve_connection(sock, driver: EngineDriver, hello: wire.Hello, dut) -> bool:
     """Serve one connection. False: stop the simulation; raises _Reconnect."""
     while True:
         try:
@@ -110,7 +105,7 @@ async def _serve_connection(sock, driver: EngineDriver, hello: wire.Hello, dut,
             wire.send_frame(sock, wire.encode(wire.Kind.BYE, frame.seq))
             return False
         elif frame.kind == wire.Kind.JOB:
-            reply = await _job(frame, driver, hello, dut, dv_cols)
+            reply = await _job(frame, driver, hello, dut)
             wire.send_frame(sock, reply)
         else:
             wire.send_frame(sock, wire.encode_error(
@@ -126,7 +121,13 @@ def _check_job(job: wire.JobRequest, hello: wire.Hello) -> str | None:
         return f"N = {N} is outside {CAMERA_STATE}..{hello.max_state} (this engine's MAX_STATE)"
     if job.padd_mode not in (fmt.PADD_SHARED, fmt.PADD_PER_FEATURE):
         return f"padd_mode {job.padd_mode} is not 0 (shared) or 1 (per feature)"
-    expected = fmt.in_words(N, n, job.padd_mode)
+    cols, packed = job.dv_cols & fmt.ALL_COLS, job.dv_cols & fmt.DV_PACKED
+    if cols == 0 or job.dv_cols & ~(fmt.ALL_COLS | fmt.DV_PACKED):
+        return f"dv_cols 0x{job.dv_cols:x} is not a DV_COLS value (columns 0x1..0x1fff, bit 15)"
+    if packed and hello.engine_version < fmt.ENGINE_VERSION:
+        return (f"dv_cols 0x{job.dv_cols:x} asks for the packed stream, which engine "
+                f"version {hello.engine_version >> 16}.x does not take")
+    expected = fmt.in_words(N, n, job.padd_mode, cols if packed else None)
     if len(job.words) != expected:
         return f"the job carries {len(job.words)} input words; N = {N}, n = {n} need {expected}"
     return None
@@ -149,8 +150,7 @@ def first_engine_order(words: np.ndarray, N: int, n: int, padd_mode: int) -> np.
                                                       axis=1).ravel(), padd])
 
 
-async def _job(frame: wire.Frame, driver: EngineDriver, hello: wire.Hello, dut,
-               dv_cols: int) -> bytes:
+async def _job(frame: wire.Frame, driver: EngineDriver, hello: wire.Hello, dut) -> bytes:
     start = time.perf_counter()
     cpu_start = time.process_time()
     try:
@@ -166,7 +166,7 @@ async def _job(frame: wire.Frame, driver: EngineDriver, hello: wire.Hello, dut,
         words_in = first_engine_order(words_in, job.state_dim, job.num_features, job.padd_mode)
     try:
         words, counters = await driver.run_job(job.state_dim, job.num_features, job.padd_mode,
-                                               words_in, out_count, dv_cols)
+                                               words_in, out_count, job.dv_cols)
     except EngineError as exc:
         dut._log.error("job %d failed: %s", frame.seq, exc)
         await driver.abort()

@@ -237,6 +237,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--profile", default=None,
                    help="hardware profile for --direct (fpga_sim/profiles.json; default: the "
                         "default profile)")
+    p.add_argument("--skip-zero-columns", action=argparse.BooleanOptionalAction, default=True,
+                   help="--direct rtl: leave all-zero dv columns out of the engine's chains "
+                        "(DV_COLS, the node's skip_zero_columns; bit-exact either way)")
     p.add_argument("--service", default=SERVICE)
     p.add_argument("--wait", type=float, default=30.0, help="seconds to wait for the service")
     p.add_argument("--timeout", type=float, default=120.0, help="seconds per request")
@@ -275,7 +278,8 @@ def main(argv=None) -> int:
     try:
         if args.direct:
             try:
-                caller = DirectCaller(args.backend, profile=args.profile)
+                caller = DirectCaller(args.backend, profile=args.profile,
+                                      skip_zero_columns=args.skip_zero_columns)
             except ValueError as exc:  # an unknown profile
                 print(f"cov_accel_replay: {exc}", file=sys.stderr)
                 return 2
