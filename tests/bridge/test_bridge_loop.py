@@ -35,7 +35,8 @@ def test_driver_is_woken_per_job_not_per_cycle(small_cop):
     small, big = random_job(rng, 0, 1), random_job(rng, 20, 16)
     r_small, r_big = small_cop.compute(*small), small_cop.compute(*big)
     assert_bit_identical(r_big.covariance, big)
-    assert r_big.sim_cycles > 30_000 and r_small.sim_cycles < 3_000
+    # (the big job skips its zero dv columns: ~22,000 cycles instead of ~42,000)
+    assert r_big.sim_cycles > 15_000 and r_small.sim_cycles < 3_000
     assert r_small.driver_wakeups == r_big.driver_wakeups == WAKEUPS_PER_JOB
     # a per-cycle clock or stream in Python would wake the driver ~sim_cycles times
     assert r_big.sim_cycles / r_big.driver_wakeups > 1_000
