@@ -295,12 +295,21 @@ module fp_mul #(
   wire           stlo_d  = |qlo6_q[TW-KL-1:0];
   wire unused_pt_top = |pt_full[3*T+1:TW];
 
-  reg [H_W-1:0] h7_q;
+  // Sticky mask for S9, decoded here from the subnormal shift (known since S4)
+  // so that S9's sticky is an AND-OR of H and a register: H bits below the
+  // shift, which S9 shifts out or leaves as its lowest bit (0 for a normal
+  // result: the shift is then 0).
+  wire [SH_W-1:0] rsh_7  = ex7_q[SH_W-1:0];
+  wire [X_W-1:0]  smask7 = ~({X_W{1'b1}} << rsh_7);
+  wire unused_smask7 = smask7[X_W-1];
+
+  reg [H_W-1:0] h7_q, stm7_q;
   reg           stlo7_q;
 
   always @(posedge clk) begin
     if (v_q[6]) begin
       h7_q     <= h_d;
+      stm7_q   <= smask7[H_W-1:0];
       stlo7_q  <= stlo_d;
       ex8_q    <= ex7_q;
     end
@@ -321,13 +330,15 @@ module fp_mul #(
   wire [X_W-1:0]   xw   = {h7_q, 1'b0};
   wire [SH_W-1:0]  sh   = sub7 ? rsh7 : {{(SH_W - 1){1'b0}}, htop};
   wire [X_W-1:0]   xs   = xw >> sh;
-  wire [X_W-1:0]   smask = ~({X_W{1'b1}} << rsh7);
-  wire             lost = sub7 & |(xw & smask);
+  // Sticky: the bits below xs[1] are X's bits 0 .. sh, i.e. H's bits below sh:
+  // H[0] for a normal result with htop set (sh = 1), the masked bits for a
+  // subnormal one (sh = rsh7 >= 1, mask from S8), none otherwise. Not taken
+  // from the shifter's output, so it is not in series with it.
+  wire             st_d = stlo7_q | (htop & h7_q[0]) | |(h7_q & stm7_q);
   wire [MAN_W-1:0] m_d  = xs[H_W-1:2];
   wire             g_d  = xs[1];
-  wire             st_d = xs[0] | lost | stlo7_q;
   wire [E_W-1:0]   er_d = sub7 ? E_ONE : (htop ? etop7 : etop7 - E_ONE);
-  wire unused_xs_top = xs[X_W-1];
+  wire unused_xs = xs[X_W-1] | xs[0];
 
   reg [MAN_W-1:0] m8_q;
   reg             g8_q, st8_q;
