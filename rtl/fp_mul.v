@@ -139,8 +139,11 @@ module fp_mul #(
   wire [E_W-1:0] e0_d = {3'b000, ea} + {3'b000, eb} - BIAS_M1;
 
   // The counters hold a pipeline register (S1) after their top LZ_SPLIT levels;
-  // their counts are complete in S2.
-  localparam integer LZ_SPLIT = LZ_W / 2;
+  // their counts are complete in S2. Two levels in S1 (binary64: 32- and
+  // 16-bit windows; three were S1's critical path at 6.6 ns on ECP5, behind
+  // the unpack), the rest (down from a 16-bit window) in S2, which has no
+  // other logic.
+  localparam integer LZ_SPLIT = (LZ_W - 1) / 2;
   wire [LZ_W-1:0] lza_d, lzb_d;
   // They count the fraction with a zero hidden bit (one more than the fraction's
   // own leading zeros); a normal operand's count is forced to 0 in S2, which
