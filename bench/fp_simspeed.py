@@ -21,8 +21,19 @@ preempted on a shared host is not counted; both revisions are built with the
 same Verilator flags and the same harness (bench/fp_simspeed_main.cpp), which
 also prints the wall-clock figure.
 
+Every row is measured with two entry points into the same binary (``--eval``):
+"root", the model's own evaluation function (the cost of the RTL), and "api",
+Verilator's public ``eval()``, which adds ~200 host instructions of per-call
+housekeeping (a mutex, message queues) that does nothing for these designs but
+is the same for every revision (see the harness). And with two C++ optimisation
+levels (``--opt``): "-O3 -march=native", the project's co-simulation build
+(fpga_sim/build.py), and "-O2", this benchmark's setting before. Verilator
+flags: ``-O3 --x-assign fast --x-initial fast`` (the project's; no ``-fno-*``
+switches: none helped, see rtl/README_fp.md).
+
     python bench/fp_simspeed.py                          # mul and add, b64, vs 17f3502
     python bench/fp_simspeed.py --base 17f3502 --ops mul --duty 1,0.5 --rounds 7
+    python bench/fp_simspeed.py --opt "-O3 -march=native" --eval root
 
 The revision's own fp_<op>_io.v is used if it has one, else the working tree's (the
 wrapper only instantiates fp_<op> through its unchanged ports). Builds go to
@@ -64,13 +75,20 @@ def _rtl_files_worktree() -> dict[str, bytes]:
             if p.suffix in (".v", ".vh")}
 
 
-def build(label: str, files: dict[str, bytes], op: str, fmt: str) -> Path:
-    """Verilate fp_<op>_io from the given rtl files; return the executable."""
+OPT_DEFAULT = ("-O3 -march=native", "-O2")
+
+
+def build(label: str, files: dict[str, bytes], op: str, fmt: str,
+          opt: str = OPT_DEFAULT[0]) -> Path:
+    """Verilate fp_<op>_io from the given rtl files with C++ optimisation `opt`
+    (model and harness; libverilated at -O1, as fpga_sim/build.py); return the
+    executable."""
     wrapper = f"fp_{op}_io.v"
     if wrapper not in files:
         files = dict(files)
         files[wrapper] = (RTL / wrapper).read_bytes()
-    wd = WORK / f"{label}_{op}_{fmt}"
+    tag = "".join(c if c.isalnum() else "_" for c in opt).strip("_")
+    wd = WORK / f"{label}_{op}_{fmt}_{tag}"
     src = wd / "rtl"
     if wd.exists():
         shutil.rmtree(wd)
@@ -79,12 +97,18 @@ def build(label: str, files: dict[str, bytes], op: str, fmt: str) -> Path:
         (src / name).write_bytes(data)
     exp_w, frac_w = FORMATS[fmt]
     top = f"fp_{op}_io"
+    # The -O level goes into OPT_FAST/OPT_SLOW, the rest (e.g. -march=native) into CFLAGS
+    # (Verilator splits -MAKEFLAGS at spaces).
+    level = next((t for t in opt.split() if t.startswith("-O")), "-O2")
+    extra = [t for t in opt.split() if not t.startswith("-O")]
     vfiles = sorted(str(src / n) for n in files if n.endswith(".v"))
     cmd = ["verilator", "--cc", "--exe", "--build", "-j", "1", "-O3",
            "--x-assign", "fast", "--x-initial", "fast", "-Wno-fatal", "-Wno-lint",
            "--top-module", top, f"-GEXP_W={exp_w}", f"-GFRAC_W={frac_w}", f"-I{src}",
-           "-CFLAGS", f"-O2 -DVTOP=V{top} -DVTOP_H='\"V{top}.h\"'",
-           "-MAKEFLAGS", "OPT_FAST=-O2 OPT_SLOW=-O1",
+           "-CFLAGS", f"{' '.join(extra)} -DVTOP=V{top} -DVTOP_H='\"V{top}.h\"' "
+           f"-DVROOT=V{top}___024root -DVROOT_H='\"V{top}___024root.h\"' "
+           f"-DVROOT_EVAL=V{top}___024root___eval",
+           "-MAKEFLAGS", f"OPT_FAST={level} OPT_SLOW={level} OPT_GLOBAL=-O1",
            "--Mdir", str(wd / "obj"), "-o", "simspeed", *vfiles, str(MAIN_CPP)]
     res = subprocess.run(cmd, capture_output=True, text=True, check=False)
     if res.returncode != 0:
@@ -155,9 +179,9 @@ def operand_table(path: Path, op: str, fmt: str, duty: float, n: int, seed: int,
         fh.write(tab.tobytes())
 
 
-def run(exe: Path, table: Path, cycles: int) -> tuple[float, str, int]:
-    out = subprocess.run([str(exe), str(table), str(cycles)], capture_output=True, text=True,
-                         check=True).stdout.split()
+def run(exe: Path, table: Path, cycles: int, mode: str = "root") -> tuple[float, str, int]:
+    out = subprocess.run([str(exe), str(table), str(cycles), mode], capture_output=True,
+                         text=True, check=True).stdout.split()
     return float(out[1]), out[3], int(out[5])
 
 
@@ -169,11 +193,21 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--duty", default="1,0.5", help="comma-separated in_valid duties")
     ap.add_argument("--pattern", default="random,burst",
                     help="in_valid patterns below full duty: random, burst (comma-separated)")
+    ap.add_argument("--opt", action="append",
+                    help="C++ optimisation flags of model and harness (repeatable; default: "
+                         + " and ".join(f"'{o}'" for o in OPT_DEFAULT) + ")")
+    ap.add_argument("--eval", default="root,api",
+                    help="entry points, comma-separated: root (the model's evaluation), "
+                         "api (Verilator's eval(), with its per-call housekeeping)")
     ap.add_argument("--cycles", type=int, default=2_000_000)
     ap.add_argument("--rounds", type=int, default=5, help="alternating runs per revision")
     ap.add_argument("--table", type=int, default=1 << 16, help="operand table entries")
     ap.add_argument("--seed", type=int, default=1)
     args = ap.parse_args(argv)
+    opts = args.opt or list(OPT_DEFAULT)
+    modes = args.eval.split(",")
+    if any(m not in ("root", "api") for m in modes):
+        raise SystemExit(f"--eval: root and/or api, not {args.eval}")
     if not shutil.which("verilator"):
         raise SystemExit("verilator not on PATH (source scripts/env.sh)")
     head = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"],
@@ -187,33 +221,43 @@ def main(argv: list[str] | None = None) -> int:
     print(f"fp simulation speed, {args.fmt}, {args.cycles} cycles per run, best of "
           f"{args.rounds} alternating runs, host {os.uname().nodename} "
           f"({os.cpu_count()} cpus, load {os.getloadavg()[0]:.2f})")
-    print(f"{'unit':8s} {'duty':>5s} {'pattern':8s} {args.base + ' ns/cyc':>16s} "
-          f"{'new ns/cyc':>12s} {'speed-up':>9s}  hashes")
+    print(f"{'unit':8s} {'C++ opt':18s} {'eval':4s} {'duty':>5s} {'pattern':8s} "
+          f"{args.base + ' ns/cyc':>16s} {'new ns/cyc':>11s} {'speed-up':>9s}  hashes")
     ok = True
     for op in args.ops.split(","):
-        exe_base = build("base", base_files, op, args.fmt)
-        exe_new = build("new", new_files, op, args.fmt)
         runs = []
         for duty in (float(d) for d in args.duty.split(",")):
             for pattern in (["full"] if duty >= 1.0 else args.pattern.split(",")):
                 runs.append((duty, pattern))
+        tables = {}
         for duty, pattern in runs:
-            table = WORK / f"operands_{op}_{args.fmt}_{duty:g}_{pattern}.bin"
-            operand_table(table, op, args.fmt, duty, args.table, args.seed, pattern)
-            best = {"base": float("inf"), "new": float("inf")}
-            hashes = {}
-            for _ in range(args.rounds):
-                for label, exe in (("base", exe_base), ("new", exe_new)):
-                    ns, h, nout = run(exe, table, args.cycles)
-                    best[label] = min(best[label], ns)
-                    hashes[label] = (h, nout)
-            same = hashes["base"][0] == hashes["new"][0]
-            ok &= same
-            print(f"fp_{op:5s} {duty:5.2f} {pattern:8s} {best['base']:16.2f} {best['new']:12.2f} "
-                  f"{best['base'] / best['new']:8.2f}x  {hashes['base'][0]} "
-                  f"{'==' if same else '!='} {hashes['new'][0]} ({hashes['new'][1]} outputs)",
-                  flush=True)
-    print(f"new = {new_label}; base = {args.base}")
+            tables[duty, pattern] = WORK / f"operands_{op}_{args.fmt}_{duty:g}_{pattern}.bin"
+            operand_table(tables[duty, pattern], op, args.fmt, duty, args.table, args.seed,
+                          pattern)
+        first_hash: dict = {}   # every build, mode and round must give the same stream
+        for opt in opts:
+            exes = {"base": build("base", base_files, op, args.fmt, opt),
+                    "new": build("new", new_files, op, args.fmt, opt)}
+            for duty, pattern in runs:
+                for mode in modes:
+                    best = {"base": float("inf"), "new": float("inf")}
+                    seen = set()
+                    nout = 0
+                    for _ in range(args.rounds):
+                        for label, exe in exes.items():
+                            ns, h, nout = run(exe, tables[duty, pattern], args.cycles, mode)
+                            best[label] = min(best[label], ns)
+                            seen.add(h)
+                    ref = first_hash.setdefault((duty, pattern), next(iter(seen)))
+                    same = seen == {ref}
+                    ok &= same
+                    print(f"fp_{op:5s} {opt:18s} {mode:4s} {duty:5.2f} {pattern:8s} "
+                          f"{best['base']:16.2f} {best['new']:11.2f} "
+                          f"{best['base'] / best['new']:8.2f}x  "
+                          f"{ref if same else 'DIFFER: ' + ' '.join(sorted(seen))} "
+                          f"({nout} outputs)", flush=True)
+    print(f"new = {new_label}; base = {args.base}; hashes: every revision, build, entry point "
+          f"and round of a row {'agree' if ok else 'DO NOT agree'}")
     return 0 if ok else 1
 
 
