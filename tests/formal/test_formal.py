@@ -14,7 +14,8 @@ induction failure) on one of the assertions it targets, so no property is vacuou
 mutation whose pattern no longer matches the RTL fails the test with that message.
 
 CI part: skid and regs proofs, the gearbox BMC at OUT_WORDS 1 (depth 16) and 2 (depth 10),
-and all mutations. Slow: the gearbox at OUT_WORDS 4 (depth 12).
+the tile buffer BMC at LANES 1 (depth 10) and 2 (depth 8), and all mutations. Slow: the
+gearbox at OUT_WORDS 4 (depth 12), the tile buffer at LANES 6 / OUT_WORDS 2 (depth 8).
 """
 
 from __future__ import annotations
@@ -52,8 +53,11 @@ CHECKS = {
     "opack_w1": ("opack.sby", "w1"),
     "opack_w2": ("opack.sby", "w2"),
     "opack_w4": ("opack.sby", "w4"),
+    "obuf_l1": ("obuf.sby", "l1"),
+    "obuf_l2": ("obuf.sby", "l2"),
+    "obuf_l6": ("obuf.sby", "l6"),
 }
-SLOW = {"opack_w4"}
+SLOW = {"opack_w4", "obuf_l6"}
 
 MUTATIONS = {
     "skid.sby": (
@@ -123,6 +127,29 @@ MUTATIONS = {
                  r"wire\s+bvalid\s*=\s*full_bt \|\| last_bt;",
                  "wire bvalid = full_bt || last_bt || (cnt_q != {BCW{1'b0}});", "w2",
                  ("a_full", "a_last")),
+    ),
+    "obuf.sby": (
+        # the output register takes a new chunk while the held one is stalled
+        Mutation("obuf_hold", "cov_engine_obuf.v",
+                 r"assign o_ready = !o_valid_q \|\| ch_ready_i;", "assign o_ready = 1'b1;", "l1",
+                 ("a_hold", "a_data", "a_count_n")),
+        # a tile's last chunk is never recognised: words beyond the tile are sent
+        Mutation("obuf_tail", "cov_engine_obuf.v",
+                 r"wire\s+tail\s*=\s*\(rem <= W_E\);", "wire tail = (rem < W_E);", "l1",
+                 ("a_count_n", "a_data", "a_last", "a_n", "a_count")),
+        # last on every chunk of the job's last tile, not only on its final one
+        Mutation("obuf_last", "cov_engine_obuf.v",
+                 r"wire\s+c_last = d_last && tail;", "wire c_last = d_last;", "l2",
+                 ("a_last", "a_after")),
+        # the next tile is read after the first chunk of a tile: its other words are lost
+        Mutation("obuf_skip", "cov_engine_obuf.v",
+                 r"wire\s+re\s*=\s*avail && \(!cv_q \|\| done\);",
+                 "wire re = avail && (!cv_q || ch_fire);", "l2",
+                 ("a_data", "a_last", "a_count_n", "a_after")),
+        # a slot is read although none is filled (underflow)
+        Mutation("obuf_underflow", "cov_engine_obuf.v",
+                 r"wire\s+avail = \(wr_ptr_q != rd_ptr_q\);", "wire avail = 1'b1;", "l1",
+                 ("a_count_rd", "a_count", "a_count_n", "a_data", "a_last")),
     ),
 }
 
