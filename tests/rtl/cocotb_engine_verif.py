@@ -419,8 +419,10 @@ async def ieee_specials(dut):
         totals["neg_zero"] += int(np.count_nonzero(got == 0x8000000000000000))
     assert (await tb.status())[2] == E_OK
     dut._log.info("IEEE specials: %s", totals)
-    # the classes must really have reached the outputs (no vacuous pass)
-    assert all(totals[k] for k in ("rtl_nan", "inf", "subnormal", "neg_zero")), totals
+    # the classes must really have reached the outputs (no vacuous pass). -0.0 is never
+    # an output: every chain starts from +0.0 and +0 + -0 = +0 (golden alike)
+    assert all(totals[k] for k in ("rtl_nan", "inf", "subnormal")), totals
+    assert totals["neg_zero"] == 0, totals
 
 
 # ---------------------------------------------------------------------------
