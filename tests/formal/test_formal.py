@@ -13,9 +13,11 @@ must give a real counterexample (sby status FAIL: a reachable violation, not an
 induction failure) on one of the assertions it targets, so no property is vacuous. A
 mutation whose pattern no longer matches the RTL fails the test with that message.
 
-CI part: skid and regs proofs, the gearbox BMC at OUT_WORDS 1 (depth 16) and 2 (depth 10),
-the tile buffer BMC at LANES 1 (depth 10) and 2 (depth 8), and all mutations. Slow: the
-gearbox at OUT_WORDS 4 (depth 12), the tile buffer at LANES 6 / OUT_WORDS 2 (depth 8).
+CI part (run two at a time): skid and regs proofs, the gearbox BMC at OUT_WORDS 1
+(depth 16), the tile buffer BMC at LANES 1 (depth 10), the engine-level short-input BMC
+(1..8 words, depth 24), and all mutations. Slow: the gearbox at OUT_WORDS 2 (depth 10) and
+4 (depth 12), the tile buffer at LANES 2 (depth 8) and LANES 6 / OUT_WORDS 2 (depth 8),
+the short input of up to 24 words (depth 44).
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ import re
 import shutil
 import subprocess
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -34,6 +37,7 @@ HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent.parent
 RTL = ROOT / "rtl"
 TIMEOUT_S = 900
+JOBS = 2  # sby runs at a time
 
 
 @dataclass(frozen=True)
@@ -56,8 +60,10 @@ CHECKS = {
     "obuf_l1": ("obuf.sby", "l1"),
     "obuf_l2": ("obuf.sby", "l2"),
     "obuf_l6": ("obuf.sby", "l6"),
+    "engine_short": ("engine_in.sby", "short"),
+    "engine_short24": ("engine_in.sby", "short24"),
 }
-SLOW = {"opack_w4", "obuf_l6"}
+SLOW = {"opack_w2", "opack_w4", "obuf_l2", "obuf_l6", "engine_short24"}
 
 MUTATIONS = {
     "skid.sby": (
@@ -151,6 +157,24 @@ MUTATIONS = {
                  r"wire\s+avail = \(wr_ptr_q != rd_ptr_q\);", "wire avail = 1'b1;", "l1",
                  ("a_count_rd", "a_count", "a_count_n", "a_data", "a_last")),
     ),
+    "engine_in.sby": (
+        # an early tlast is not recognised: the engine waits for words that never come
+        Mutation("engine_short_ignored", "cov_engine.v",
+                 r"if \(s_axis_tlast && !in_last\) begin", "if (1'b0) begin", "short",
+                 ("a_short", "a_code")),
+        # the early tlast reports the wrong code
+        Mutation("engine_short_code", "cov_engine.v",
+                 r"err_q\s*<= E_SHORT;", "err_q <= E_LONG;", "short", ("a_code",)),
+        # the input stalls every other word of a column (tready low while a job runs)
+        Mutation("engine_stall", "cov_engine.v",
+                 r"assign s_axis_tready = \(state_q == S_INPUT\) \|\| \(state_q == S_DISCARD\);",
+                 "assign s_axis_tready = ((state_q == S_INPUT) && !in_c_q[0]) || "
+                 "(state_q == S_DISCARD);", "short", ("a_take",)),
+        # tready high while idle
+        Mutation("engine_idle_ready", "cov_engine.v",
+                 r"assign s_axis_tready = \(state_q == S_INPUT\) \|\| \(state_q == S_DISCARD\);",
+                 "assign s_axis_tready = (state_q != S_RUN);", "short", ("a_idle", "a_short")),
+    ),
 }
 
 
@@ -180,11 +204,16 @@ def sby_env(tmp_path_factory):
     return env
 
 
+class StaleMutation(Exception):
+    pass
+
+
 def mutate(text: str, m: Mutation) -> str:
     new, count = re.subn(m.pattern, m.replacement, text)
     if count != 1:
-        pytest.fail(f"mutation {m.name} matches rtl/{m.rtl_file} {count} times (want 1): "
-                    "the RTL changed; update MUTATIONS in tests/formal/test_formal.py")
+        raise StaleMutation(f"mutation {m.name} matches rtl/{m.rtl_file} {count} times "
+                            "(want 1): the RTL changed; update MUTATIONS in "
+                            "tests/formal/test_formal.py")
     return new
 
 
@@ -200,7 +229,10 @@ def run_sby(env, workdir: Path, sby: str, task: str | None,
         if mutation and src.name == mutation.rtl_file:
             mutated = workdir / "mutant" / src.name
             mutated.parent.mkdir(exist_ok=True)
-            mutated.write_text(mutate(src.read_text(), mutation))
+            try:
+                mutated.write_text(mutate(src.read_text(), mutation))
+            except StaleMutation as e:
+                return SbyResult("MUTATION_STALE", [], [], 0.0, str(e))
             src = mutated
         lines.append(str(src))
     job = workdir / sby
@@ -216,32 +248,54 @@ def run_sby(env, workdir: Path, sby: str, task: str | None,
     return SbyResult(done[-1] if done else "NONE", failed, steps, seconds, log)
 
 
-def _params(slow: bool):
-    for name, (sby, task) in CHECKS.items():
-        if (name in SLOW) == slow:
-            yield pytest.param(sby, task, id=name)
+def _check_ids(slow: bool) -> list[str]:
+    return [name for name in CHECKS if (name in SLOW) == slow]
 
 
-@pytest.mark.parametrize(("sby", "task"), list(_params(False)))
-def test_properties_hold(sby_env, tmp_path, sby, task):
-    res = run_sby(sby_env, tmp_path, sby, task)
-    print(f"{sby} {task or ''}: {res.status} in {res.seconds:.1f} s")
+def _mutation_ids() -> list[str]:
+    return [m.name for ms in MUTATIONS.values() for m in ms]
+
+
+def _mutation(name: str) -> tuple[str, Mutation]:
+    return next((sby, m) for sby, ms in MUTATIONS.items() for m in ms if m.name == name)
+
+
+@pytest.fixture(scope="module")
+def ci_runs(sby_env, tmp_path_factory):
+    """All CI runs (checks and mutations), two at a time: the machine has two cores."""
+    base = tmp_path_factory.mktemp("formal")
+    jobs = {name: (CHECKS[name][0], CHECKS[name][1], None) for name in _check_ids(False)}
+    for name in _mutation_ids():
+        sby, m = _mutation(name)
+        jobs[name] = (sby, m.task, m)
+    with ThreadPoolExecutor(max_workers=JOBS) as pool:
+        futures = {name: pool.submit(run_sby, sby_env, base / name, sby, task, mut)
+                   for name, (sby, task, mut) in jobs.items()}
+        return {name: f.result() for name, f in futures.items()}
+
+
+@pytest.mark.parametrize("name", _check_ids(False))
+def test_properties_hold(ci_runs, name):
+    res = ci_runs[name]
+    print(f"{name}: {res.status} in {res.seconds:.1f} s")
     assert res.status == "PASS", res.log[-4000:]
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize(("sby", "task"), list(_params(True)))
-def test_properties_hold_deep(sby_env, tmp_path, sby, task):
+@pytest.mark.parametrize("name", _check_ids(True))
+def test_properties_hold_deep(sby_env, tmp_path, name):
+    sby, task = CHECKS[name]
     res = run_sby(sby_env, tmp_path, sby, task)
-    print(f"{sby} {task or ''}: {res.status} in {res.seconds:.1f} s")
+    print(f"{name}: {res.status} in {res.seconds:.1f} s")
     assert res.status == "PASS", res.log[-4000:]
 
 
-@pytest.mark.parametrize("mutation", [pytest.param((sby, m), id=m.name)
-                                      for sby, ms in MUTATIONS.items() for m in ms])
-def test_mutation_caught(sby_env, tmp_path, mutation):
-    sby, m = mutation
-    res = run_sby(sby_env, tmp_path, sby, m.task, m)
+@pytest.mark.parametrize("name", _mutation_ids())
+def test_mutation_caught(ci_runs, name):
+    _, m = _mutation(name)
+    res = ci_runs[name]
+    if res.status == "MUTATION_STALE":
+        pytest.fail(res.log)
     print(f"{m.name}: {res.status}, failed {sorted(set(res.failed))} at step "
           f"{res.steps} in {res.seconds:.1f} s")
     assert res.status == "FAIL", f"{m.name} not caught:\n{res.log[-4000:]}"

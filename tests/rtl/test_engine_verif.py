@@ -56,6 +56,15 @@ def build_x(lanes: int, max_n: int, max_state: int, out_words: int):
     vlt = build_dir / "public_ports.vlt"
     vlt.write_text('`verilator_config\npublic_flat_rw -module "cov_engine" -var "*"\n')
     runner = eng._runner()
+    lean_command = runner._build_command
+
+    def quick_compile():
+        # a small build run a few times: C++ -O1 compiles in about half the time of -O2
+        cmds = lean_command()
+        cmds[1] = [a if not a.startswith("OPT_FAST=") else "OPT_FAST=-O1" for a in cmds[1]]
+        return cmds
+
+    runner._build_command = quick_compile
     runner.build(
         sources=[*eng.sources(), vlt], includes=[eng.RTL], hdl_toplevel="cov_engine",
         parameters={"LANES": lanes, "MAX_N": max_n, "MAX_STATE": max_state,
