@@ -4,12 +4,13 @@ CI part (``pytest -m "not slow" tests/rtl/test_engine_verif.py``), on the CI bui
 test_cov_engine.py (MAX_N 16, MAX_STATE 49):
 * LANES 6: AXI4-Lite timing variety, resets in the middle of a job, IEEE specials;
 * LANES 1: resets in the middle of a job, IEEE specials;
-* X-propagation: one build (LANES 6, MAX_N 4, MAX_STATE 25, OUT_WORDS 2) with
+* X-propagation: one small build (LANES 1, MAX_N 4, MAX_STATE 25, OUT_WORDS 1) with
   ``--x-assign unique --x-initial unique``, run with ``+verilator+rand+reset+2`` and
   ``+verilator+seed+`` 1, 2 and 3: every job bit-exact in each run, the result digests
   identical across the seeds, the unreset output register different (so the random
   initial values really were in effect).
-Slow: IEEE specials at LANES 36; X-propagation with seeds 4..9 and at LANES 1.
+Slow: IEEE specials and resets at LANES 36; X-propagation with seeds 4..9, and at LANES 6
+(OUT_WORDS 2) with seeds 1..6.
 """
 
 from __future__ import annotations
@@ -106,10 +107,10 @@ def xprop(lanes: int, out_words: int, seeds: tuple[int, ...]):
 
 
 def test_xprop_seeds():
-    xprop(6, 2, CI_SEEDS)
+    xprop(1, 1, CI_SEEDS)
 
 
 @pytest.mark.slow
 def test_xprop_seeds_deep():
-    xprop(6, 2, CI_SEEDS + SLOW_SEEDS)
-    xprop(1, 1, CI_SEEDS + SLOW_SEEDS[:3])
+    xprop(1, 1, CI_SEEDS + SLOW_SEEDS)
+    xprop(6, 2, CI_SEEDS + SLOW_SEEDS[:3])
