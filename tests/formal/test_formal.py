@@ -35,7 +35,6 @@ import pytest
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent.parent
-RTL = ROOT / "rtl"
 TIMEOUT_S = 900
 JOBS = 2  # sby runs at a time
 
@@ -50,7 +49,7 @@ class Mutation:
     expect: tuple[str, ...]  # assertion labels of which at least one must fail
 
 
-# (sby file, task, mode as written in it) of the properties that must hold
+# (sby file, task) of the property runs that must pass; the .sby file gives mode and depth
 CHECKS = {
     "skid": ("skid.sby", None),
     "regs": ("regs.sby", None),
