@@ -23,6 +23,7 @@ IN_WORDS_PER_BEAT = 1  # the input stream is 64-bit
 DEFAULT_OUT_WORDS = 4  # 64-bit words per output beat (OUT_WORDS)
 ENGINE_MAGIC = 0x434F5645  # "COVE"
 OPERAND_PIPELINE_DEPTH = 4  # op -> multiplier issue, GEOMETRY[31:24] (rtl/README.md)
+ACC_LOOP_EXTRA = 1  # the lanes' adder input register: interleave G = FP_ADD_LATENCY + 1
 
 # -- register map (byte offsets) ------------------------------------------------------------
 CTRL, STATUS, ERR_CODE = 0x000, 0x004, 0x008
@@ -136,13 +137,14 @@ def tile_groups(n: int, N: int, lanes: int, G: int, k: int = CAMERA_STATE):
 
 
 def compute_model(n: int, N: int, lanes: int, lm: int, la: int, k: int = CAMERA_STATE,
-                  opd: int = OPERAND_PIPELINE_DEPTH) -> dict:
+                  opd: int = OPERAND_PIPELINE_DEPTH, g: int | None = None) -> dict:
     """Cycle model of rtl/README.md (no output back-pressure): the COMPUTE counter,
     the multiplications and the issue slots. ``lm``/``la``: FP multiplier/adder latency;
     ``opd``: cycles from an op to its multiplier issue (the engine reports it in
-    GEOMETRY[31:24])."""
-    G = la
-    PD = opd + lm + la
+    GEOMETRY[31:24]); ``g``: the interleave, GEOMETRY[23:16] (default ``la + 1``: the
+    lanes' adder input register plus the adder)."""
+    G = la + ACC_LOOP_EXTRA if g is None else g
+    PD = opd + lm + G
     t = 0
     last_op = -10 ** 9
     prev = None

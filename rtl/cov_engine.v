@@ -22,10 +22,11 @@
 //   2          RAM read register -> RAM output register
 //   3          RAM output register -> operand routing -> per-lane operand registers
 //   4 (OPD)    per-lane operand registers -> fp_mul issue
-//   OPD+Lm     fp_add issue (x = feedback or +0.0, y = product or D_k / +0.0;
-//              D_k comes from a per-lane register)
-//   OPD+Lm+La  chain value; on the last step it is written to S / T / D / the
-//              result tile buffer
+//   OPD+Lm     adder input registers loaded (x = feedback or +0.0, y = product
+//              or D_k / +0.0; D_k comes from a per-lane register)
+//   OPD+Lm+1   fp_add issue
+//   OPD+Lm+G   chain value (G = La + 1); on the last step it is written to S /
+//              T / D / the result tile buffer
 module cov_engine #(
   parameter integer LANES       = 36,
   parameter integer MAX_N       = 64,
@@ -108,13 +109,14 @@ module cov_engine #(
   localparam integer LM   = FP_MUL_LATENCY;
   localparam integer LA   = FP_ADD_LATENCY;
   localparam integer OPD  = 4;              // op (stage 0) to multiplier issue
-  localparam integer PD   = OPD + LM + LA;   // op to chain value
+  localparam integer G    = LA + 1;          // interleave: adder input register + fp_add
+  localparam integer PD   = OPD + LM + G;    // op to chain value
   localparam integer DRS  = OPD + LM - 4;    // stage that computes the D_k read address
   localparam integer KW   = $clog2(MAX_N + 1);
   localparam integer CTW  = $clog2(MAX_STATE + 1) + 1;
   // result tile buffer: OFIFO_WORDS / LANES tiles (at least 4 groups), power of two
   localparam integer OB_MIN   = (OFIFO_WORDS + LANES - 1) / LANES;
-  localparam integer OB_NEED  = (OB_MIN > 4 * LA) ? OB_MIN : 4 * LA;
+  localparam integer OB_NEED  = (OB_MIN > 4 * G) ? OB_MIN : 4 * G;
   localparam integer OB_TILES = 1 << $clog2(OB_NEED);
   localparam integer FW   = $clog2(OB_TILES) + 1;
   localparam integer OCW  = $clog2(OUT_WORDS + 1);
@@ -182,7 +184,7 @@ module cov_engine #(
   cov_engine_regs #(
     .ADDR_W(12), .LANES(LANES), .MAX_N(MAX_N), .MAX_STATE(MAX_STATE),
     .OUT_WORDS(OUT_WORDS), .LANE_ROWS(R), .LANE_COLS(C),
-    .FP_MUL_LAT(LM), .FP_ADD_LAT(LA), .OP_DEPTH(OPD)
+    .FP_MUL_LAT(LM), .FP_ADD_LAT(LA), .INTERLEAVE(G), .OP_DEPTH(OPD)
   ) u_regs (
     .clk (clk), .rst (rst),
     .s_axil_awaddr (s_axil_awaddr), .s_axil_awprot (s_axil_awprot),
@@ -467,7 +469,7 @@ module cov_engine #(
   wire [15:0]   sched_state = job_start ? cfg_state : nst_q;
 
   cov_engine_sched #(
-    .ROWS(R), .COLS(C), .OPD(OPD),
+    .ROWS(R), .COLS(C), .G(G), .OPD(OPD),
     .KW(KW), .CTW(CTW), .FW(FW)
   ) u_sched (
     .clk (clk), .rst (core_rst),

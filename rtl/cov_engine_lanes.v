@@ -4,14 +4,19 @@
 // Lane (r, c) has index L = c*ROWS + r and its own operand words a_i[L],
 // b_i[L] (registered by the caller, one register per lane). At the issue cycle
 // the lane multiplies a_i[L] by b_i[L] (fp_mul issues only for lanes in mask_i,
-// and not on a bypass step). FP_MUL_LATENCY cycles later the lane's fp_add gets
-//     x = first ? +0.0 : its own output of this cycle
-//     y = bypass ? byp_data_i[L] : the product
-// i.e. acc = round(acc + round(a * b)), not fused. The caller interleaves
-// FP_ADD_LATENCY independent chains so that the adder output of this cycle is
-// the previous partial sum of the chain whose next term arrives now; a chain's
-// terms are never reordered. res_o is the adder output (the finished chain
-// value FP_ADD_LATENCY cycles after its last add went in).
+// and not on a bypass step). FP_MUL_LATENCY cycles later the lane loads its
+// adder input registers
+//     x_q = first ? +0.0 : its own adder output of this cycle
+//     y_q = bypass ? byp_data_i[L] : the product
+// and fp_add takes them in the next cycle: acc = round(acc + round(a * b)),
+// not fused. The input registers keep the selects out of fp_add's first stage
+// (its compare / swap then starts at a flip-flop, as in fp_add_io), at the
+// price of one cycle in the accumulation loop: a chain's next term must meet
+// its partial sum G = FP_ADD_LATENCY + 1 cycles after the previous one. The
+// caller interleaves G independent chains so that the adder output of this
+// cycle is the previous partial sum of the chain whose next term arrives now;
+// a chain's terms are never reordered. res_o is the adder output (the finished
+// chain value G cycles after its last product was loaded).
 //
 // The first / bypass / mask delay lines are kept per lane, so no control
 // register drives more than one lane's 64-bit selects.
@@ -30,7 +35,7 @@ module cov_engine_lanes #(
   input  wire [ROWS*COLS*64-1:0]    a_i,
   input  wire [ROWS*COLS*64-1:0]    b_i,
 
-  // adder input stage (FP_MUL_LATENCY cycles after issue)
+  // loaded into the adder input register FP_MUL_LATENCY cycles after issue
   input  wire [ROWS*COLS*64-1:0]    byp_data_i,
 
   output wire [ROWS*COLS*64-1:0]    res_o
@@ -80,15 +85,24 @@ module cov_engine_lanes #(
         .y         (prod)
       );
 
-      wire [63:0] x = first_d[LM-1] ? 64'd0 : sum;
-      wire [63:0] y = byp_d[LM-1] ? byp_data_i[l*64 +: 64] : prod;
+      // adder input registers (the accumulation loop's extra cycle, see above);
+      // +0.0 as a synchronous clear of x_q
+      reg [63:0] x_q, y_q;
+      reg        add_v_q;
+      always @(posedge clk) begin
+        if (rst) add_v_q <= 1'b0;
+        else     add_v_q <= mask_d[LM-1];
+        if (first_d[LM-1]) x_q <= 64'd0;
+        else               x_q <= sum;
+        y_q <= byp_d[LM-1] ? byp_data_i[l*64 +: 64] : prod;
+      end
 
       fp_add #(.EXP_W(11), .FRAC_W(52)) u_add (
         .clk       (clk),
         .rst       (rst),
-        .in_valid  (mask_d[LM-1]),
-        .a         (x),
-        .b         (y),
+        .in_valid  (add_v_q),
+        .a         (x_q),
+        .b         (y_q),
         .out_valid (sum_valid),
         .y         (sum)
       );

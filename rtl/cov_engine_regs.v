@@ -18,6 +18,7 @@ module cov_engine_regs #(
   parameter integer LANE_COLS = 6,
   parameter integer FP_MUL_LAT = 4,
   parameter integer FP_ADD_LAT = 4,
+  parameter integer INTERLEAVE = 5,     // GEOMETRY[23:16]: chains per lane (G)
   parameter integer OP_DEPTH   = 4      // GEOMETRY[31:24]: op to multiplier issue
 ) (
   input  wire              clk,
@@ -72,7 +73,7 @@ module cov_engine_regs #(
       $error("cov_engine_regs: ADDR_W must be 12 (the register map decodes 12-bit addresses)");
     end
     if ((LANES < 1) || (LANES > 255) || (FP_MUL_LAT > 255) || (FP_ADD_LAT > 255) ||
-        (OP_DEPTH > 255)) begin : g_bad_fields
+        (INTERLEAVE > 255) || (OP_DEPTH > 255)) begin : g_bad_fields
       $error("cov_engine_regs: LANES and the latencies must fit their 8-bit fields");
     end
   endgenerate
@@ -167,7 +168,7 @@ module cov_engine_regs #(
       12'h094: rd_mux = 32'h0001340B;
       12'h098: rd_mux = OUT_WORDS;
       12'h09C: rd_mux = {16'd0, FP_ADD_LAT[7:0], FP_MUL_LAT[7:0]};
-      12'h0A0: rd_mux = {OP_DEPTH[7:0], FP_ADD_LAT[7:0], LANE_COLS[7:0], LANE_ROWS[7:0]};
+      12'h0A0: rd_mux = {OP_DEPTH[7:0], INTERLEAVE[7:0], LANE_COLS[7:0], LANE_ROWS[7:0]};
       default: rd_mux = 32'd0;
     endcase
   end

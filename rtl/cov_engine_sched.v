@@ -1,8 +1,9 @@
 `default_nettype none
 // cov_engine_sched: tile and group scheduler of cov_engine.
 //
-// A tile is ROWS x COLS chains that share broadcast operands; a group is G =
-// FP_ADD_LATENCY consecutive tiles of one phase. A group of S-step chains
+// A tile is ROWS x COLS chains that share broadcast operands; a group is G
+// (= FP_ADD_LATENCY + 1, the lanes' accumulation loop) consecutive tiles of one
+// phase. A group of S-step chains
 // issues for S*G cycles: step s of tile g at cycle s*G + g (an empty slot of a
 // partial group is a bubble), so each lane's adder output returns exactly when
 // the next product of the same chain arrives. Groups follow each other without
@@ -23,6 +24,7 @@
 module cov_engine_sched #(
   parameter integer ROWS      = 6,
   parameter integer COLS      = 6,
+  parameter integer G         = 5,      // interleave: chains per lane, the accumulation loop
   parameter integer OPD       = 1,      // op (stage 0) to multiplier issue, cycles
   parameter integer KW        = 7,      // feature index width
   parameter integer CTW       = 10,     // column tile index width
@@ -60,12 +62,14 @@ module cov_engine_sched #(
   output wire                  done_o      // all issued and all results written
 );
 
+  // (fp_latency.vh declares both latencies; the interleave G comes from the top)
+  /* verilator lint_off UNUSEDPARAM */
   `include "fp_latency.vh"
+  /* verilator lint_on UNUSEDPARAM */
 
   localparam integer LANES = ROWS * COLS;
-  localparam integer G     = FP_ADD_LATENCY;
   localparam integer GW    = (G > 1) ? $clog2(G) : 1;
-  localparam integer PD    = OPD + FP_MUL_LATENCY + FP_ADD_LATENCY;  // op to result
+  localparam integer PD    = OPD + FP_MUL_LATENCY + G;  // op to result (see cov_engine_lanes)
   localparam integer RT_N  = 6 / ROWS;
   localparam integer CT_T  = (3 + COLS - 1) / COLS;
   localparam integer CT_6  = 6 / COLS;

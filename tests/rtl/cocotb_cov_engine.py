@@ -35,6 +35,7 @@ from cocotbext.axi import (
 from fpga_sim import engine_format as reg
 from fpga_sim.counts import our_multiplications
 from fpga_sim.engine_format import (
+    ACC_LOOP_EXTRA,
     ALL_COLS,
     CIVERA_COLS,
     E_BUSY,
@@ -150,6 +151,7 @@ class Tb:
             self.caps[name] = await self.rd(addr)
         self.lm = self.caps["lat"] & 0xFF
         self.la = (self.caps["lat"] >> 8) & 0xFF
+        self.g = (self.caps["geo"] >> 16) & 0xFF
         self.opd = (self.caps["geo"] >> 24) & 0xFF
 
     async def rd(self, addr: int) -> int:
@@ -253,7 +255,7 @@ async def registers(dut):
     lanes = tb.caps["lanes"]
     R, C = geometry(lanes)
     geo = await tb.rd(reg.GEOMETRY)
-    assert geo == (R | C << 8 | tb.la << 16 | tb.opd << 24), hex(geo)
+    assert geo == (R | C << 8 | (tb.la + ACC_LOOP_EXTRA) << 16 | tb.opd << 24), hex(geo)
     assert tb.opd == 4, tb.opd
     dut._log.info("caps %s", tb.caps)
     await tb.wr(reg.N_FEAT, 5)
@@ -277,7 +279,7 @@ async def jobs_bit_exact(dut):
         P, dv, dd, padd = make_job(rng, m, n, pf)
         _, cnt = await tb.run_job(P, dv, dd, padd, dv_cols=cols)
         k = bin(cols).count("1")
-        model = compute_model(n, N, tb.caps["lanes"], tb.lm, tb.la, k, tb.opd)
+        model = compute_model(n, N, tb.caps["lanes"], tb.lm, tb.la, k, tb.opd, tb.g)
         dut._log.info("m=%d n=%d %s K=%d: %s model=%s", m, n, "pf" if pf else "shared", k,
                       cnt, model)
         assert cnt["compute"] == model["compute"], (cnt["compute"], model["compute"])
@@ -349,7 +351,7 @@ async def output_stalls(dut):
             tb.src.set_pause_generator(in_pat)
         P, dv, dd, padd = make_job(rng, m, n, pf)
         _, cnt = await tb.run_job(P, dv, dd, padd, timeout_us=400_000)
-        model = compute_model(n, P.shape[0], tb.caps["lanes"], tb.lm, tb.la, 13, tb.opd)
+        model = compute_model(n, P.shape[0], tb.caps["lanes"], tb.lm, tb.la, 13, tb.opd, tb.g)
         # back-pressure may only ever add stall cycles
         assert cnt["compute"] >= model["compute"], (cnt, model)
         dut._log.info("stalls m=%d n=%d: %s (model %d)", m, n, cnt, model["compute"])
@@ -479,7 +481,7 @@ async def bench_jobs(dut):
         P, dv, dd, padd = make_job(rng, m, n, pf)
         _, cnt = await tb.run_job(P, dv, dd, padd, dv_cols=cols)
         k = bin(cols).count("1")
-        model = compute_model(n, N, tb.caps["lanes"], tb.lm, tb.la, k, tb.opd)
+        model = compute_model(n, N, tb.caps["lanes"], tb.lm, tb.la, k, tb.opd, tb.g)
         rows.append({"lanes": tb.caps["lanes"], "out_words": tb.caps["out_words"], "n": n,
                      "N": N, "k": k, "model_compute": model["compute"], **cnt})
         dut._log.info("bench %s", rows[-1])
