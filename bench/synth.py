@@ -114,6 +114,7 @@ TARGETS: list[Target] = [
     Target("lanes_1_ecp5", "cov_engine_lanes", "ecp5", {"ROWS": 1, "COLS": 1},
            "one binary64 MAC lane, P&R", FP_FILES + ["cov_engine_lanes.v"]),
     _engine(1, "ecp5", 64, 613),
+    _engine(6, "ecp5", 64, 613),
 ]
 
 # Cell classes of the Yosys Xilinx / ECP5 libraries.
@@ -217,8 +218,11 @@ def _nextpnr_run(wd: Path, freq: float, timeout: float, seed: int = 1) -> dict:
     rep = json.loads(report.read_text())
     fmax = {}
     for clk, v in rep.get("fmax", {}).items():
-        fmax[clk] = {"achieved_mhz": round(v.get("achieved", 0.0), 2),
-                     "constraint_mhz": round(v.get("constraint", 0.0), 2)}
+        achieved, constraint = v.get("achieved", 0.0), v.get("constraint", 0.0)
+        fmax[clk] = {"achieved_mhz": round(achieved, 2), "constraint_mhz": round(constraint, 2),
+                     # worst slack of the clock: its period minus the critical path
+                     "slack_ns": round(1000.0 / constraint - 1000.0 / achieved, 3)
+                     if achieved and constraint else None}
     util = {k: {"used": v.get("used"), "available": v.get("available")}
             for k, v in rep.get("utilization", {}).items() if v.get("used")}
     crit = []
@@ -229,10 +233,13 @@ def _nextpnr_run(wd: Path, freq: float, timeout: float, seed: int = 1) -> dict:
         kinds: dict[str, float] = {}
         for seg in path:
             kinds[seg.get("type", "?")] = kinds.get(seg.get("type", "?"), 0.0) + seg["delay"]
+        # the nets along the path, in order (the RTL names the report gives them)
+        nets = [seg["net"] for seg in path if seg.get("net")]
         crit.append({"from_cell": path[0]["from"]["cell"], "to_cell": path[-1]["to"]["cell"],
                      "total_ns": round(sum(seg["delay"] for seg in path), 3),
                      "ns_by_type": {k: round(v, 3) for k, v in kinds.items()},
-                     "segments": len(path)})
+                     "segments": len(path), "nets": nets[:6] + (["..."] if len(nets) > 9 else [])
+                     + nets[max(6, len(nets) - 3):]})
     return {"pnr_seconds": round(secs, 1), "fmax": fmax, "utilization": util,
             "critical_paths": crit,
             "device": "LFE5UM5G-85F CABGA381 (out of context)", "seed": seed}
@@ -247,7 +254,7 @@ def run_target(t: Target, freq: float = 125.0, timeout: float = 6 * 3600,
                 wd / "yosys.out", timeout)
     cells = _read_stat(wd, t.top)
     res = {"name": t.name, "top": t.top, "flow": t.flow, "params": t.params, "note": t.note,
-           "rtl": rtl_version(t),
+           "rtl": rtl_version(t), "tools": tool_versions(),
            "synth_seconds": round(secs, 1), "cells": cells, "summary": summarize_cells(cells)}
     if t.flow == "ecp5":
         res.update(_nextpnr_run(wd, freq, timeout, seed))

@@ -138,6 +138,13 @@ module cov_engine #(
   localparam integer S_A  = (S_D > 1) ? $clog2(S_D) : 1;
   localparam integer T_A  = (T_D > 1) ? $clog2(T_D) : 1;
   localparam integer D_A  = (D_D > 1) ? $clog2(D_D) : 1;
+  // width of the scheduler's address bases: the widest kept-result / dv / dd address
+  localparam integer BW_1 = (DV_A > DD_A) ? DV_A : DD_A;
+  localparam integer BW_2 = (S_A > T_A) ? S_A : T_A;
+  localparam integer BW_3 = (BW_1 > BW_2) ? BW_1 : BW_2;
+  localparam integer BW   = (BW_3 > D_A) ? BW_3 : D_A;
+  localparam [PV_A-1:0] PVC_A = PVC[PV_A-1:0];
+  localparam [3:0]      C4    = C[3:0];
 
   localparam [1:0] PH_L = 2'd0, PH_T = 2'd1, PH_D = 2'd2, PH_F = 2'd3;
 
@@ -213,13 +220,19 @@ module cov_engine #(
   // job control
   // ---------------------------------------------------------------------------
   reg  [KW-1:0] n_q;
+  reg  [KW-1:0] nlast_q;      // n - 1, for the scheduler's last-feature compare
   reg  [15:0]   nst_q;
   reg           pf_q;
   reg           comp_q;
   reg  [12:0]   dv_cols_q;    // dv columns that take part in the L and F chains
   reg  [3:0]    kcols_q;      // their number K
   reg  [55:0]   col_list_q;   // entry s at [4s +: 4]: the s-th column of DV_COLS
+  reg  [14*PV_A-1:0] col_pv_q;  // entry s: col_list[s] * PVC
+  reg  [55:0]   col_div_q;    // entry s: col_list[s] / C
+  reg  [55:0]   col_mod_q;    // entry s: col_list[s] % C
   reg  [3:0]    cl_idx_q;     // column list builder: next column to look at
+  reg  [PV_A-1:0] cl_pv_q;    // cl_idx * PVC
+  reg  [3:0]    cl_div_q, cl_mod_q;   // cl_idx / C, cl_idx % C
   reg           cols_nz_q;    // a word of a skipped dv column was not +-0.0
 
   // input position (see the input stream section)
@@ -230,11 +243,16 @@ module cov_engine #(
   reg [15:0]   in_cq_q;        // Pv column / C
   reg [7:0]    in_cb_q;        // Pv column % C
   reg [KW-1:0] in_k_q;
-  wire [7:0] cfg_err = (cfg_n == 16'd0)                      ? E_N_ZERO :
-                       (cfg_n > MAX_N[15:0])                 ? E_N_RANGE :
-                       ((cfg_state < 16'd13) ||
-                        (cfg_state > MAX_STATE[15:0]))        ? E_STATE :
-                       (cfg_dv_cols == 13'd0)                ? E_COLS : E_OK;
+  wire [7:0] cfg_err_c = (cfg_n == 16'd0)                    ? E_N_ZERO :
+                         (cfg_n > MAX_N[15:0])               ? E_N_RANGE :
+                         ((cfg_state < 16'd13) ||
+                          (cfg_state > MAX_STATE[15:0]))      ? E_STATE :
+                         (cfg_dv_cols == 13'd0)              ? E_COLS : E_OK;
+  // registered: a START write comes at least two cycles after the last
+  // configuration write (AXI4-Lite: one write at a time, B answered in between),
+  // and the range compares stay out of the job_start fan-out
+  reg [7:0] cfg_err;
+  always @(posedge clk) cfg_err <= cfg_err_c;
   wire job_start = ctrl_start && (state_q == S_IDLE) && (cfg_err == E_OK);
 
   wire in_fire   = s_axis_tvalid && s_axis_tready;
@@ -261,6 +279,7 @@ module cov_engine #(
       in_count_q <= 32'd0;
       comp_q     <= 1'b0;
       n_q        <= {KW{1'b0}};
+      nlast_q    <= {KW{1'b0}};
       nst_q      <= 16'd13;
       pf_q       <= 1'b0;
       dv_cols_q  <= 13'h1FFF;
@@ -285,6 +304,7 @@ module cov_engine #(
             busy_q    <= 1'b1;
             state_q   <= S_INPUT;
             n_q       <= cfg_n[KW-1:0];
+            nlast_q   <= cfg_n[KW-1:0] - {{(KW - 1){1'b0}}, 1'b1};
             nst_q     <= cfg_state;
             pf_q      <= cfg_pf;
             dv_cols_q <= cfg_dv_cols;
@@ -343,20 +363,33 @@ module cov_engine #(
 
 
   // the K columns of DV_COLS in increasing order, one column a cycle over the 13
-  // cycles after START (compute starts hundreds of cycles later, after the input)
+  // cycles after START (compute starts hundreds of cycles later, after the input),
+  // with the step offsets the operand addresses need: column * PVC (Pv row),
+  // column / C and column % C (S_k bank word and word select), counted along
   always @(posedge clk) begin
     if (core_rst) begin
       kcols_q    <= 4'd13;
       cl_idx_q   <= 4'd13;
-      col_list_q <= 56'd0;
     end else if (job_start) begin
       kcols_q    <= 4'd0;
       cl_idx_q   <= 4'd0;
-      col_list_q <= 56'd0;
+      cl_pv_q    <= {PV_A{1'b0}};
+      cl_div_q   <= 4'd0;
+      cl_mod_q   <= 4'd0;
     end else if (cl_idx_q != 4'd13) begin
       cl_idx_q <= cl_idx_q + 4'd1;
+      cl_pv_q  <= cl_pv_q + PVC_A;
+      if (cl_mod_q == C4 - 4'd1) begin
+        cl_mod_q <= 4'd0;
+        cl_div_q <= cl_div_q + 4'd1;
+      end else begin
+        cl_mod_q <= cl_mod_q + 4'd1;
+      end
       if (dv_cols_q[cl_idx_q]) begin
-        col_list_q[kcols_q*4 +: 4] <= cl_idx_q;
+        col_list_q[kcols_q*4 +: 4]       <= cl_idx_q;
+        col_pv_q[kcols_q*PV_A +: PV_A]   <= cl_pv_q;
+        col_div_q[kcols_q*4 +: 4]        <= cl_div_q;
+        col_mod_q[kcols_q*4 +: 4]        <= cl_mod_q;
         kcols_q <= kcols_q + 4'd1;
       end
     end
@@ -449,46 +482,45 @@ module cov_engine #(
   // ---------------------------------------------------------------------------
   // scheduler
   // ---------------------------------------------------------------------------
-  reg  [FW-1:0]  oused_q;     // result tile slots reserved (freed when read out)
-  wire [FW-1:0]  ofree = OB_TILES[FW-1:0] - oused_q;
+  reg  [FW-1:0]  ofree;       // result tile slots free (reserved at group start,
+                              // freed when read out)
   wire           ob_rd;
   wire           grp_start;
   wire [FW-1:0]  grp_words;
   wire           op_valid, op_first, op_last, op_byp, op_diag;
   wire [1:0]     op_phase, sched_phase;
   wire [3:0]     op_step;
-  wire [KW-1:0]  op_k, op_j;
+  wire [BW-1:0]  op_rb1, op_rb2, op_wa;
+  wire           op_keep;
   wire [CTW-1:0] op_ct;
   wire [2:0]     op_rt;
   wire [LANES-1:0] op_mask;
   wire           op_jlast;
 
-  // n_q / nst_q are written at the job_start edge: hand the scheduler the
-  // configuration values in that cycle
-  wire [KW-1:0] sched_n     = job_start ? cfg_n[KW-1:0] : n_q;
-  wire [15:0]   sched_state = job_start ? cfg_state : nst_q;
-
+  // (the scheduler restarts at job_start and reads n_q / nst_q from the next
+  // cycle on, when they hold the job's values)
   cov_engine_sched #(
     .ROWS(R), .COLS(C), .G(G), .OPD(OPD),
-    .KW(KW), .CTW(CTW), .FW(FW)
+    .KW(KW), .CTW(CTW), .FW(FW), .SW(SW), .TW(TW), .DW(DW), .BW(BW)
   ) u_sched (
     .clk (clk), .rst (core_rst),
-    .start_i (job_start), .n_i (sched_n), .state_i (sched_state), .kcols_i (kcols_q),
+    .start_i (job_start), .nlast_i (nlast_q), .state_i (nst_q), .kcols_i (kcols_q),
     .go_i (state_q == S_RUN),
     .ofree_i (ofree),
     .grp_start_o (grp_start), .grp_words_o (grp_words),
     .op_valid_o (op_valid), .op_phase_o (op_phase), .op_step_o (op_step),
     .op_first_o (op_first), .op_last_o (op_last), .op_byp_o (op_byp),
-    .op_diag_o (op_diag), .op_k_o (op_k), .op_j_o (op_j), .op_ct_o (op_ct),
+    .op_diag_o (op_diag), .op_rb1_o (op_rb1), .op_rb2_o (op_rb2), .op_wa_o (op_wa),
+    .op_keep_o (op_keep), .op_ct_o (op_ct),
     .op_rt_o (op_rt), .op_mask_o (op_mask), .op_jlast_o (op_jlast),
     .phase_o (sched_phase), .done_o (sched_done)
   );
 
 
   always @(posedge clk) begin
-    if (core_rst || job_start) oused_q <= {FW{1'b0}};
-    else oused_q <= oused_q + (grp_start ? grp_words : {FW{1'b0}})
-                            - {{(FW - 1){1'b0}}, ob_rd};
+    if (core_rst || job_start) ofree <= OB_TILES[FW-1:0];
+    else ofree <= ofree - (grp_start ? grp_words : {FW{1'b0}})
+                        + {{(FW - 1){1'b0}}, ob_rd};
   end
 
   // ---------------------------------------------------------------------------
@@ -498,8 +530,9 @@ module cov_engine #(
   reg [PD-1:0]       p_valid_sr;
   reg [PD*2-1:0]     p_phase_sr;
   reg [PD-1:0]       p_last_sr, p_diag_sr, p_jlast_sr;
-  reg [PD*KW-1:0]    p_k_sr;
-  reg [PD*CTW-1:0]   p_ct_sr;
+  reg [PD*BW-1:0]    p_wa_sr;
+  reg [PD-1:0]       p_keep_sr;
+  reg [(OPD-1)*3-1:0] p_ct_sr;      // the column tile's low bits, to the routing stage
   reg [PD*3-1:0]     p_rt_sr;
   reg [PD*LANES-1:0] p_mask_sr;
   reg [OPD-1:0]      p_first_sr, p_byp_sr;
@@ -514,8 +547,9 @@ module cov_engine #(
     p_word_sr  <= {p_word_sr[(OPD-2)*4-1:0], op_word};
     p_diag_sr  <= {p_diag_sr[PD-2:0], op_diag};
     p_jlast_sr <= {p_jlast_sr[PD-2:0], op_jlast};
-    p_k_sr     <= {p_k_sr[(PD-1)*KW-1:0], op_k};
-    p_ct_sr    <= {p_ct_sr[(PD-1)*CTW-1:0], op_ct};
+    p_wa_sr    <= {p_wa_sr[(PD-1)*BW-1:0], op_wa};
+    p_keep_sr  <= {p_keep_sr[PD-2:0], op_keep};
+    p_ct_sr    <= {p_ct_sr[(OPD-2)*3-1:0], op_ct[2:0]};
     p_rt_sr    <= {p_rt_sr[(PD-1)*3-1:0], op_rt};
     p_mask_sr  <= {p_mask_sr[(PD-1)*LANES-1:0], op_mask};
   end
@@ -527,18 +561,21 @@ module cov_engine #(
   wire [LANES-1:0] p_maskis  = p_mask_sr[(OPD-1)*LANES +: LANES];
   wire [1:0]       p_phase3  = p_phase_sr[(OPD-2)*2 +: 2];
   wire [2:0]       p_rt3     = p_rt_sr[(OPD-2)*3 +: 3];
-  wire [CTW-1:0]   p_ct3     = p_ct_sr[(OPD-2)*CTW +: CTW];
+  wire [2:0]       p_ct3     = p_ct_sr[(OPD-2)*3 +: 3];
   wire [3:0]       p_word3   = p_word_sr[(OPD-2)*4 +: 4];
   wire             p_diagbp  = p_diag_sr[OPD+LM-2];
   wire [2:0]       p_rtbp    = p_rt_sr[(OPD+LM-2)*3 +: 3];
-  wire [KW-1:0]    p_kdr     = p_k_sr[(DRS-1)*KW +: KW];
-  wire [CTW-1:0]   p_ctdr    = p_ct_sr[(DRS-1)*CTW +: CTW];
+  /* verilator lint_off UNUSEDSIGNAL */
+  wire [BW-1:0]    p_wadr    = p_wa_sr[(DRS-1)*BW +: BW];   // (BW: the widest buffer)
+  /* verilator lint_on UNUSEDSIGNAL */
   wire             p_validpd = p_valid_sr[PD-1];
   wire [1:0]       p_phasepd = p_phase_sr[(PD-1)*2 +: 2];
   wire             p_lastpd  = p_last_sr[PD-1];
   wire             p_jlastpd = p_jlast_sr[PD-1];
-  wire [KW-1:0]    p_kpd     = p_k_sr[(PD-1)*KW +: KW];
-  wire [CTW-1:0]   p_ctpd    = p_ct_sr[(PD-1)*CTW +: CTW];
+  /* verilator lint_off UNUSEDSIGNAL */
+  wire [BW-1:0]    p_wapd    = p_wa_sr[(PD-1)*BW +: BW];
+  /* verilator lint_on UNUSEDSIGNAL */
+  wire             p_keeppd  = p_keep_sr[PD-1];
   wire [2:0]       p_rtpd    = p_rt_sr[(PD-1)*3 +: 3];
   wire [LANES-1:0] p_maskpd  = p_mask_sr[(PD-1)*LANES +: LANES];
 
@@ -570,43 +607,44 @@ module cov_engine #(
   // operand buffers
   // ---------------------------------------------------------------------------
   // Address arithmetic is done in 32 bits and sliced to the RAM address width.
+  // The operand read addresses are a tile base from the scheduler (feature
+  // multiples it counts) plus a step offset from the per-job column tables:
+  // one adder each, no multiplier or divider in the op path.
   /* verilator lint_off UNUSEDSIGNAL */
-  // L and F chains run over the DV_COLS columns only (step s -> column col_list[s])
-  wire [3:0]  op_col    = ((op_phase == PH_L) || (op_phase == PH_F)) ? col_list_q[op_step*4 +: 4]
-                                                                     : op_step;
-  wire [31:0] op_step32 = {28'd0, op_col};
-  wire [3:0]  op_word   = op_col % C[3:0];    // word of an S / T row bank
-  wire [31:0] op_k32    = {{(32 - KW){1'b0}}, op_k};
-  wire [31:0] op_j32    = {{(32 - KW){1'b0}}, op_j};
-  wire [31:0] op_ct32   = {{(32 - CTW){1'b0}}, op_ct};
-  wire [31:0] s_div32   = {28'd0, op_col / C[3:0]};
-  wire [31:0] dv_feat32 = (op_phase == PH_L) ? op_k32 : op_j32;
+  // L and F chains run over the DV_COLS columns only (step s -> column col_list[s]);
+  // T and D chains over s = 0..2 (offsets s / C and s % C are constants)
+  localparam integer T1D = 1 / C, T2D = 2 / C, T1M = 1 % C, T2M = 2 % C;
+  localparam [3:0] T1_DIV = T1D[3:0], T2_DIV = T2D[3:0], T1_MOD = T1M[3:0], T2_MOD = T2M[3:0];
+  wire        op_lf     = (op_phase == PH_L) || (op_phase == PH_F);
+  wire [3:0]  s_col     = col_list_q[op_step*4 +: 4];
+  wire [3:0]  s_cdiv    = col_div_q[op_step*4 +: 4];
+  wire [3:0]  s_cmod    = col_mod_q[op_step*4 +: 4];
+  wire [3:0]  t_div     = (op_step == 4'd0) ? 4'd0 : (op_step == 4'd1) ? T1_DIV : T2_DIV;
+  wire [3:0]  t_mod     = (op_step == 4'd0) ? 4'd0 : (op_step == 4'd1) ? T1_MOD : T2_MOD;
+  wire [3:0]  op_word   = op_lf ? s_cmod : t_mod;     // word of an S / T row bank
+  wire [31:0] rb1_32    = {{(32 - BW){1'b0}}, op_rb1};
+  wire [31:0] rb2_32    = {{(32 - BW){1'b0}}, op_rb2};
+  wire [31:0] step32    = {28'd0, op_step};
   // stage-0 read addresses
-  wire [31:0] pv_ra32 = op_step32 * PVC + op_ct32;
-  wire [31:0] dv_ra32 = dv_feat32 * 13 + op_step32;
-  wire [31:0] dd_ra32 = op_k32 * 3 + op_step32;
-  wire [31:0] pa_ra32 = (pf_q ? op_k32 * 3 : 32'd0) + op_step32;
-  wire [31:0] s_ra32  = op_k32 * SW + s_div32;
-  wire [31:0] t_ra32  = op_k32 * TW + s_div32;
-  // D_k: address computed at stage DRS, RAM read at DRS + 1, output register at
-  // DRS + 2, per-lane bypass register at DRS + 3 = OPD + LM - 1, so that it meets
-  // the adder input at stage OPD + LM
-  wire [31:0] d_ra32  = {{(32 - KW){1'b0}}, p_kdr} * DW + {{(32 - CTW){1'b0}}, p_ctdr};
+  wire [31:0] pv_ra32 = {{(32 - PV_A){1'b0}}, col_pv_q[op_step*PV_A +: PV_A]}
+                        + {{(32 - CTW){1'b0}}, op_ct};
+  wire [31:0] dv_ra32 = rb1_32 + {28'd0, s_col};
+  wire [31:0] dd_ra32 = rb1_32 + step32;
+  wire [31:0] pa_ra32 = (pf_q ? rb1_32 : 32'd0) + step32;
+  wire [31:0] s_ra32  = rb2_32 + {28'd0, s_cdiv};
+  wire [31:0] t_ra32  = rb2_32 + {28'd0, t_div};
   // input write addresses
   wire [31:0] in_k32  = {{(32 - KW){1'b0}}, in_k_q};
   wire [31:0] pv_wa32 = {28'd0, in_r_q} * PVC + {16'd0, in_cq_q};
   wire [31:0] dv_wa32 = in_k32 * 13 + {16'd0, in_c_q};
   wire [31:0] dd_wa32 = in_k32 * 3 + {16'd0, in_c_q};
   wire [31:0] pa_wa32 = in_k32 * 3 + {28'd0, in_r_q};
-  // result write addresses (stage PD)
-  wire [31:0] pk_pd32 = {{(32 - KW){1'b0}}, p_kpd};
-  wire [31:0] pc_pd32 = {{(32 - CTW){1'b0}}, p_ctpd};
-  wire [31:0] s_wa32  = pk_pd32 * SW + pc_pd32;
-  wire [31:0] t_wa32  = pk_pd32 * TW + pc_pd32;
-  wire [31:0] d_wa32  = pk_pd32 * DW + pc_pd32;
   /* verilator lint_on UNUSEDSIGNAL */
 
-  // read addresses, registered (stage 1 reads the RAMs)
+  // read addresses, registered (stage 1 reads the RAMs). D_k: the address (the
+  // tile's wa) is registered at stage DRS, RAM read at DRS + 1, output register
+  // at DRS + 2, per-lane bypass register at DRS + 3 = OPD + LM - 1, loaded into
+  // the adder input register at OPD + LM with the products.
   reg  [PV_A-1:0] pv_ra;
   reg  [DV_A-1:0] dv_ra;
   reg  [DD_A-1:0] dd_ra, pa_ra;
@@ -620,16 +658,17 @@ module cov_engine #(
     pa_ra <= pa_ra32[DD_A-1:0];
     s_ra  <= s_ra32[S_A-1:0];
     t_ra  <= t_ra32[T_A-1:0];
-    d_ra  <= d_ra32[D_A-1:0];
+    d_ra  <= p_wadr[D_A-1:0];
   end
   wire [PV_A-1:0] pv_wa = pv_wa32[PV_A-1:0];
   wire [DV_A-1:0] dv_wa = dv_wa32[DV_A-1:0];
   wire [DD_A-1:0] dd_wa = dd_wa32[DD_A-1:0];
   wire [DD_A-1:0] pa_wa = pa_wa32[DD_A-1:0];
-  wire [S_A-1:0]  s_wa  = s_wa32[S_A-1:0];
-  wire [T_A-1:0]  t_wa  = t_wa32[T_A-1:0];
-  wire [D_A-1:0]  d_wa  = d_wa32[D_A-1:0];
-  wire s_keep = (pc_pd32 < SW);
+  // result write addresses (stage PD): the tile's wa
+  wire [S_A-1:0]  s_wa  = p_wapd[S_A-1:0];
+  wire [T_A-1:0]  t_wa  = p_wapd[T_A-1:0];
+  wire [D_A-1:0]  d_wa  = p_wapd[D_A-1:0];
+  wire s_keep = p_keeppd;
 
   wire res_last = p_validpd && p_lastpd;
   wire [LANES*64-1:0] res;
@@ -810,7 +849,7 @@ module cov_engine #(
     .m_ready_i (m_axis_tready)
   );
 
-  wire unused_ok = ^{ex_nn_q[31], ex_nns_q[31], p_ct3[CTW-1:3], p_rt3, p_rtbp, p_word3};
+  wire unused_ok = ^{ex_nn_q[31], ex_nns_q[31], p_ct3, p_rt3, p_rtbp, p_word3};
 
   wire m_fire = m_axis_tvalid && m_axis_tready;
   assign out_last = m_fire && m_axis_tlast;

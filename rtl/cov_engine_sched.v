@@ -28,13 +28,18 @@ module cov_engine_sched #(
   parameter integer OPD       = 1,      // op (stage 0) to multiplier issue, cycles
   parameter integer KW        = 7,      // feature index width
   parameter integer CTW       = 10,     // column tile index width
-  parameter integer FW        = 12      // free result-slot count width
+  parameter integer FW        = 12,     // free result-slot count width
+  // per-feature words of the kept results (row banks): S_k, T_k, D_k
+  parameter integer SW        = 13,
+  parameter integer TW        = 3,
+  parameter integer DW        = 6,
+  parameter integer BW        = 10      // buffer address width of the bases below
 ) (
   input  wire                  clk,
   input  wire                  rst,
 
   input  wire                  start_i,    // job start: restart the generator
-  input  wire [KW-1:0]         n_i,        // features (>= 1), stable during the job
+  input  wire [KW-1:0]         nlast_i,    // n - 1 (n >= 1 features), stable during the job
   input  wire [15:0]           state_i,    // N (>= 13), stable during the job
   input  wire [3:0]            kcols_i,    // chain length K of L and F (1..13), stable
   input  wire                  go_i,       // inputs are in: execution may start
@@ -51,8 +56,16 @@ module cov_engine_sched #(
   output wire                  op_last_o,
   output wire                  op_byp_o,
   output wire                  op_diag_o,
-  output wire [KW-1:0]         op_k_o,
-  output wire [KW-1:0]         op_j_o,
+  // buffer address bases of the op's tile (feature multiples counted by the
+  // generator, so the datapath adds a step offset and multiplies nothing):
+  //   rb1: L 13k (dv_k), T / D 3k (dd_k), F 13j (dv_j)
+  //   rb2: D TW k (T_k), F SW k (S_k), L / T 0
+  //   wa:  the tile's kept-result word: L SW k + ct (S_k), T TW k + ct (T_k),
+  //        D and F DW k + ct (D_k written, D_k read by the bypass step)
+  output wire [BW-1:0]         op_rb1_o,
+  output wire [BW-1:0]         op_rb2_o,
+  output wire [BW-1:0]         op_wa_o,
+  output wire                  op_keep_o,  // L: ct < SW (the tile's columns are S_k's)
   output wire [CTW-1:0]        op_ct_o,
   output wire [2:0]            op_rt_o,
   output wire [ROWS*COLS-1:0]  op_mask_o,
@@ -75,6 +88,9 @@ module cov_engine_sched #(
   localparam integer CT_6  = 6 / COLS;
 
   localparam [1:0] PH_L = 2'd0, PH_T = 2'd1, PH_D = 2'd2, PH_F = 2'd3;
+  localparam integer  K13 = 13, K3 = 3;
+  localparam [BW-1:0] B13 = K13[BW-1:0], B3 = K3[BW-1:0];
+  localparam [BW-1:0] BSW = SW[BW-1:0], BTW = TW[BW-1:0], BDW = DW[BW-1:0];
 
   generate
     if (!(((ROWS == 1) || (ROWS == 2) || (ROWS == 3)) && (COLS == 1)) &&
@@ -93,6 +109,8 @@ module cov_engine_sched #(
   reg  [1:0]     gph_q;
   reg            gdone_q;
   reg  [KW-1:0]  gk_q, gj_q;
+  // multiples of k and j, counted along with them (no multiplier)
+  reg  [BW-1:0]  gk13_q, gj13_q, gk3_q, gks_q, gkt_q, gkd_q;
   reg  [CTW-1:0] gct_q;
   reg  [2:0]     grt_q;
   reg  [15:0]    gcol_q;         // gct * COLS (first column of the tile)
@@ -105,12 +123,20 @@ module cov_engine_sched #(
                  (gph_q == PH_T) ? (gct_q == CT_T[CTW-1:0] - 1'b1)
                                  : (gct_q == CT_6[CTW-1:0] - 1'b1);
   wire last_j  = (gph_q != PH_F) || (gj_q == gk_q);
-  wire last_k  = (gk_q == n_i - {{(KW - 1){1'b0}}, 1'b1});
+  wire last_k  = (gk_q == nlast_i);
   wire ph_end  = last_rt && last_ct && last_j && last_k;
   wire g_diag  = (gph_q == PH_D) || ((gph_q == PH_F) && (gj_q == gk_q));
   // diagonal block: the first row tile of the next column tile holding an i >= l
-  // lane (columns < 6 there, so a 3-bit constant division)
-  wire [2:0] rt_first = gcole_q[2:0] / ROWS[2:0];
+  // lane, gcole / ROWS (columns < 6 there; written out, no divider)
+  wire [2:0] ce3      = gcole_q[2:0];
+  wire [2:0] rt_first = (ROWS == 1) ? ce3 :
+                        (ROWS == 2) ? {1'b0, ce3[2:1]} :
+                        (ROWS == 3) ? ((ce3 >= 3'd6) ? 3'd2 : (ce3 >= 3'd3) ? 3'd1 : 3'd0)
+                                    : {2'b00, ce3 >= 3'd6};
+  // first row of the tile, grt * ROWS (< 6; ROWS = 6 has one row tile)
+  wire [2:0] grt_row  = (ROWS == 1) ? grt_q :
+                        (ROWS == 2) ? {grt_q[1:0], 1'b0} :
+                        (ROWS == 3) ? {grt_q[1:0], 1'b0} + grt_q : 3'd0;
 
   // lane mask of the generator's tile
   reg [LANES-1:0] gmask;
@@ -122,7 +148,7 @@ module cov_engine_sched #(
     for (c = 0; c < COLS; c = c + 1) begin
       for (r = 0; r < ROWS; r = r + 1) begin
         col = {1'b0, gcol_q} + c[16:0];
-        row = {14'd0, grt_q} * ROWS[16:0] + r[16:0];
+        row = {14'd0, grt_row} + r[16:0];
         case (gph_q)
           PH_L:    gmask[c*ROWS + r] = (col < {1'b0, state_i});
           PH_T:    gmask[c*ROWS + r] = (col < 17'd3);
@@ -131,11 +157,30 @@ module cov_engine_sched #(
       end
     end
   end
-  wire g_skip = ~|gmask;
+  // a tile without a result lane can only be a diagonal D / F tile lying wholly
+  // above the diagonal (L and T tiles always hold a column < N, < 3): its last
+  // row, grt*ROWS + ROWS - 1, is above its first column (gcol < 6 there). Kept
+  // apart from gmask, so no N compare is in the group-buffer write enables.
+  localparam integer ROWS_M1_I = ROWS - 1;
+  localparam [3:0]   ROWS_M1   = ROWS_M1_I[3:0];
+  wire g_skip = g_diag && ({1'b0, grt_row} + ROWS_M1 < {1'b0, gcol_q[2:0]});
+
+  // the tile's buffer address bases (see the port list)
+  wire [BW-1:0] g_rb1 = (gph_q == PH_L) ? gk13_q : (gph_q == PH_F) ? gj13_q : gk3_q;
+  wire [BW-1:0] g_rb2 = (gph_q == PH_D) ? gkt_q : (gph_q == PH_F) ? gks_q : {BW{1'b0}};
+  wire [BW-1:0] g_wb  = (gph_q == PH_L) ? gks_q : (gph_q == PH_T) ? gkt_q : gkd_q;
+  // (L tiles with ct >= SW keep nothing: their wa is not used)
+  /* verilator lint_off UNUSEDSIGNAL */
+  wire [BW+CTW-1:0] g_ct_x = {{BW{1'b0}}, gct_q};
+  /* verilator lint_on UNUSEDSIGNAL */
+  wire [BW-1:0] g_ct  = g_ct_x[BW-1:0];
+  wire [BW-1:0] g_wa  = g_wb + g_ct;
+  wire          g_keep = (gct_q < SW[CTW-1:0]);
   wire g_out  = (gph_q == PH_L) || (gph_q == PH_F);   // the tile's results are sent
 
   // next group buffer (entry g of a G-entry vector at [g*width +: width])
-  reg [G*KW-1:0]    nk_v, nj_v;
+  reg [G*BW-1:0]    nrb1_v, nrb2_v, nwa_v;
+  reg [G-1:0]       nkeep_v;
   reg [G*CTW-1:0]   nct_v;
   reg [G*3-1:0]     nrt_v;
   reg [G*LANES-1:0] nmsk_v;
@@ -148,14 +193,16 @@ module cov_engine_sched #(
   reg               ndrain_q;
 
   // current group
-  reg [G*KW-1:0]    ck_v, cjv_v;
+  reg [G*BW-1:0]    crb1_v, crb2_v, cwa_v;
+  reg [G-1:0]       ckeep_v;
   reg [G*CTW-1:0]   cct_v;
   reg [G*3-1:0]     crt_v;
   reg [G*LANES-1:0] cmsk_v;
   reg [G-1:0]       cdg_v, clst_v;
   reg [GW:0]        ccnt_q;
   reg [1:0]         cph_q;
-  reg [3:0]         csteps_q;
+  reg [3:0]         clast_q;      // the group's last step (steps - 1)
+  reg               fits_q;       // the ready next group fits the free result slots
   reg               run_q;
   reg [3:0]         es_q;
   reg [GW-1:0]      eg_q;
@@ -169,8 +216,11 @@ module cov_engine_sched #(
 
   wire op_valid  = run_q && ({1'b0, eg_q} < ccnt_q);
   wire drained   = (age_q >= AGE_DRAINED) && !op_valid;
-  wire end_group = run_q && (es_q == csteps_q - 4'd1) && (eg_q == G_LAST);
-  wire can_load  = nready_q && go_i && (!ndrain_q || drained) && (ofree_i >= nwords_q);
+  wire end_group = run_q && (es_q == clast_q) && (eg_q == G_LAST);
+  // fits_q compares last cycle's free slots with the ready group's tiles: the
+  // slots only grow between loads (a load reserves, and clears nready_q, so the
+  // compare after it is not used), and nwords_q is final once nready_q is set
+  wire can_load  = nready_q && go_i && (!ndrain_q || drained) && fits_q;
   wire load      = can_load && (!run_q || end_group);
 
   wire gen_step  = !gdone_q && !nready_q;
@@ -184,6 +234,12 @@ module cov_engine_sched #(
       gdone_q      <= rst;
       gk_q         <= {KW{1'b0}};
       gj_q         <= {KW{1'b0}};
+      gk13_q       <= {BW{1'b0}};
+      gj13_q       <= {BW{1'b0}};
+      gk3_q        <= {BW{1'b0}};
+      gks_q        <= {BW{1'b0}};
+      gkt_q        <= {BW{1'b0}};
+      gkd_q        <= {BW{1'b0}};
       gct_q        <= {CTW{1'b0}};
       gcol_q       <= 16'd0;
       gcole_q      <= COLS16;
@@ -200,7 +256,8 @@ module cov_engine_sched #(
       eg_q         <= {GW{1'b0}};
       ccnt_q       <= {(GW + 1){1'b0}};
       cph_q        <= PH_L;
-      csteps_q     <= 4'd13;
+      clast_q      <= 4'd12;
+      fits_q       <= 1'b0;
       age_q        <= AGE_MAX;
     end else begin
       // ---- generator
@@ -235,13 +292,25 @@ module cov_engine_sched #(
             gcol_q  <= 16'd0;
             gcole_q <= COLS16;
             if (!last_j) begin
-              gj_q <= gj_q + {{(KW - 1){1'b0}}, 1'b1};
+              gj_q   <= gj_q + {{(KW - 1){1'b0}}, 1'b1};
+              gj13_q <= gj13_q + B13;
             end else begin
-              gj_q <= {KW{1'b0}};
+              gj_q   <= {KW{1'b0}};
+              gj13_q <= {BW{1'b0}};
               if (!last_k) begin
-                gk_q <= gk_q + {{(KW - 1){1'b0}}, 1'b1};
+                gk_q   <= gk_q + {{(KW - 1){1'b0}}, 1'b1};
+                gk13_q <= gk13_q + B13;
+                gk3_q  <= gk3_q + B3;
+                gks_q  <= gks_q + BSW;
+                gkt_q  <= gkt_q + BTW;
+                gkd_q  <= gkd_q + BDW;
               end else begin
-                gk_q <= {KW{1'b0}};
+                gk_q   <= {KW{1'b0}};
+                gk13_q <= {BW{1'b0}};
+                gk3_q  <= {BW{1'b0}};
+                gks_q  <= {BW{1'b0}};
+                gkt_q  <= {BW{1'b0}};
+                gkd_q  <= {BW{1'b0}};
                 if (gph_q == PH_F) gdone_q <= 1'b1;
                 gph_q <= gph_q + 2'd1;
                 need_drain_q <= (gph_q == PH_T) || (gph_q == PH_D);
@@ -255,8 +324,8 @@ module cov_engine_sched #(
       if (load) begin
         ccnt_q   <= ncnt_q;
         cph_q    <= nph_q;
-        csteps_q <= (nph_q == PH_T || nph_q == PH_D) ? 4'd3 :
-                    (nany_diag_q ? kcols_i + 4'd1 : kcols_i);
+        clast_q  <= (nph_q == PH_T || nph_q == PH_D) ? 4'd2 :
+                    (nany_diag_q ? kcols_i : kcols_i - 4'd1);
         run_q    <= 1'b1;
         es_q     <= 4'd0;
         eg_q     <= {GW{1'b0}};
@@ -273,6 +342,7 @@ module cov_engine_sched #(
         end
       end
 
+      fits_q <= nready_q && (ofree_i >= nwords_q);
       if (op_valid) age_q <= {AGW{1'b0}};
       else if (age_q != AGE_MAX) age_q <= age_q + 1'b1;
     end
@@ -281,8 +351,10 @@ module cov_engine_sched #(
   // group buffers (no reset: entries are written before they are used)
   always @(posedge clk) begin
     if (gen_write && !(rst || start_i)) begin
-      nk_v[wi*KW +: KW]          <= gk_q;
-      nj_v[wi*KW +: KW]          <= gj_q;
+      nrb1_v[wi*BW +: BW]        <= g_rb1;
+      nrb2_v[wi*BW +: BW]        <= g_rb2;
+      nwa_v[wi*BW +: BW]         <= g_wa;
+      nkeep_v[wi]                <= g_keep;
       nct_v[wi*CTW +: CTW]       <= gct_q;
       nrt_v[wi*3 +: 3]           <= grt_q;
       nmsk_v[wi*LANES +: LANES]  <= gmask;
@@ -290,8 +362,10 @@ module cov_engine_sched #(
       nlst_v[wi]                 <= (gph_q == PH_F) && ph_end;
     end
     if (load && !(rst || start_i)) begin
-      ck_v   <= nk_v;
-      cjv_v  <= nj_v;
+      crb1_v  <= nrb1_v;
+      crb2_v  <= nrb2_v;
+      cwa_v   <= nwa_v;
+      ckeep_v <= nkeep_v;
       cct_v  <= nct_v;
       crt_v  <= nrt_v;
       cmsk_v <= nmsk_v;
@@ -305,11 +379,13 @@ module cov_engine_sched #(
   assign op_phase_o  = cph_q;
   assign op_step_o   = es_q;
   assign op_first_o  = (es_q == 4'd0);
-  assign op_last_o   = (es_q == csteps_q - 4'd1);
+  assign op_last_o   = (es_q == clast_q);
   assign op_byp_o    = (cph_q == PH_F) && (es_q == kcols_i);
   assign op_diag_o   = cdg_v[eg_q];
-  assign op_k_o      = ck_v[eg_q*KW +: KW];
-  assign op_j_o      = cjv_v[eg_q*KW +: KW];
+  assign op_rb1_o    = crb1_v[eg_q*BW +: BW];
+  assign op_rb2_o    = crb2_v[eg_q*BW +: BW];
+  assign op_wa_o     = cwa_v[eg_q*BW +: BW];
+  assign op_keep_o   = ckeep_v[eg_q];
   assign op_ct_o     = cct_v[eg_q*CTW +: CTW];
   assign op_rt_o     = crt_v[eg_q*3 +: 3];
   assign op_mask_o   = cmsk_v[eg_q*LANES +: LANES];
