@@ -171,21 +171,33 @@ module cov_engine #(
   wire [31:0] sent;
 
   // EXPECT_IN / EXPECT_OUT for the register file only (the datapath counts its
-  // input by position and its output by tiles): two register stages behind the
-  // configuration registers, so no product sits in a single cycle with a sum.
-  reg  [31:0] ex_nn_q, ex_nns_q, ex_in_a_q, ex_in_b_q;
-  reg  [31:0] expect_in, expect_out;
+  // input by position and its output by tiles): four register stages behind the
+  // configuration registers, at most one product or two additions per stage.
+  //   EXPECT_IN  = 13 N + 96 n + (9 or 9 n)
+  //   EXPECT_OUT = n (6 N) + 18 n (n - 1) + 21 n
+  reg  [31:0] ex_n_q, ex_nm1_q, ex_6s_q, ex_13s_q, ex_96n_q, ex_pa_q;   // stage 1
+  reg  [31:0] ex_nns_q, ex_nn_q, ex_21n_q, ex_in_q;                    // stage 2
+  reg  [31:0] ex_nns3_q, ex_nn18_q, ex_21n3_q, ex_in3_q;               // stage 3
+  reg  [31:0] expect_in, expect_out;                                   // stage 4
+  wire [31:0] cfg_n32 = {16'd0, cfg_n};
+  wire [31:0] cfg_s32 = {16'd0, cfg_state};
   always @(posedge clk) begin
-    ex_nns_q  <= {16'd0, cfg_n} * {16'd0, cfg_state};          // n N
-    ex_nn_q   <= {16'd0, cfg_n} * ({16'd0, cfg_n} - 32'd1);      // n (n - 1)
-    ex_in_a_q <= {12'd0, cfg_state, 4'd0} - {16'd0, cfg_state} - {16'd0, cfg_state}
-                 - {16'd0, cfg_state};                           // 13 N
-    ex_in_b_q <= {9'd0, cfg_n, 7'd0} - {11'd0, cfg_n, 5'd0}      // 96 n
-                 + (cfg_pf ? {12'd0, cfg_n, 3'd0} + {16'd0, cfg_n} : 32'd9);
-    expect_in  <= ex_in_a_q + ex_in_b_q;
-    expect_out <= {ex_nns_q[29:0], 2'b00} + {ex_nns_q[30:0], 1'b0}   // 6 n N
-                + {ex_nn_q[27:0], 4'd0} + {ex_nn_q[30:0], 1'b0}     // 18 n (n - 1)
-                + {11'd0, cfg_n, 4'd0} + {14'd0, cfg_n, 2'd0} + {16'd0, cfg_n};  // 21 n
+    ex_n_q    <= cfg_n32;
+    ex_nm1_q  <= cfg_n32 - 32'd1;
+    ex_6s_q   <= {cfg_s32[29:0], 2'b00} + {cfg_s32[30:0], 1'b0};
+    ex_13s_q  <= {cfg_s32[28:0], 3'b000} + {cfg_s32[29:0], 2'b00} + cfg_s32;
+    ex_96n_q  <= {cfg_n32[25:0], 6'd0} + {cfg_n32[26:0], 5'd0};
+    ex_pa_q   <= cfg_pf ? {cfg_n32[28:0], 3'b000} + cfg_n32 : 32'd9;
+    ex_nns_q  <= ex_n_q * ex_6s_q;                                    // 6 n N
+    ex_nn_q   <= ex_n_q * ex_nm1_q;                                   // n (n - 1)
+    ex_21n_q  <= {ex_n_q[27:0], 4'd0} + {ex_n_q[29:0], 2'b00} + ex_n_q;
+    ex_in_q   <= ex_13s_q + ex_96n_q + ex_pa_q;
+    ex_nns3_q <= ex_nns_q;
+    ex_nn18_q <= {ex_nn_q[27:0], 4'd0} + {ex_nn_q[30:0], 1'b0};
+    ex_21n3_q <= ex_21n_q;
+    ex_in3_q  <= ex_in_q;
+    expect_in  <= ex_in3_q;
+    expect_out <= ex_nns3_q + ex_nn18_q + ex_21n3_q;
   end
 
   cov_engine_regs #(
@@ -849,7 +861,7 @@ module cov_engine #(
     .m_ready_i (m_axis_tready)
   );
 
-  wire unused_ok = ^{ex_nn_q[31], ex_nns_q[31], p_ct3, p_rt3, p_rtbp, p_word3};
+  wire unused_ok = ^{ex_nn_q[31], p_ct3, p_rt3, p_rtbp, p_word3};
 
   wire m_fire = m_axis_tvalid && m_axis_tready;
   assign out_last = m_fire && m_axis_tlast;

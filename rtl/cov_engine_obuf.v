@@ -7,14 +7,16 @@
 // wide, DEPTH-deep RAM bank (one write port, registered read with enable); all
 // banks are written at the same slot. A descriptor RAM of the same depth keeps
 // per slot the mask, each lane's position among the tile's words (its prefix
-// count, computed on write) and the word count.
+// count, computed on write), the index of its last chunk and that chunk's word
+// count.
 //
 // Read side: the banks' read registers hold the tile being serialised; it is
 // sent as chunks of up to OUT_WORDS consecutive words (word m of chunk c is the
 // lane whose position is c*OUT_WORDS + m, an AND-OR select over the lanes)
-// into an output register stage, and the next tile is read in the cycle the
-// last chunk is taken, so chunks flow without a bubble. rd_o pulses when a
-// slot is read (it is free again).
+// into an output register stage. The next tile is read in the cycle the last
+// chunk of a multi-chunk tile is taken (chunks flow without a bubble), or the
+// cycle after a one-chunk tile (the read enable depends on registers only).
+// rd_o pulses when a slot is read (it is free again).
 // The writer must not overrun the buffer (cov_engine reserves slots).
 module cov_engine_obuf #(
   parameter integer LANES     = 36,
@@ -42,10 +44,12 @@ module cov_engine_obuf #(
   localparam integer W   = OUT_WORDS;
   localparam integer AW  = $clog2(DEPTH);
   localparam integer PW  = $clog2(LANES + 1);           // position / count width
-  localparam integer EW  = ((PW > CW) ? PW : CW) + 1;   // emitted / remaining words width
+  localparam integer LW  = $clog2(W);                   // word-in-chunk bits
+  localparam integer NCH = (LANES + W - 1) / W;         // chunks of a full tile
+  localparam integer XW  = (NCH > 1) ? $clog2(NCH) : 1; // chunk index width
   localparam integer BS  = (LANES % 6 == 0) ? 6 : LANES; // prefix block size
   localparam integer NB  = LANES / BS;
-  localparam integer DSW = 1 + PW + LANES * PW + LANES; // descriptor width
+  localparam integer DSW = 1 + XW + CW + LANES * PW + LANES; // descriptor width
 
   generate
     if ((DEPTH < 2) || ((1 << AW) != DEPTH)) begin : g_bad_depth
@@ -57,7 +61,9 @@ module cov_engine_obuf #(
   endgenerate
 
   // ---------------------------------------------------------------------------
-  // write side: prefix count of the mask (blocks of BS lanes, then block offsets)
+  // write side: prefix count of the mask (blocks of BS lanes, then block
+  // offsets), and the tile's chunking: last chunk index and its word count
+  // (computed here so the read side compares indices only)
   // ---------------------------------------------------------------------------
   reg [LANES*PW-1:0] wpos;
   reg [PW-1:0]       wcnt;
@@ -76,6 +82,21 @@ module cov_engine_obuf #(
     end
     wcnt = blk_base;
   end
+  // a written tile holds at least one word: wcnt - 1 splits into the last
+  // chunk's index (high bits) and its word count - 1 (low LW bits)
+  /* verilator lint_off UNUSEDSIGNAL */
+  wire [PW+XW+CW-1:0] wcm1 = {{(XW + CW){1'b0}}, wcnt - {{(PW - 1){1'b0}}, 1'b1}};
+  /* verilator lint_on UNUSEDSIGNAL */
+  wire [XW-1:0] w_lc = wcm1[LW +: XW];
+  wire [CW-1:0] w_ln;
+  generate
+    if (LW == 0) begin : g_ln1
+      assign w_ln = {{(CW - 1){1'b0}}, 1'b1};
+    end else begin : g_lnw
+      wire [CW-1:0] lo = {{(CW - LW){1'b0}}, wcm1[LW-1:0]};
+      assign w_ln = lo + {{(CW - 1){1'b0}}, 1'b1};
+    end
+  endgenerate
 
   reg [AW:0] wr_ptr_q, rd_ptr_q;
   wire       avail = (wr_ptr_q != rd_ptr_q);
@@ -83,45 +104,51 @@ module cov_engine_obuf #(
   // ---------------------------------------------------------------------------
   // read side control
   // ---------------------------------------------------------------------------
+  // The slot read (re) depends on registers only, not on the descriptor that
+  // comes out of the RAM: a tile is read when the read registers are free, or
+  // in the cycle its predecessor's last chunk goes if that chunk is known to be
+  // the last one a cycle ahead (pre_q: any chunk after the first). A one-chunk
+  // tile therefore costs two cycles, a c-chunk tile c.
   reg           cv_q;        // the read registers hold a tile
-  reg [EW-1:0]  emit_q;      // its words already sent (a multiple of OUT_WORDS)
+  reg [XW-1:0]  cidx_q;      // its next chunk
+  reg           pre_q;       // that chunk is the tile's last (known a cycle ahead)
   wire [DSW-1:0] desc;
   wire          d_last = desc[DSW-1];
-  wire [PW-1:0] d_cnt  = desc[DSW-2 -: PW];
+  wire [XW-1:0] d_lc   = desc[DSW-2 -: XW];
+  wire [CW-1:0] d_ln   = desc[DSW-2-XW -: CW];
   wire [LANES*PW-1:0] d_pos = desc[LANES +: LANES * PW];
   wire [LANES-1:0]    d_msk = desc[0 +: LANES];
 
-  localparam [EW-1:0] W_E = W[EW-1:0];
-  wire [EW-1:0] rem   = {{(EW - PW){1'b0}}, d_cnt} - emit_q;
-  wire        tail    = (rem <= W_E);
+  wire        tail    = (cidx_q == d_lc);
   wire        o_ready;                         // the output register takes a chunk
   wire        ch_fire = cv_q && o_ready;
   wire        done    = ch_fire && tail;
-  wire        re      = avail && (!cv_q || done);
+  wire        re      = avail && (!cv_q || (ch_fire && pre_q));
 
-  assign rd_o       = re;
-  /* verilator lint_off UNUSEDSIGNAL */
-  wire [CW+EW-1:0] rem_x = {{CW{1'b0}}, rem};   // rem <= W when it is used
-  /* verilator lint_on UNUSEDSIGNAL */
-  wire [CW-1:0] c_n    = tail ? rem_x[CW-1:0] : W[CW-1:0];
+  assign rd_o = re;
+  wire [CW-1:0] c_n    = tail ? d_ln : W[CW-1:0];
   wire          c_last = d_last && tail;
+  wire [XW-1:0] cidx_inc = cidx_q + {{(XW - 1){1'b0}}, 1'b1};
 
   always @(posedge clk) begin
     if (rst) begin
       wr_ptr_q <= {(AW + 1){1'b0}};
       rd_ptr_q <= {(AW + 1){1'b0}};
       cv_q     <= 1'b0;
-      emit_q   <= {EW{1'b0}};
+      cidx_q   <= {XW{1'b0}};
+      pre_q    <= 1'b0;
     end else begin
       if (wr_i) wr_ptr_q <= wr_ptr_q + 1'b1;
       if (re) begin
         rd_ptr_q <= rd_ptr_q + 1'b1;
         cv_q     <= 1'b1;
-        emit_q   <= {EW{1'b0}};
+        cidx_q   <= {XW{1'b0}};
+        pre_q    <= 1'b0;
       end else if (done) begin
         cv_q <= 1'b0;
       end else if (ch_fire) begin
-        emit_q <= emit_q + W_E;
+        cidx_q <= cidx_inc;
+        pre_q  <= (cidx_inc == d_lc);
       end
     end
   end
@@ -144,22 +171,22 @@ module cov_engine_obuf #(
   cov_engine_ram #(.WIDTH(DSW), .DEPTH(DEPTH), .AW(AW)) u_desc (
     .clk (clk),
     .we_i (wr_i), .waddr_i (wr_ptr_q[AW-1:0]),
-    .wdata_i ({wr_last_i, wcnt, wpos, wr_mask_i}),
+    .wdata_i ({wr_last_i, w_lc, w_ln, wpos, wr_mask_i}),
     .re_i (re), .raddr_i (rd_ptr_q[AW-1:0]), .rdata_o (desc)
   );
 
   // ---------------------------------------------------------------------------
-  // chunk select: word m of the chunk is the lane at position emit + m
+  // chunk select: word m of chunk c is the lane at position c*W + m = {c, m}
   // ---------------------------------------------------------------------------
   reg [W*64-1:0] chunk;
-  reg [EW-1:0]   want;
+  reg [31:0]     want;
   integer m, k;
   always @* begin
     chunk = {(W * 64){1'b0}};
     for (m = 0; m < W; m = m + 1) begin
-      want = emit_q + m[EW-1:0];
+      want = ({{(32 - XW){1'b0}}, cidx_q} << LW) | m;
       for (k = 0; k < LANES; k = k + 1) begin
-        if (d_msk[k] && ({{(EW - PW){1'b0}}, d_pos[k*PW +: PW]} == want))
+        if (d_msk[k] && ({{(32 - PW){1'b0}}, d_pos[k*PW +: PW]} == want))
           chunk[m*64 +: 64] = chunk[m*64 +: 64] | rwords[k*64 +: 64];
       end
     end
