@@ -1,11 +1,12 @@
 """Benchmark of the covariance engine: prints the cycle figures (not a timed test).
 
-    python -m bench.engine_cocotb [--lanes 1 6 36] [--jobs 0:64:s,20:16:s]
+    python -m bench.engine_cocotb [--lanes 1 6 36] [--jobs 0:64:s,20:16:s] [--out-words 4]
 
 Runs from a checkout only: it drives the cocotb testbench of tests/rtl.
 
-For each LANES it builds (once, cached in build/sim/engine_L<l>_N64_S613_O4/) the big
-configuration MAX_N=64, MAX_STATE=613, OUT_WORDS=4, runs the jobs through cocotb
+For each LANES it builds (once, cached in build/sim/engine_L<l>_N64_S613_O<w>/) the big
+configuration MAX_N=64, MAX_STATE=613, OUT_WORDS=w (4 unless --out-words), runs the jobs
+through cocotb
 (results checked bit for bit against fpga_sim.golden.block_augment) and prints
 compute cycles, total cycles, the multiplication counter, the lower bounds and, for
 n = 64, N = 13 at LANES = 36, pass/miss against the 33,500-cycle target.
@@ -43,20 +44,22 @@ def main(argv=None) -> int:
     ap.add_argument("--lanes", type=int, nargs="+", default=[1, 6, 36])
     ap.add_argument("--jobs", default="0:64:s,20:16:s,0:64:sz",
                     help="m:n:mode list (N = 13 + 6m; mode z: skip Civera's zero dv columns)")
+    ap.add_argument("--out-words", type=int, default=4, choices=(1, 2, 4, 8),
+                    help="OUT_WORDS of the build (64-bit words per output beat)")
     args = ap.parse_args(argv)
 
     rows = []
     for lanes in args.lanes:
         t0 = time.perf_counter()
-        tce.build(lanes, 64, 613, 4)
+        tce.build(lanes, 64, 613, args.out_words)
         t1 = time.perf_counter()
         with tempfile.TemporaryDirectory() as tmp:
             out = Path(tmp) / "bench.json"
-            tce.run(lanes, 64, 613, ["bench_jobs"], out_words=4, tag="bench",
+            tce.run(lanes, 64, 613, ["bench_jobs"], out_words=args.out_words, tag="bench",
                     env={"COV_BENCH_JOBS": args.jobs, "COV_BENCH_OUT": str(out)})
             if not out.is_file():
                 print(f"LANES={lanes}: simulation failed, see build/sim/"
-                      f"{tce.config_name(lanes, 64, 613, 4)}/sim_bench.log")
+                      f"{tce.config_name(lanes, 64, 613, args.out_words)}/sim_bench.log")
                 return 1
             got = json.loads(out.read_text())
         t2 = time.perf_counter()
@@ -91,7 +94,8 @@ def main(argv=None) -> int:
     print("bound: ceil(muls issued / LANES); bound*: ceil(docs/design.md §2 "
           "'78Nn+468n(n+1)/2+162n' / LANES); eff = bound / compute")
     print("total: CYCLES counter (START to last output beat, cocotbext-axi drivers, 64-bit "
-          "input one word per cycle); in: input words; out_beats: output beats at OUT_WORDS=4")
+          "input one word per cycle); in: input words; out_beats: output beats at "
+          f"OUT_WORDS={args.out_words}")
     print("muls: MULS counter (= 78Nn + 468n(n-1)/2 + 390n; with K dv columns "
           "6KNn + 18Kn(n-1) + 21Kn + 117n); design: docs/design.md §2 count "
           "(diagonal blocks in full)")
