@@ -22,10 +22,11 @@
 //   2          RAM read register -> RAM output register
 //   3          RAM output register -> operand routing -> per-lane operand registers
 //   4 (OPD)    per-lane operand registers -> fp_mul issue
-//   OPD+Lm     fp_add issue (x = feedback or +0.0, y = product or D_k / +0.0;
-//              D_k comes from a per-lane register)
-//   OPD+Lm+La  chain value; on the last step it is written to S / T / D / the
-//              result tile buffer
+//   OPD+Lm     adder input registers loaded (x = feedback or +0.0, y = product
+//              or D_k / +0.0; D_k comes from a per-lane register)
+//   OPD+Lm+1   fp_add issue
+//   OPD+Lm+G   chain value (G = La + 1); on the last step it is written to S /
+//              T / D / the result tile buffer
 module cov_engine #(
   parameter integer LANES       = 36,
   parameter integer MAX_N       = 64,
@@ -113,7 +114,8 @@ module cov_engine #(
   localparam integer LM   = FP_MUL_LATENCY;
   localparam integer LA   = FP_ADD_LATENCY;
   localparam integer OPD  = 4;              // op (stage 0) to multiplier issue
-  localparam integer PD   = OPD + LM + LA;   // op to chain value
+  localparam integer G    = LA + 1;          // interleave: adder input register + fp_add
+  localparam integer PD   = OPD + LM + G;    // op to chain value
   localparam integer DRS  = OPD + LM - 4;    // stage that computes the D_k read address
   localparam integer KW   = $clog2(MAX_N + 1);
   localparam integer CTW  = $clog2(MAX_STATE + 1) + 1;
@@ -122,7 +124,7 @@ module cov_engine #(
   // the output is held until the input ended cleanly (rtl/README.md, Input stream):
   // the buffer keeps what the L phase computes meanwhile, at least 512 tiles (one
   // block RAM deep in either family)
-  localparam integer OB_NEED0 = (OB_MIN > 4 * LA) ? OB_MIN : 4 * LA;
+  localparam integer OB_NEED0 = (OB_MIN > 4 * G) ? OB_MIN : 4 * G;
   localparam integer OB_NEED  = (OB_NEED0 > 512) ? OB_NEED0 : 512;
   localparam integer OB_TILES = 1 << $clog2(OB_NEED);
   localparam integer FW   = $clog2(OB_TILES) + 1;
@@ -143,6 +145,12 @@ module cov_engine #(
   localparam integer S_A  = (S_D > 1) ? $clog2(S_D) : 1;
   localparam integer T_A  = (T_D > 1) ? $clog2(T_D) : 1;
   localparam integer D_A  = (D_D > 1) ? $clog2(D_D) : 1;
+  // width of the scheduler's address bases: the widest kept-result / dv / dd address
+  localparam integer BW_1 = (DV_A > DD_A) ? DV_A : DD_A;
+  localparam integer BW_2 = (S_A > T_A) ? S_A : T_A;
+  localparam integer BW_3 = (BW_1 > BW_2) ? BW_1 : BW_2;
+  localparam integer BW   = (BW_3 > D_A) ? BW_3 : D_A;
+  localparam [3:0]      C4    = C[3:0];
 
   localparam [1:0] PH_L = 2'd0, PH_T = 2'd1, PH_D = 2'd2, PH_F = 2'd3;
 
@@ -169,27 +177,39 @@ module cov_engine #(
   wire [31:0] sent;
 
   // EXPECT_IN / EXPECT_OUT for the register file only (the datapath counts its
-  // input by position and its output by tiles): two register stages behind the
-  // configuration registers, so no product sits in a single cycle with a sum.
-  reg  [31:0] ex_nn_q, ex_nns_q, ex_in_a_q, ex_in_b_q;
-  reg  [31:0] expect_in, expect_out;
+  // input by position and its output by tiles): four register stages behind the
+  // configuration registers, at most one product or two additions per stage.
+  //   EXPECT_IN  = 13 N + 96 n + (9 or 9 n)
+  //   EXPECT_OUT = n (6 N) + 18 n (n - 1) + 21 n
+  reg  [31:0] ex_n_q, ex_nm1_q, ex_6s_q, ex_13s_q, ex_96n_q, ex_pa_q;   // stage 1
+  reg  [31:0] ex_nns_q, ex_nn_q, ex_21n_q, ex_in_q;                    // stage 2
+  reg  [31:0] ex_nns3_q, ex_nn18_q, ex_21n3_q, ex_in3_q;               // stage 3
+  reg  [31:0] expect_in, expect_out;                                   // stage 4
+  wire [31:0] cfg_n32 = {16'd0, cfg_n};
+  wire [31:0] cfg_s32 = {16'd0, cfg_state};
   always @(posedge clk) begin
-    ex_nns_q  <= {16'd0, cfg_n} * {16'd0, cfg_state};          // n N
-    ex_nn_q   <= {16'd0, cfg_n} * ({16'd0, cfg_n} - 32'd1);      // n (n - 1)
-    ex_in_a_q <= {12'd0, cfg_state, 4'd0} - {16'd0, cfg_state} - {16'd0, cfg_state}
-                 - {16'd0, cfg_state};                           // 13 N
-    ex_in_b_q <= {9'd0, cfg_n, 7'd0} - {11'd0, cfg_n, 5'd0}      // 96 n
-                 + (cfg_pf ? {12'd0, cfg_n, 3'd0} + {16'd0, cfg_n} : 32'd9);
-    expect_in  <= ex_in_a_q + ex_in_b_q;
-    expect_out <= {ex_nns_q[29:0], 2'b00} + {ex_nns_q[30:0], 1'b0}   // 6 n N
-                + {ex_nn_q[27:0], 4'd0} + {ex_nn_q[30:0], 1'b0}     // 18 n (n - 1)
-                + {11'd0, cfg_n, 4'd0} + {14'd0, cfg_n, 2'd0} + {16'd0, cfg_n};  // 21 n
+    ex_n_q    <= cfg_n32;
+    ex_nm1_q  <= cfg_n32 - 32'd1;
+    ex_6s_q   <= {cfg_s32[29:0], 2'b00} + {cfg_s32[30:0], 1'b0};
+    ex_13s_q  <= {cfg_s32[28:0], 3'b000} + {cfg_s32[29:0], 2'b00} + cfg_s32;
+    ex_96n_q  <= {cfg_n32[25:0], 6'd0} + {cfg_n32[26:0], 5'd0};
+    ex_pa_q   <= cfg_pf ? {cfg_n32[28:0], 3'b000} + cfg_n32 : 32'd9;
+    ex_nns_q  <= ex_n_q * ex_6s_q;                                    // 6 n N
+    ex_nn_q   <= ex_n_q * ex_nm1_q;                                   // n (n - 1)
+    ex_21n_q  <= {ex_n_q[27:0], 4'd0} + {ex_n_q[29:0], 2'b00} + ex_n_q;
+    ex_in_q   <= ex_13s_q + ex_96n_q + ex_pa_q;
+    ex_nns3_q <= ex_nns_q;
+    ex_nn18_q <= {ex_nn_q[27:0], 4'd0} + {ex_nn_q[30:0], 1'b0};
+    ex_21n3_q <= ex_21n_q;
+    ex_in3_q  <= ex_in_q;
+    expect_in  <= ex_in3_q;
+    expect_out <= ex_nns3_q + ex_nn18_q + ex_21n3_q;
   end
 
   cov_engine_regs #(
     .ADDR_W(12), .LANES(LANES), .MAX_N(MAX_N), .MAX_STATE(MAX_STATE),
     .OUT_WORDS(OUT_WORDS), .IN_WORDS(IN_WORDS), .LANE_ROWS(R), .LANE_COLS(C),
-    .FP_MUL_LAT(LM), .FP_ADD_LAT(LA), .OP_DEPTH(OPD)
+    .FP_MUL_LAT(LM), .FP_ADD_LAT(LA), .INTERLEAVE(G), .OP_DEPTH(OPD)
   ) u_regs (
     .clk (clk), .rst (rst),
     .s_axil_awaddr (s_axil_awaddr), .s_axil_awprot (s_axil_awprot),
@@ -218,19 +238,28 @@ module cov_engine #(
   // job control
   // ---------------------------------------------------------------------------
   reg  [KW-1:0] n_q;
+  reg  [KW-1:0] nlast_q;      // n - 1, for the scheduler's last-feature compare
   reg  [15:0]   nst_q;
   reg           pf_q;
   reg           comp_q;
   reg  [12:0]   dv_cols_q;    // dv columns that take part in the L and F chains
   reg  [3:0]    kcols_q;      // their number K
   reg  [55:0]   col_list_q;   // entry s at [4s +: 4]: the s-th column of DV_COLS
+  reg  [55:0]   col_div_q;    // entry s: col_list[s] / C
+  reg  [55:0]   col_mod_q;    // entry s: col_list[s] % C
   reg  [3:0]    cl_idx_q;     // column list builder: next column to look at
+  reg  [3:0]    cl_div_q, cl_mod_q;   // cl_idx / C, cl_idx % C
   reg           cols_nz_q;    // a word of a skipped dv column was not +-0.0
-  wire [7:0] cfg_err = (cfg_n == 16'd0)                      ? E_N_ZERO :
-                       (cfg_n > MAX_N[15:0])                 ? E_N_RANGE :
-                       ((cfg_state < 16'd13) ||
-                        (cfg_state > MAX_STATE[15:0]))        ? E_STATE :
-                       (cfg_dv_cols == 13'd0)                ? E_COLS : E_OK;
+  wire [7:0] cfg_err_c = (cfg_n == 16'd0)                    ? E_N_ZERO :
+                         (cfg_n > MAX_N[15:0])               ? E_N_RANGE :
+                         ((cfg_state < 16'd13) ||
+                          (cfg_state > MAX_STATE[15:0]))      ? E_STATE :
+                         (cfg_dv_cols == 13'd0)              ? E_COLS : E_OK;
+  // registered: a START write comes at least two cycles after the last
+  // configuration write (AXI4-Lite: one write at a time, B answered in between),
+  // and the range compares stay out of the job_start fan-out
+  reg [7:0] cfg_err;
+  always @(posedge clk) cfg_err <= cfg_err_c;
   wire job_start = ctrl_start && (state_q == S_IDLE) && (cfg_err == E_OK);
 
   wire out_last;         // the beat with tlast is handed over
@@ -264,6 +293,7 @@ module cov_engine #(
       in_count_q <= 32'd0;
       comp_q     <= 1'b0;
       n_q        <= {KW{1'b0}};
+      nlast_q    <= {KW{1'b0}};
       nst_q      <= 16'd13;
       pf_q       <= 1'b0;
       dv_cols_q  <= 13'h1FFF;
@@ -290,6 +320,7 @@ module cov_engine #(
             busy_q    <= 1'b1;
             state_q   <= S_INPUT;
             n_q       <= cfg_n[KW-1:0];
+            nlast_q   <= cfg_n[KW-1:0] - {{(KW - 1){1'b0}}, 1'b1};
             nst_q     <= cfg_state;
             pf_q      <= cfg_pf;
             dv_cols_q <= cfg_dv_cols;
@@ -334,20 +365,31 @@ module cov_engine #(
   end
 
   // the K columns of DV_COLS in increasing order, one column a cycle over the 13
-  // cycles after START (compute starts hundreds of cycles later, after the input)
+  // cycles after START (compute starts hundreds of cycles later, after the input),
+  // with the step offsets the operand addresses need: column / C and column % C
+  // (S_k bank word and word select), counted along (the Pv row offset is the
+  // column itself: Pv is column-major in its buffer)
   always @(posedge clk) begin
     if (core_rst) begin
       kcols_q    <= 4'd13;
       cl_idx_q   <= 4'd13;
-      col_list_q <= 56'd0;
     end else if (job_start) begin
       kcols_q    <= 4'd0;
       cl_idx_q   <= 4'd0;
-      col_list_q <= 56'd0;
+      cl_div_q   <= 4'd0;
+      cl_mod_q   <= 4'd0;
     end else if (cl_idx_q != 4'd13) begin
       cl_idx_q <= cl_idx_q + 4'd1;
+      if (cl_mod_q == C4 - 4'd1) begin
+        cl_mod_q <= 4'd0;
+        cl_div_q <= cl_div_q + 4'd1;
+      end else begin
+        cl_mod_q <= cl_mod_q + 4'd1;
+      end
       if (dv_cols_q[cl_idx_q]) begin
-        col_list_q[kcols_q*4 +: 4] <= cl_idx_q;
+        col_list_q[kcols_q*4 +: 4]       <= cl_idx_q;
+        col_div_q[kcols_q*4 +: 4]        <= cl_div_q;
+        col_mod_q[kcols_q*4 +: 4]        <= cl_mod_q;
         kcols_q <= kcols_q + 4'd1;
       end
     end
@@ -356,23 +398,26 @@ module cov_engine #(
   // ---------------------------------------------------------------------------
   // scheduler
   // ---------------------------------------------------------------------------
-  reg  [FW-1:0]  oused_q;     // result tile slots reserved (freed when read out)
-  wire [FW-1:0]  ofree = OB_TILES[FW-1:0] - oused_q;
+  reg  [FW-1:0]  ofree;       // result tile slots free (reserved at group start,
+                              // freed when read out)
   wire           ob_rd;
   wire [FW-1:0]  grp_words;
   wire           op_valid, op_first, op_last, op_byp, op_diag;
   wire [1:0]     op_phase, sched_phase;
   wire [3:0]     op_step;
-  wire [KW-1:0]  op_k, op_j;
+  wire [BW-1:0]  op_rb1, op_rb2, op_wa;
+  wire           op_keep;
+  // (only the column tile's low bits route operands; the Pv address uses op_pvb)
+  /* verilator lint_off UNUSEDSIGNAL */
   wire [CTW-1:0] op_ct;
+  /* verilator lint_on UNUSEDSIGNAL */
+  wire [PV_PW-1:0] op_pvb;
   wire [2:0]     op_rt;
   wire [LANES-1:0] op_mask;
   wire           op_jlast;
 
-  // n_q / nst_q are written at the job_start edge: hand the scheduler the
-  // configuration values in that cycle
-  wire [KW-1:0] sched_n     = job_start ? cfg_n[KW-1:0] : n_q;
-  wire [15:0]   sched_state = job_start ? cfg_state : nst_q;
+  // (the scheduler and the input side restart at job_start and read n_q /
+  // nlast_q / nst_q from the next cycle on, when they hold the job's values)
 
   // Group start gate. After the input: every group. During the input (overlap):
   // L groups whose last tile (feature nk, columns < ncole) has its data in, i.e.
@@ -390,27 +435,28 @@ module cov_engine #(
   wire flush = core_rst || in_abort;   // drop everything computed for the job
 
   cov_engine_sched #(
-    .ROWS(R), .COLS(C), .OPD(OPD),
-    .KW(KW), .CTW(CTW), .FW(FW)
+    .ROWS(R), .COLS(C), .G(G), .OPD(OPD),
+    .KW(KW), .CTW(CTW), .FW(FW), .SW(SW), .TW(TW), .DW(DW), .BW(BW), .PW(PV_PW)
   ) u_sched (
     .clk (clk), .rst (flush),
-    .start_i (job_start), .n_i (sched_n), .state_i (sched_state), .kcols_i (kcols_q),
+    .start_i (job_start), .nlast_i (nlast_q), .state_i (nst_q), .kcols_i (kcols_q),
     .go_i (sched_go),
     .nxt_phase_o (nxt_phase), .nxt_k_o (nxt_k), .nxt_cole_o (nxt_cole),
     .ofree_i (ofree),
     .grp_start_o (grp_start), .grp_words_o (grp_words),
     .op_valid_o (op_valid), .op_phase_o (op_phase), .op_step_o (op_step),
     .op_first_o (op_first), .op_last_o (op_last), .op_byp_o (op_byp),
-    .op_diag_o (op_diag), .op_k_o (op_k), .op_j_o (op_j), .op_ct_o (op_ct),
+    .op_diag_o (op_diag), .op_rb1_o (op_rb1), .op_rb2_o (op_rb2), .op_wa_o (op_wa),
+    .op_keep_o (op_keep), .op_ct_o (op_ct), .op_pvb_o (op_pvb),
     .op_rt_o (op_rt), .op_mask_o (op_mask), .op_jlast_o (op_jlast),
     .phase_o (sched_phase), .done_o (sched_done)
   );
 
 
   always @(posedge clk) begin
-    if (flush || job_start) oused_q <= {FW{1'b0}};
-    else oused_q <= oused_q + (grp_start ? grp_words : {FW{1'b0}})
-                            - {{(FW - 1){1'b0}}, ob_rd};
+    if (flush || job_start) ofree <= OB_TILES[FW-1:0];
+    else ofree <= ofree - (grp_start ? grp_words : {FW{1'b0}})
+                        + {{(FW - 1){1'b0}}, ob_rd};
   end
 
   // ---------------------------------------------------------------------------
@@ -420,8 +466,9 @@ module cov_engine #(
   reg [PD-1:0]       p_valid_sr;
   reg [PD*2-1:0]     p_phase_sr;
   reg [PD-1:0]       p_last_sr, p_diag_sr, p_jlast_sr;
-  reg [PD*KW-1:0]    p_k_sr;
-  reg [PD*CTW-1:0]   p_ct_sr;
+  reg [PD*BW-1:0]    p_wa_sr;
+  reg [PD-1:0]       p_keep_sr;
+  reg [(OPD-1)*3-1:0] p_ct_sr;      // the column tile's low bits, to the routing stage
   reg [PD*3-1:0]     p_rt_sr;
   reg [PD*LANES-1:0] p_mask_sr;
   reg [OPD-1:0]      p_first_sr, p_byp_sr;
@@ -436,8 +483,9 @@ module cov_engine #(
     p_word_sr  <= {p_word_sr[(OPD-2)*4-1:0], op_word};
     p_diag_sr  <= {p_diag_sr[PD-2:0], op_diag};
     p_jlast_sr <= {p_jlast_sr[PD-2:0], op_jlast};
-    p_k_sr     <= {p_k_sr[(PD-1)*KW-1:0], op_k};
-    p_ct_sr    <= {p_ct_sr[(PD-1)*CTW-1:0], op_ct};
+    p_wa_sr    <= {p_wa_sr[(PD-1)*BW-1:0], op_wa};
+    p_keep_sr  <= {p_keep_sr[PD-2:0], op_keep};
+    p_ct_sr    <= {p_ct_sr[(OPD-2)*3-1:0], op_ct[2:0]};
     p_rt_sr    <= {p_rt_sr[(PD-1)*3-1:0], op_rt};
     p_mask_sr  <= {p_mask_sr[(PD-1)*LANES-1:0], op_mask};
   end
@@ -449,18 +497,21 @@ module cov_engine #(
   wire [LANES-1:0] p_maskis  = p_mask_sr[(OPD-1)*LANES +: LANES];
   wire [1:0]       p_phase3  = p_phase_sr[(OPD-2)*2 +: 2];
   wire [2:0]       p_rt3     = p_rt_sr[(OPD-2)*3 +: 3];
-  wire [CTW-1:0]   p_ct3     = p_ct_sr[(OPD-2)*CTW +: CTW];
+  wire [2:0]       p_ct3     = p_ct_sr[(OPD-2)*3 +: 3];
   wire [3:0]       p_word3   = p_word_sr[(OPD-2)*4 +: 4];
   wire             p_diagbp  = p_diag_sr[OPD+LM-2];
   wire [2:0]       p_rtbp    = p_rt_sr[(OPD+LM-2)*3 +: 3];
-  wire [KW-1:0]    p_kdr     = p_k_sr[(DRS-1)*KW +: KW];
-  wire [CTW-1:0]   p_ctdr    = p_ct_sr[(DRS-1)*CTW +: CTW];
+  /* verilator lint_off UNUSEDSIGNAL */
+  wire [BW-1:0]    p_wadr    = p_wa_sr[(DRS-1)*BW +: BW];   // (BW: the widest buffer)
+  /* verilator lint_on UNUSEDSIGNAL */
   wire             p_validpd = p_valid_sr[PD-1];
   wire [1:0]       p_phasepd = p_phase_sr[(PD-1)*2 +: 2];
   wire             p_lastpd  = p_last_sr[PD-1];
   wire             p_jlastpd = p_jlast_sr[PD-1];
-  wire [KW-1:0]    p_kpd     = p_k_sr[(PD-1)*KW +: KW];
-  wire [CTW-1:0]   p_ctpd    = p_ct_sr[(PD-1)*CTW +: CTW];
+  /* verilator lint_off UNUSEDSIGNAL */
+  wire [BW-1:0]    p_wapd    = p_wa_sr[(PD-1)*BW +: BW];
+  /* verilator lint_on UNUSEDSIGNAL */
+  wire             p_keeppd  = p_keep_sr[PD-1];
   wire [2:0]       p_rtpd    = p_rt_sr[(PD-1)*3 +: 3];
   wire [LANES-1:0] p_maskpd  = p_mask_sr[(PD-1)*LANES +: LANES];
 
@@ -492,38 +543,40 @@ module cov_engine #(
   // operand buffers
   // ---------------------------------------------------------------------------
   // Address arithmetic is done in 32 bits and sliced to the RAM address width.
+  // The operand read addresses are a tile base from the scheduler (feature
+  // multiples it counts) plus a step offset from the per-job column tables:
+  // one adder each, no multiplier or divider in the op path.
   /* verilator lint_off UNUSEDSIGNAL */
-  // L and F chains run over the DV_COLS columns only (step s -> column col_list[s])
-  wire [3:0]  op_col    = ((op_phase == PH_L) || (op_phase == PH_F)) ? col_list_q[op_step*4 +: 4]
-                                                                     : op_step;
-  wire [31:0] op_step32 = {28'd0, op_col};
-  wire [3:0]  op_word   = op_col % C[3:0];    // word of an S / T row bank
-  wire [31:0] op_k32    = {{(32 - KW){1'b0}}, op_k};
-  wire [31:0] op_j32    = {{(32 - KW){1'b0}}, op_j};
-  wire [31:0] op_ct32   = {{(32 - CTW){1'b0}}, op_ct};
-  wire [31:0] s_div32   = {28'd0, op_col / C[3:0]};
-  wire [31:0] dv_feat32 = (op_phase == PH_L) ? op_k32 : op_j32;
+  // L and F chains run over the DV_COLS columns only (step s -> column col_list[s]);
+  // T and D chains over s = 0..2 (offsets s / C and s % C are constants)
+  localparam integer T1D = 1 / C, T2D = 2 / C, T1M = 1 % C, T2M = 2 % C;
+  localparam [3:0] T1_DIV = T1D[3:0], T2_DIV = T2D[3:0], T1_MOD = T1M[3:0], T2_MOD = T2M[3:0];
+  wire        op_lf     = (op_phase == PH_L) || (op_phase == PH_F);
+  wire [3:0]  s_col     = col_list_q[op_step*4 +: 4];
+  wire [3:0]  s_cdiv    = col_div_q[op_step*4 +: 4];
+  wire [3:0]  s_cmod    = col_mod_q[op_step*4 +: 4];
+  wire [3:0]  t_div     = (op_step == 4'd0) ? 4'd0 : (op_step == 4'd1) ? T1_DIV : T2_DIV;
+  wire [3:0]  t_mod     = (op_step == 4'd0) ? 4'd0 : (op_step == 4'd1) ? T1_MOD : T2_MOD;
+  wire [3:0]  op_word   = op_lf ? s_cmod : t_mod;     // word of an S / T row bank
+  wire [31:0] rb1_32    = {{(32 - BW){1'b0}}, op_rb1};
+  wire [31:0] rb2_32    = {{(32 - BW){1'b0}}, op_rb2};
+  wire [31:0] step32    = {28'd0, op_step};
   // stage-0 read addresses
-  // Pv, column-major in its buffer: row j of column c at offset 13c + j
-  wire [31:0] pv_p032 = op_ct32 * (13 * C) + op_step32;
-  wire [31:0] dv_ra32 = dv_feat32 * 13 + op_step32;
-  wire [31:0] dd_ra32 = op_k32 * 3 + op_step32;
-  wire [31:0] pa_ra32 = (pf_q ? op_k32 * 3 : 32'd0) + op_step32;
-  wire [31:0] s_ra32  = op_k32 * SW + s_div32;
-  wire [31:0] t_ra32  = op_k32 * TW + s_div32;
-  // D_k: address computed at stage DRS, RAM read at DRS + 1, output register at
-  // DRS + 2, per-lane bypass register at DRS + 3 = OPD + LM - 1, so that it meets
-  // the adder input at stage OPD + LM
-  wire [31:0] d_ra32  = {{(32 - KW){1'b0}}, p_kdr} * DW + {{(32 - CTW){1'b0}}, p_ctdr};
-  // result write addresses (stage PD)
-  wire [31:0] pk_pd32 = {{(32 - KW){1'b0}}, p_kpd};
-  wire [31:0] pc_pd32 = {{(32 - CTW){1'b0}}, p_ctpd};
-  wire [31:0] s_wa32  = pk_pd32 * SW + pc_pd32;
-  wire [31:0] t_wa32  = pk_pd32 * TW + pc_pd32;
-  wire [31:0] d_wa32  = pk_pd32 * DW + pc_pd32;
+  // Pv, column-major in its buffer: row j of column c at stream offset 13c + j;
+  // an L step reads row col_list[s] of the tile's columns, p0 = 13 C ct + col_list[s]
+  // (the tile base 13 C ct is counted by the scheduler; cov_engine_in banks it)
+  wire [31:0] pv_p032 = {{(32 - PV_PW){1'b0}}, op_pvb} + {28'd0, s_col};
+  wire [31:0] dv_ra32 = rb1_32 + {28'd0, s_col};
+  wire [31:0] dd_ra32 = rb1_32 + step32;
+  wire [31:0] pa_ra32 = (pf_q ? rb1_32 : 32'd0) + step32;
+  wire [31:0] s_ra32  = rb2_32 + {28'd0, s_cdiv};
+  wire [31:0] t_ra32  = rb2_32 + {28'd0, t_div};
   /* verilator lint_on UNUSEDSIGNAL */
 
-  // read addresses, registered (stage 1 reads the RAMs)
+  // read addresses, registered (stage 1 reads the RAMs). D_k: the address (the
+  // tile's wa) is registered at stage DRS, RAM read at DRS + 1, output register
+  // at DRS + 2, per-lane bypass register at DRS + 3 = OPD + LM - 1, loaded into
+  // the adder input register at OPD + LM with the products.
   reg  [DV_A-1:0] dv_ra;
   reg  [DD_A-1:0] dd_ra, pa_ra;
   reg  [S_A-1:0]  s_ra;
@@ -535,12 +588,13 @@ module cov_engine #(
     pa_ra <= pa_ra32[DD_A-1:0];
     s_ra  <= s_ra32[S_A-1:0];
     t_ra  <= t_ra32[T_A-1:0];
-    d_ra  <= d_ra32[D_A-1:0];
+    d_ra  <= p_wadr[D_A-1:0];
   end
-  wire [S_A-1:0]  s_wa  = s_wa32[S_A-1:0];
-  wire [T_A-1:0]  t_wa  = t_wa32[T_A-1:0];
-  wire [D_A-1:0]  d_wa  = d_wa32[D_A-1:0];
-  wire s_keep = (pc_pd32 < SW);
+  // result write addresses (stage PD): the tile's wa
+  wire [S_A-1:0]  s_wa  = p_wapd[S_A-1:0];
+  wire [T_A-1:0]  t_wa  = p_wapd[T_A-1:0];
+  wire [D_A-1:0]  d_wa  = p_wapd[D_A-1:0];
+  wire s_keep = p_keeppd;
 
   wire res_last = p_validpd && p_lastpd;
   wire [LANES*64-1:0] res;
@@ -555,7 +609,7 @@ module cov_engine #(
     .DV_A(DV_A), .DD_A(DD_A), .PV_PW(PV_PW)
   ) u_in (
     .clk (clk), .rst (core_rst), .start_i (job_start),
-    .n_i (sched_n), .state_i (sched_state), .pf_i (job_start ? cfg_pf : pf_q),
+    .n_i (n_q), .state_i (nst_q), .pf_i (job_start ? cfg_pf : pf_q),
     .dv_cols_i (dv_cols_q),
     .s_axis_tdata (s_axis_tdata), .s_axis_tkeep (s_axis_tkeep),
     .s_axis_tvalid (s_axis_tvalid), .s_axis_tready (s_axis_tready),
@@ -718,7 +772,7 @@ module cov_engine #(
 
   assign bt_ready = sk_ready && !out_hold;
 
-  wire unused_ok = ^{ex_nn_q[31], ex_nns_q[31], p_ct3[CTW-1:3], p_rt3, p_rtbp, p_word3};
+  wire unused_ok = ^{ex_nn_q[31], p_ct3, p_rt3, p_rtbp, p_word3};
 
   wire m_fire = m_axis_tvalid && m_axis_tready;
   assign out_last = m_fire && m_axis_tlast;

@@ -35,6 +35,7 @@ from cocotbext.axi import (
 from fpga_sim import engine_format as reg
 from fpga_sim.counts import our_multiplications
 from fpga_sim.engine_format import (
+    ACC_LOOP_EXTRA,
     ALL_COLS,
     CIVERA_COLS,
     E_BUSY,
@@ -151,11 +152,12 @@ class Tb:
             self.caps[name] = await self.rd(addr)
         self.lm = self.caps["lat"] & 0xFF
         self.la = (self.caps["lat"] >> 8) & 0xFF
+        self.g = (self.caps["geo"] >> 16) & 0xFF
         self.opd = (self.caps["geo"] >> 24) & 0xFF
 
     def model(self, n: int, N: int, k: int, per_feature: bool) -> dict:
         """compute_model for this build, input arriving without gaps (IN_WORDS a beat)."""
-        return compute_model(n, N, self.caps["lanes"], self.lm, self.la, k, self.opd,
+        return compute_model(n, N, self.caps["lanes"], self.lm, self.la, k, self.opd, self.g,
                              in_words=self.caps["in_words"], padd_mode=int(per_feature))
 
     async def rd(self, addr: int) -> int:
@@ -262,7 +264,7 @@ async def registers(dut):
     lanes = tb.caps["lanes"]
     R, C = geometry(lanes)
     geo = await tb.rd(reg.GEOMETRY)
-    assert geo == (R | C << 8 | tb.la << 16 | tb.opd << 24), hex(geo)
+    assert geo == (R | C << 8 | (tb.la + ACC_LOOP_EXTRA) << 16 | tb.opd << 24), hex(geo)
     assert tb.opd == 4, tb.opd
     dut._log.info("caps %s", tb.caps)
     await tb.wr(reg.N_FEAT, 5)
@@ -363,7 +365,8 @@ async def output_stalls(dut):
         _, cnt = await tb.run_job(P, dv, dd, padd, timeout_us=400_000)
         model = tb.model(n, P.shape[0], 13, pf)
         if in_pat is not None:  # input gaps delay the groups waiting for input
-            model = compute_model(n, P.shape[0], tb.caps["lanes"], tb.lm, tb.la, 13, tb.opd)
+            model = compute_model(n, P.shape[0], tb.caps["lanes"], tb.lm, tb.la, 13, tb.opd,
+                                  tb.g)
         # back-pressure may only ever add stall cycles
         assert cnt["compute"] >= model["compute"], (cnt, model)
         dut._log.info("stalls m=%d n=%d: %s (model %d)", m, n, cnt, model["compute"])
