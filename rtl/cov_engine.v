@@ -166,6 +166,7 @@ module cov_engine #(
   wire [15:0] cfg_n, cfg_state;
   wire        cfg_pf;
   wire [12:0] cfg_dv_cols;
+  wire        cfg_dv_pack;
   wire        ctrl_start, ctrl_soft_reset, ctrl_clear;
 
   reg  [1:0]  state_q;
@@ -179,30 +180,43 @@ module cov_engine #(
   // EXPECT_IN / EXPECT_OUT for the register file only (the datapath counts its
   // input by position and its output by tiles): four register stages behind the
   // configuration registers, at most one product or two additions per stage.
-  //   EXPECT_IN  = 13 N + 96 n + (9 or 9 n)
+  //   EXPECT_IN  = 13 N + (9 shared) + n (D + 18 + (9 per feature)), D = 78 dv words
+  //                per record, or 6 K when the stream is packed (DV_COLS bit 15)
   //   EXPECT_OUT = n (6 N) + 18 n (n - 1) + 21 n
-  reg  [31:0] ex_n_q, ex_nm1_q, ex_6s_q, ex_13s_q, ex_96n_q, ex_pa_q;   // stage 1
-  reg  [31:0] ex_nns_q, ex_nn_q, ex_21n_q, ex_in_q;                    // stage 2
-  reg  [31:0] ex_nns3_q, ex_nn18_q, ex_21n3_q, ex_in3_q;               // stage 3
+  // cfg_dvw_q (D, one cycle behind DV_COLS) is also what START latches for the input
+  // side (the START that uses it is writes later)
+  reg  [6:0]  cfg_dvw_q;                                               // stage 1
+  reg  [31:0] ex_n_q, ex_nm1_q, ex_6s_q, ex_13s_q;                     // stage 1
+  reg  [31:0] ex_nns_q, ex_nn_q, ex_21n_q, ex_n2_q, ex_13p_q;          // stage 2
+  reg  [6:0]  ex_rec_q;                                                // stage 2
+  reg  [31:0] ex_nns3_q, ex_nn18_q, ex_21n3_q, ex_in3_q, ex_13p3_q;    // stage 3
   reg  [31:0] expect_in, expect_out;                                   // stage 4
   wire [31:0] cfg_n32 = {16'd0, cfg_n};
   wire [31:0] cfg_s32 = {16'd0, cfg_state};
+  integer pc;
+  reg  [3:0]  pop_c;
+  always @* begin
+    pop_c = 4'd0;
+    for (pc = 0; pc < 13; pc = pc + 1) pop_c = pop_c + {3'd0, cfg_dv_cols[pc]};
+  end
   always @(posedge clk) begin
+    cfg_dvw_q <= cfg_dv_pack ? {1'b0, pop_c, 2'b00} + {2'b00, pop_c, 1'b0} : 7'd78;
     ex_n_q    <= cfg_n32;
     ex_nm1_q  <= cfg_n32 - 32'd1;
     ex_6s_q   <= {cfg_s32[29:0], 2'b00} + {cfg_s32[30:0], 1'b0};
     ex_13s_q  <= {cfg_s32[28:0], 3'b000} + {cfg_s32[29:0], 2'b00} + cfg_s32;
-    ex_96n_q  <= {cfg_n32[25:0], 6'd0} + {cfg_n32[26:0], 5'd0};
-    ex_pa_q   <= cfg_pf ? {cfg_n32[28:0], 3'b000} + cfg_n32 : 32'd9;
     ex_nns_q  <= ex_n_q * ex_6s_q;                                    // 6 n N
     ex_nn_q   <= ex_n_q * ex_nm1_q;                                   // n (n - 1)
     ex_21n_q  <= {ex_n_q[27:0], 4'd0} + {ex_n_q[29:0], 2'b00} + ex_n_q;
-    ex_in_q   <= ex_13s_q + ex_96n_q + ex_pa_q;
+    ex_n2_q   <= ex_n_q;
+    ex_rec_q  <= cfg_dvw_q + 7'd18 + (cfg_pf ? 7'd9 : 7'd0);          // words per record
+    ex_13p_q  <= ex_13s_q + (cfg_pf ? 32'd0 : 32'd9);                 // 13 N + shared Padd
     ex_nns3_q <= ex_nns_q;
     ex_nn18_q <= {ex_nn_q[27:0], 4'd0} + {ex_nn_q[30:0], 1'b0};
     ex_21n3_q <= ex_21n_q;
-    ex_in3_q  <= ex_in_q;
-    expect_in  <= ex_in3_q;
+    ex_in3_q  <= ex_n2_q * {25'd0, ex_rec_q};                         // n records
+    ex_13p3_q <= ex_13p_q;
+    expect_in  <= ex_13p3_q + ex_in3_q;
     expect_out <= ex_nns3_q + ex_nn18_q + ex_21n3_q;
   end
 
@@ -223,7 +237,7 @@ module cov_engine #(
     .s_axil_rdata (s_axil_rdata), .s_axil_rresp (s_axil_rresp),
     .s_axil_rvalid (s_axil_rvalid), .s_axil_rready (s_axil_rready),
     .cfg_n_o (cfg_n), .cfg_state_o (cfg_state), .cfg_padd_mode_o (cfg_pf),
-    .cfg_dv_cols_o (cfg_dv_cols),
+    .cfg_dv_cols_o (cfg_dv_cols), .cfg_dv_pack_o (cfg_dv_pack),
     .ctrl_start_o (ctrl_start), .ctrl_soft_reset_o (ctrl_soft_reset),
     .ctrl_clear_o (ctrl_clear),
     .st_busy_i (busy_q), .st_done_i (done_q), .st_err_i (err_q), .st_phase_i (phase_st),
@@ -243,6 +257,8 @@ module cov_engine #(
   reg           pf_q;
   reg           comp_q;
   reg  [12:0]   dv_cols_q;    // dv columns that take part in the L and F chains
+  reg           pack_q;       // the stream carries only those columns (packed dv_k)
+  reg  [6:0]    dvw_q;        // dv words per record: 78, or 6 K packed
   reg  [3:0]    kcols_q;      // their number K
   reg  [55:0]   col_list_q;   // entry s at [4s +: 4]: the s-th column of DV_COLS
   reg  [55:0]   col_div_q;    // entry s: col_list[s] / C
@@ -297,6 +313,8 @@ module cov_engine #(
       nst_q      <= 16'd13;
       pf_q       <= 1'b0;
       dv_cols_q  <= 13'h1FFF;
+      pack_q     <= 1'b0;
+      dvw_q      <= 7'd78;
       cols_nz_q  <= 1'b0;
     end else begin
       if (busy_q) cycles_q <= cycles_q + 64'd1;
@@ -324,6 +342,8 @@ module cov_engine #(
             nst_q     <= cfg_state;
             pf_q      <= cfg_pf;
             dv_cols_q <= cfg_dv_cols;
+            pack_q    <= cfg_dv_pack;
+            dvw_q     <= cfg_dvw_q;
             cols_nz_q <= 1'b0;
           end
         end
@@ -566,7 +586,9 @@ module cov_engine #(
   // an L step reads row col_list[s] of the tile's columns, p0 = 13 C ct + col_list[s]
   // (the tile base 13 C ct is counted by the scheduler; cov_engine_in banks it)
   wire [31:0] pv_p032 = {{(32 - PV_PW){1'b0}}, op_pvb} + {28'd0, s_col};
-  wire [31:0] dv_ra32 = rb1_32 + {28'd0, s_col};
+  // dv_k is kept as streamed: column j at 13k + j, or (packed) the s-th DV_COLS column
+  // at 13k + s
+  wire [31:0] dv_ra32 = rb1_32 + (pack_q ? step32 : {28'd0, s_col});
   wire [31:0] dd_ra32 = rb1_32 + step32;
   wire [31:0] pa_ra32 = (pf_q ? rb1_32 : 32'd0) + step32;
   wire [31:0] s_ra32  = rb2_32 + {28'd0, s_cdiv};
@@ -610,7 +632,8 @@ module cov_engine #(
   ) u_in (
     .clk (clk), .rst (core_rst), .start_i (job_start),
     .n_i (n_q), .state_i (nst_q), .pf_i (job_start ? cfg_pf : pf_q),
-    .dv_cols_i (dv_cols_q),
+    .dv_cols_i (dv_cols_q), .packed_i (job_start ? cfg_dv_pack : pack_q),
+    .dv_words_i (job_start ? cfg_dvw_q : dvw_q),
     .s_axis_tdata (s_axis_tdata), .s_axis_tkeep (s_axis_tkeep),
     .s_axis_tvalid (s_axis_tvalid), .s_axis_tready (s_axis_tready),
     .s_axis_tlast (s_axis_tlast),
