@@ -74,7 +74,8 @@ def run(lanes_list, configs, log=print) -> list[dict]:
                     hello = cop.hello
                     lm, la = hello.fp_latency & 0xFF, (hello.fp_latency >> 8) & 0xFF
                     model = fmt.compute_model(n, N, lanes, lm, la, k,
-                                              (hello.geometry >> 24) & 0xFF, in_words=in_w,
+                                              (hello.geometry >> 24) & 0xFF,
+                                              (hello.geometry >> 16) & 0xFF, in_words=in_w,
                                               padd_mode=fmt.padd_mode_of(job.padd),
                                               packed=r.dv_cols != fmt.ALL_COLS)
                     row = {"lanes": lanes, "in_words": in_w, "out_words": out_w, "job": name,

@@ -25,6 +25,7 @@ DEFAULT_OUT_WORDS = 4  # 64-bit words per output beat (OUT_WORDS)
 ENGINE_VERSION = 0x00020000  # 2.0: IN_WORDS, the input order that overlaps input and compute
 ENGINE_MAGIC = 0x434F5645  # "COVE"
 OPERAND_PIPELINE_DEPTH = 4  # op -> multiplier issue, GEOMETRY[31:24] (rtl/README.md)
+ACC_LOOP_EXTRA = 1  # the lanes' adder input register: interleave G = FP_ADD_LATENCY + 1
 
 # -- register map (byte offsets) ------------------------------------------------------------
 CTRL, STATUS, ERR_CODE = 0x000, 0x004, 0x008
@@ -108,9 +109,10 @@ def input_marks(N: int, n: int, padd_mode: int, packed_cols: int | None = None) 
             "last": in_words(N, n, padd_mode, packed_cols) - 1}
 
 
-def ob_tiles(lanes: int, la: int, ofifo_words: int = 512) -> int:
-    """Result tile buffer depth OB_TILES (rtl/README.md, Parameters)."""
-    need = max(math.ceil(ofifo_words / lanes), 4 * la, 512)
+def ob_tiles(lanes: int, g: int, ofifo_words: int = 512) -> int:
+    """Result tile buffer depth OB_TILES (rtl/README.md, Parameters); ``g``: the
+    interleave G (a group is G tiles; the buffer holds at least 4 groups)."""
+    need = max(math.ceil(ofifo_words / lanes), 4 * g, 512)
     return 1 << (need - 1).bit_length()
 
 
@@ -194,13 +196,14 @@ def tile_groups(n: int, N: int, lanes: int, G: int, k: int = CAMERA_STATE,
 
 
 def compute_model(n: int, N: int, lanes: int, lm: int, la: int, k: int = CAMERA_STATE,
-                  opd: int = OPERAND_PIPELINE_DEPTH, *, in_words: int | None = None,
-                  padd_mode: int = PADD_SHARED, ofifo_words: int = 512,
-                  packed: bool = False) -> dict:
+                  opd: int = OPERAND_PIPELINE_DEPTH, g: int | None = None, *,
+                  in_words: int | None = None, padd_mode: int = PADD_SHARED,
+                  ofifo_words: int = 512, packed: bool = False) -> dict:
     """Cycle model of rtl/README.md (no output back-pressure): the COMPUTE counter,
     the multiplications and the issue slots. ``lm``/``la``: FP multiplier/adder latency;
     ``opd``: cycles from an op to its multiplier issue (the engine reports it in
-    GEOMETRY[31:24]).
+    GEOMETRY[31:24]); ``g``: the interleave, GEOMETRY[23:16] (default ``la + 1``: the
+    lanes' adder input register plus the adder).
 
     ``in_words`` (IN_WORDS): model the overlap with an input that arrives without gaps,
     ``in_words`` words a beat: an L group starts at the earliest 2 cycles after the
@@ -211,8 +214,8 @@ def compute_model(n: int, N: int, lanes: int, lm: int, la: int, k: int = CAMERA_
     result tile buffer (the output is held until then): the counter is larger then.
     None: all input in before the first group (the compute-bound figure). ``packed``: the
     stream carries only the ``k`` DV_COLS columns of each dv_k (DV_PACKED)."""
-    G = la
-    PD = opd + lm + la
+    G = la + ACC_LOOP_EXTRA if g is None else g
+    PD = opd + lm + G
     t = 0
     last_op = -10 ** 9
     prev = None
@@ -227,7 +230,7 @@ def compute_model(n: int, N: int, lanes: int, lm: int, la: int, k: int = CAMERA_
     held = 0
     exact = True
     waited = 0
-    depth = ob_tiles(lanes, la, ofifo_words)
+    depth = ob_tiles(lanes, G, ofifo_words)
     for (name, steps, g, _last), rdy in zip(groups, ready, strict=True):
         start = t
         if name in ("D", "F") and prev != name:
