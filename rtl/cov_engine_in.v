@@ -356,6 +356,7 @@ module cov_engine_in #(
   reg [2:0]        s_w;
   integer wj, bk;
   always @* begin
+    bk = 0;  // assigned on every path: Yosys would keep a latch for it otherwise
     dv_we = 6'd0; dd_we = 6'd0; pa_we = 6'd0; pv_we = {PVM{1'b0}};
     dv_wa = {(6 * DV_A){1'b0}}; dd_wa = {(6 * DD_A){1'b0}}; pa_wa = {(6 * PA_A){1'b0}};
     pv_wa = {(PVM * PV_A){1'b0}};
