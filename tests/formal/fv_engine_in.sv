@@ -1,10 +1,15 @@
-// Engine-level formal wrapper of rtl/cov_engine.v (LANES 1, MAX_N 2, MAX_STATE 13,
-// OUT_WORDS 1; fp_mul / fp_add replaced by fp_standin.v). A host model programs a job
+// Engine-level formal wrapper of rtl/cov_engine.v (engine 2.0: LANES 1, MAX_N 2,
+// MAX_STATE 13, OUT_WORDS 1, IN_WORDS 1 with s_axis_tkeep all ones; fp_mul / fp_add
+// replaced by fp_standin.v). A host model programs a job
 // over AXI4-Lite (n = 1 or 2, shared or per-feature Padd, both free), starts it and
 // streams L words with tlast on the last one (L free, fewer than the job needs: a short
 // input); tvalid gaps and the data are free, m_axis_tready is free. Checked at the ports:
 //   a_take    while the host streams, s_axis_tready is high (no word waits: no hang)
-//   a_short   the cycle after the early tlast: irq (DONE) high, busy and tready low
+//   a_short   s_axis_tready (a register) low from the cycle after the early tlast; the
+//             registered beat is checked in the next cycle, so in the second cycle
+//             after the tlast handshake irq (DONE) is high, busy and tready low
+//   (a short input of at most 24 words never completes feature record 0, so no L group
+//   starts during it; a_noout also covers the output held until the input's end)
 //   a_code    STATUS read after it: ERR_CODE = 4 (INPUT_SHORT), BUSY 0, DONE 1
 //   a_noout   no output beat, ever, for the failed job
 //   a_idle    s_axis_tready only while a job runs (busy)
@@ -29,7 +34,8 @@ module fv_engine_in #(
   wire [7:0]  m_tkeep;
   wire        m_tvalid, m_tlast, irq, busy;
 
-  cov_engine #(.LANES(1), .MAX_N(2), .MAX_STATE(13), .OUT_WORDS(1), .OFIFO_WORDS(1)) dut (
+  cov_engine #(.LANES(1), .MAX_N(2), .MAX_STATE(13), .OUT_WORDS(1), .IN_WORDS(1),
+               .OFIFO_WORDS(1)) dut (
     .clk (clk), .rst (rst),
     .s_axil_awaddr (awaddr), .s_axil_awprot (3'd0), .s_axil_awvalid (awvalid),
     .s_axil_awready (awready), .s_axil_wdata (wdata), .s_axil_wstrb (4'hF),
@@ -38,7 +44,8 @@ module fv_engine_in #(
     .s_axil_araddr (araddr), .s_axil_arprot (3'd0), .s_axil_arvalid (arvalid),
     .s_axil_arready (arready), .s_axil_rdata (rdata), .s_axil_rresp (rresp),
     .s_axil_rvalid (rvalid), .s_axil_rready (1'b1),
-    .s_axis_tdata (tdata_free), .s_axis_tvalid (s_tvalid), .s_axis_tready (s_tready),
+    .s_axis_tdata (tdata_free), .s_axis_tkeep (8'hFF),
+    .s_axis_tvalid (s_tvalid), .s_axis_tready (s_tready),
     .s_axis_tlast (s_tlast),
     .m_axis_tdata (m_tdata), .m_axis_tkeep (m_tkeep), .m_axis_tvalid (m_tvalid),
     .m_axis_tready (m_ready_free), .m_axis_tlast (m_tlast),
@@ -92,7 +99,7 @@ module fv_engine_in #(
           sent <= sent + 5'd1;
           if (s_tlast) hs <= H_WAIT;
         end
-        H_WAIT: hs <= H_READ;
+        H_WAIT: hs <= H_READ;      // the registered tlast beat is checked here
         H_READ: if (arvalid && arready) hs <= H_DONE;
         default: ;
       endcase
@@ -109,7 +116,8 @@ module fv_engine_in #(
     if (f_past && !rst && !$past(rst)) begin
       // START accepted: from the next cycle on every word is taken at once
       if ((hs == H_STREAM) && $past(hs == H_STREAM)) a_take: assert (s_tready && busy);
-      if ((hs == H_WAIT)) a_short: assert (irq && !busy && !s_tready);
+      if (hs == H_WAIT) a_short_rdy: assert (!s_tready);
+      if (hs == H_READ) a_short: assert (irq && !busy && !s_tready);
       if (rvalid && (hs == H_DONE))
         a_code: assert ((rdata[15:8] == 8'd4) && (rdata[1:0] == 2'b10) && rdata[2]);
       a_noout: assert (!m_tvalid);

@@ -8,8 +8,11 @@
 //   a_b_due / a_r_due     an accepted request has its response valid (none is lost)
 //   a_w_accept            AW and W both present, whatever order they came in, and no write
 //   a_r_accept            outstanding: accepted in that cycle (no deadlock on any skew)
-//   a_rdata               read data = a shadow model of the register map (RW registers,
-//                         constants, CTRL and unmapped addresses read 0)
+//   a_rdata               read data = a shadow model of the register map of rtl/README.md
+//                         (RW registers incl. DV_COLS.PACKED, status and counter words as
+//                         the status inputs at the read, the constants of this build incl.
+//                         VERSION 2.0, FP_LATENCY, GEOMETRY, IN_WORDS; CTRL and unmapped
+//                         addresses read 0; only the latched *_HI words are not modelled)
 //   a_w_pair              AW and W are taken in the same cycle (the module's rule)
 //   a_ctrl                CTRL bits are one-cycle pulses, one per write that sets them
 module fv_regs (
@@ -44,10 +47,14 @@ module fv_regs (
   wire [15:0] cfg_n, cfg_state;
   wire        cfg_pf;
   wire [12:0] cfg_cols;
+  wire        cfg_pack;
   wire        c_start, c_soft, c_clear;
 
-  cov_engine_regs #(.LANES(6), .MAX_N(4), .MAX_STATE(25), .OUT_WORDS(2),
-                    .LANE_ROWS(6), .LANE_COLS(1)) dut (
+  // non-default constants (IN_WORDS 2, the FP latencies 10 / 7 of fp_latency.vh with
+  // G = FP_ADD_LATENCY + 1): a hard-wired register value shows as an a_rdata failure
+  cov_engine_regs #(.LANES(6), .MAX_N(4), .MAX_STATE(25), .OUT_WORDS(2), .IN_WORDS(2),
+                    .LANE_ROWS(6), .LANE_COLS(1), .FP_MUL_LAT(10), .FP_ADD_LAT(7),
+                    .INTERLEAVE(8), .OP_DEPTH(4)) dut (
     .clk (clk), .rst (rst),
     .s_axil_awaddr (s_axil_awaddr), .s_axil_awprot (s_axil_awprot),
     .s_axil_awvalid (s_axil_awvalid), .s_axil_awready (awready),
@@ -59,7 +66,7 @@ module fv_regs (
     .s_axil_rdata (rdata), .s_axil_rresp (rresp), .s_axil_rvalid (rvalid),
     .s_axil_rready (s_axil_rready),
     .cfg_n_o (cfg_n), .cfg_state_o (cfg_state), .cfg_padd_mode_o (cfg_pf),
-    .cfg_dv_cols_o (cfg_cols),
+    .cfg_dv_cols_o (cfg_cols), .cfg_dv_pack_o (cfg_pack),
     .ctrl_start_o (c_start), .ctrl_soft_reset_o (c_soft), .ctrl_clear_o (c_clear),
     .st_busy_i (st_busy_i), .st_done_i (st_done_i), .st_err_i (st_err_i),
     .st_phase_i (st_phase_i), .st_cycles_i (st_cycles_i), .st_compute_i (st_compute_i),
@@ -121,6 +128,7 @@ module fv_regs (
   reg  [15:0] sh_n, sh_state;
   reg         sh_pf;
   reg  [12:0] sh_cols;
+  reg         sh_pack;
   always @(posedge clk) begin
     if (rst) begin
       applied  <= 1'b0;
@@ -128,6 +136,7 @@ module fv_regs (
       sh_state <= 16'd13;
       sh_pf    <= 1'b0;
       sh_cols  <= 13'h1FFF;
+      sh_pack  <= 1'b0;
     end else begin
       if (apply) applied <= 1'b1;
       if (b_fire) applied <= 1'b0;
@@ -136,7 +145,10 @@ module fv_regs (
           12'h010: sh_n     <= a_data[15:0];
           12'h014: sh_state <= a_data[15:0];
           12'h018: sh_pf    <= a_data[0];
-          12'h01C: sh_cols  <= a_data[12:0];
+          12'h01C: begin
+            sh_cols <= a_data[12:0];
+            sh_pack <= a_data[15];
+          end
           default: ;
         endcase
       end
@@ -151,21 +163,35 @@ module fv_regs (
     r_known = 1'b1;
     case (r_word)
       12'h000: r_exp = 32'd0;
+      12'h004: r_exp = {12'd0, st_phase_i, st_err_i, 5'd0, (st_err_i != 8'd0), st_done_i,
+                        st_busy_i};
+      12'h008: r_exp = {24'd0, st_err_i};
       12'h010: r_exp = {16'd0, sh_n};
       12'h014: r_exp = {16'd0, sh_state};
       12'h018: r_exp = {31'd0, sh_pf};
-      12'h01C: r_exp = {19'd0, sh_cols};
+      12'h01C: r_exp = {16'd0, sh_pack, 2'd0, sh_cols};
+      12'h020: r_exp = st_cycles_i[31:0];
+      12'h028: r_exp = st_compute_i[31:0];
+      12'h030: r_exp = st_muls_i[31:0];
+      12'h038: r_exp = st_in_count_i;
+      12'h03C: r_exp = st_out_count_i;
+      12'h040: r_exp = st_expect_in_i;
+      12'h044: r_exp = st_expect_out_i;
       12'h080: r_exp = 32'h434F5645;
-      12'h084: r_exp = 32'h00010100;
+      12'h084: r_exp = 32'h00020000;
       12'h088: r_exp = 32'd6;
       12'h08C: r_exp = 32'd4;
       12'h090: r_exp = 32'd25;
       12'h094: r_exp = 32'h0001340B;
       12'h098: r_exp = 32'd2;
-      default: begin
+      12'h09C: r_exp = {16'd0, 8'd7, 8'd10};
+      12'h0A0: r_exp = {8'd4, 8'd8, 8'd1, 8'd6};
+      12'h0A4: r_exp = 32'd2;
+      12'h024, 12'h02C, 12'h034: begin   // *_HI: latched by the last *_LO read
         r_exp = 32'd0;
-        r_known = (r_word >= 12'h0A4);   // unmapped: 0
+        r_known = 1'b0;
       end
+      default: r_exp = 32'd0;             // unmapped: 0
     endcase
   end
   reg [31:0] r_exp_q;
@@ -205,7 +231,7 @@ module fv_regs (
       if (bvalid) a_bresp: assert (bresp == 2'b00);
       // the configuration outputs are the shadow registers
       a_cfg: assert ((cfg_n == sh_n) && (cfg_state == sh_state) && (cfg_pf == sh_pf) &&
-                     (cfg_cols == sh_cols));
+                     (cfg_cols == sh_cols) && (cfg_pack == sh_pack));
     end
   end
 endmodule

@@ -15,7 +15,7 @@ mutation whose pattern no longer matches the RTL fails the test with that messag
 
 CI part (run two at a time): skid and regs proofs, the gearbox BMC at OUT_WORDS 1
 (depth 16), the tile buffer BMC at LANES 1 (depth 10), the engine-level short-input BMC
-(1..8 words, depth 24), and all mutations. Slow: the gearbox at OUT_WORDS 2 (depth 10) and
+(engine 2.0 at IN_WORDS 1: 1..8 words, depth 24), and all mutations. Slow: the gearbox at OUT_WORDS 2 (depth 10) and
 4 (depth 12), the tile buffer at LANES 2 (depth 8) and LANES 6 / OUT_WORDS 2 (depth 8),
 the short input of up to 24 words (depth 44).
 """
@@ -107,6 +107,14 @@ MUTATIONS = {
                  r"if \(rd_fire\) begin\n(\s*)rvalid_q <= 1'b1;",
                  r"if (rd_fire || s_axil_rready) begin\n\1rvalid_q <= 1'b1;", None,
                  ("a_r_noreq", "a_r_due", "a_r_one")),
+        # DV_COLS.PACKED (bit 15) not stored: read-back and cfg_dv_pack_o differ
+        Mutation("regs_pack", "cov_engine_regs.v",
+                 r"cfg_dv_pack_o <= s_axil_wdata\[15\];", "cfg_dv_pack_o <= 1'b0;", None,
+                 ("a_rdata", "a_cfg")),
+        # the IN_WORDS register (0x0A4) reads a fixed 1 instead of the parameter
+        Mutation("regs_in_words", "cov_engine_regs.v",
+                 r"12'h0A4: rd_mux = IN_WORDS;", "12'h0A4: rd_mux = 32'd1;", None,
+                 ("a_rdata",)),
         # a write of CTRL START gives no start pulse
         Mutation("regs_ctrl", "cov_engine_regs.v",
                  r"ctrl_start_o\s*<= s_axil_wdata\[0\];", "ctrl_start_o <= 1'b0;", None,
@@ -138,9 +146,9 @@ MUTATIONS = {
         Mutation("obuf_hold", "cov_engine_obuf.v",
                  r"assign o_ready = !o_valid_q \|\| ch_ready_i;", "assign o_ready = 1'b1;", "l1",
                  ("a_hold", "a_data", "a_count_n")),
-        # a tile's last chunk is never recognised: words beyond the tile are sent
+        # a tile's last chunk recognised one chunk late: words beyond the tile are sent
         Mutation("obuf_tail", "cov_engine_obuf.v",
-                 r"wire\s+tail\s*=\s*\(rem <= W_E\);", "wire tail = (rem < W_E);", "l1",
+                 r"wire\s+tail\s*=\s*\(cidx_q == d_lc\);", "wire tail = (cidx_q > d_lc);", "l1",
                  ("a_count_n", "a_data", "a_last", "a_n", "a_count")),
         # last on every chunk of the job's last tile, not only on its final one
         Mutation("obuf_last", "cov_engine_obuf.v",
@@ -148,7 +156,7 @@ MUTATIONS = {
                  ("a_last", "a_after")),
         # the next tile is read after the first chunk of a tile: its other words are lost
         Mutation("obuf_skip", "cov_engine_obuf.v",
-                 r"wire\s+re\s*=\s*avail && \(!cv_q \|\| done\);",
+                 r"wire\s+re\s*=\s*avail && \(!cv_q \|\| \(ch_fire && pre_q\)\);",
                  "wire re = avail && (!cv_q || ch_fire);", "l2",
                  ("a_data", "a_last", "a_count_n", "a_after")),
         # a slot is read although none is filled (underflow)
@@ -159,20 +167,21 @@ MUTATIONS = {
     "engine_in.sby": (
         # an early tlast is not recognised: the engine waits for words that never come
         Mutation("engine_short_ignored", "cov_engine.v",
-                 r"if \(s_axis_tlast && !in_last\) begin", "if (1'b0) begin", "short",
-                 ("a_short", "a_code")),
+                 r"wire in_err_short = in_wr && bt_in_last && !bt_in_complete;",
+                 "wire in_err_short = 1'b0;", "short", ("a_short", "a_code")),
         # the early tlast reports the wrong code
         Mutation("engine_short_code", "cov_engine.v",
-                 r"err_q\s*<= E_SHORT;", "err_q <= E_LONG;", "short", ("a_code",)),
-        # the input stalls every other word of a column (tready low while a job runs)
-        Mutation("engine_stall", "cov_engine.v",
-                 r"assign s_axis_tready = \(state_q == S_INPUT\) \|\| \(state_q == S_DISCARD\);",
-                 "assign s_axis_tready = ((state_q == S_INPUT) && !in_c_q[0]) || "
-                 "(state_q == S_DISCARD);", "short", ("a_take",)),
-        # tready high while idle
-        Mutation("engine_idle_ready", "cov_engine.v",
-                 r"assign s_axis_tready = \(state_q == S_INPUT\) \|\| \(state_q == S_DISCARD\);",
-                 "assign s_axis_tready = (state_q != S_RUN);", "short", ("a_idle", "a_short")),
+                 r"err_q\s*<= in_err_short \? E_SHORT :", "err_q <= in_err_short ? E_LONG :",
+                 "short", ("a_code",)),
+        # the input stalls every other word (tready drops after each beat, back a cycle later)
+        Mutation("engine_stall", "cov_engine_in.v",
+                 r"else if \(fire && s_axis_tlast\) tready_q <= 1'b0;",
+                 "else if (fire) tready_q <= 1'b0;\n      else if (bv_q && !blast_q) "
+                 "tready_q <= 1'b1;", "short", ("a_take",)),
+        # tready stays high after the tlast beat: ready while idle
+        Mutation("engine_idle_ready", "cov_engine_in.v",
+                 r"else if \(fire && s_axis_tlast\) tready_q <= 1'b0;", "", "short",
+                 ("a_idle", "a_short", "a_short_rdy")),
     ),
 }
 

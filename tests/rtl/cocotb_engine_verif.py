@@ -159,7 +159,9 @@ async def axil_timing(dut):
     dut.rst.value = 0
     await ClockCycles(dut.clk, 2)
     rng = random.Random(17)
-    rw = {reg.N_FEAT: 0xFFFF, reg.N_STATE: 0xFFFF, reg.PADD_MODE: 0x1, reg.DV_COLS: 0x1FFF}
+    # DV_COLS keeps bits[12:0] (the columns) and bit 15 (PACKED), rtl/README.md
+    rw = {reg.N_FEAT: 0xFFFF, reg.N_STATE: 0xFFFF, reg.PADD_MODE: 0x1,
+          reg.DV_COLS: 0x1FFF | reg.DV_PACKED}
     shadow = {reg.N_FEAT: 0, reg.N_STATE: 13, reg.PADD_MODE: 0, reg.DV_COLS: ALL_COLS}
     writes = reads = 0
     # (aw_delay, w_delay, b_stall, r_stall): the orders and skews named in the docstring
@@ -200,8 +202,13 @@ async def axil_timing(dut):
         assert await ax.read(addr) == shadow[addr]
         reads += 1
     assert await ax.read(0xFFC) == 0          # unmapped reads 0
+    assert await ax.read(0x0A8) == 0          # the first word after the map reads 0
     assert await ax.read(reg.CTRL) == 0       # CTRL reads 0
-    reads += 2
+    # engine 2.0 constants, read with a stalled R channel
+    assert await ax.read(reg.VERSION, 1, 2) == reg.ENGINE_VERSION
+    in_words = await ax.read(reg.IN_WORDS, 2, 1)
+    assert in_words == len(dut.s_axis_tdata) // 64, (in_words, len(dut.s_axis_tdata))
+    reads += 5
     await ClockCycles(dut.clk, 3)
     assert not ax.errors, ax.errors[:5]
     assert ax.n == {"aw": writes, "w": writes, "b": writes, "ar": reads, "r": reads}, ax.n
@@ -250,7 +257,14 @@ async def expect_idle(tb):
 @cocotb.test()
 async def reset_mid_job(dut):
     """SOFT_RESET and the hard reset during input, during compute and during output
-    (tready mostly low): the engine is idle after it and the next job is bit-exact."""
+    (tready mostly low): the engine is idle after it and the next job is bit-exact.
+
+    Engine 2.0 computes during the input but holds its output until the input has
+    ended cleanly, so the reset points are: "input" = half of the words in (L groups may
+    be computing; no output beat may have left, m_axis_tvalid low); "compute" = the
+    input has ended, compute still runs (STATUS.PHASE 2..5) and the sink holds
+    m_axis_tready low, so no output beat has been taken (a beat may be waiting in the
+    skid buffer); "output" = three beats taken, tready mostly low."""
     tb = Tb(dut)
     await tb.reset()
     hs = Handshakes(dut)
@@ -270,6 +284,8 @@ async def reset_mid_job(dut):
             await tb.wr(reg.CTRL, START)
             if point == "output":
                 tb.sink.set_pause_generator(stalls())
+            elif point == "compute":
+                tb.sink.pause = True    # output held: the reset comes before any beat
             in0, out0 = hs.inp, hs.out
             tb.src.send_nowait(AxiStreamFrame(words.astype("<f8").tobytes()))
             if point == "input":
@@ -277,6 +293,8 @@ async def reset_mid_job(dut):
                     await RisingEdge(dut.clk)
                 phase = (await tb.rd(reg.STATUS) >> 16) & 0xF
                 assert phase == 1, phase
+                # the output is held until the input has ended (rtl/README.md)
+                assert hs.out == out0 and int(dut.m_axis_tvalid.value) == 0, hs.out - out0
             elif point == "compute":
                 await tb.src.wait()
                 await ClockCycles(dut.clk, 30)
