@@ -15,9 +15,9 @@ mutation whose pattern no longer matches the RTL fails the test with that messag
 
 CI part (run two at a time): skid and regs proofs, the gearbox BMC at OUT_WORDS 1
 (depth 16), the tile buffer BMC at LANES 1 (depth 10), the engine-level short-input BMC
-(engine 2.0 at IN_WORDS 1: 1..8 words, depth 24), and all mutations. Slow: the gearbox at OUT_WORDS 2 (depth 10) and
-4 (depth 12), the tile buffer at LANES 2 (depth 8) and LANES 6 / OUT_WORDS 2 (depth 8),
-the short input of up to 24 words (depth 44).
+(engine 2.0 at IN_WORDS 1: 1..8 words, depth 24), and all mutations. Slow: the gearbox
+at OUT_WORDS 2 (depth 10) and 4 (depth 12), the tile buffer at LANES 2 (depth 8) and
+LANES 6 / OUT_WORDS 2 (depth 8), the short input of up to 24 words (depth 44).
 """
 
 from __future__ import annotations

@@ -305,6 +305,9 @@ async def reset_mid_job(dut):
                     await RisingEdge(dut.clk)
                 assert int(dut.m_axis_tvalid.value) == 1 and (await tb.status())[0] == 1
             at = (hs.inp - in0, hs.out - out0)
+            comp = await tb.rd(reg.COMPUTE_LO)     # compute cycles so far (overlap shown)
+            if point == "compute":
+                assert comp > 0, comp
             if kind == "soft":
                 await tb.wr(reg.CTRL, SOFT_RESET)
                 flush_streams(tb)
@@ -314,8 +317,8 @@ async def reset_mid_job(dut):
                 tb.no_pauses()
                 await tb.reset()        # the drivers reset with rst
                 await expect_idle(tb)
-            dut._log.info("%s reset during %s (after %d words in, %d beats out): idle",
-                          kind, point, *at)
+            dut._log.info("%s reset during %s (after %d words in, %d beats out, COMPUTE %d): "
+                          "idle", kind, point, *at, comp)
             P, dv, dd, padd = make_job(rng, m, n, False)
             await tb.run_job(P, dv, dd, padd)
             assert tb.sink.empty()
