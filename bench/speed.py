@@ -40,12 +40,6 @@ SLAM_LANES = 6
 SLAM_MAX_STATE = 613
 
 
-def _skip_zero_columns_kwargs() -> tuple[dict, dict, str]:
-    """(Coprocessor kwargs, extra_env, how) that make the engine skip Civera's zero
-    columns: the Coprocessor's per-job mask (DV_COLS and the packed stream)."""
-    return {"skip_zero_columns": True}, {}, "Coprocessor(skip_zero_columns=True)"
-
-
 def _exact(a: np.ndarray, b: np.ndarray) -> bool:
     return np.array_equal(a.view(np.uint64), b.view(np.uint64))
 
@@ -76,7 +70,7 @@ def round_trip_case(title: str, cop: Coprocessor, job, repeats: int) -> dict:
     return {"trip_s": trip, "conv_s": conv, "ratio": trip / conv, "cycles": r.total_cycles}
 
 
-def slam_demo_fps(frames: int, env: dict, seed: int) -> dict:
+def slam_demo_fps(frames: int, seed: int) -> dict:
     """The demo at 30 Hz, rtl backend at LANES 6; fps over the frames with the map full."""
     from cov_accel_node.client import DirectCaller
     from cov_accel_node.slam.ekf import SlamConfig
@@ -90,20 +84,12 @@ def slam_demo_fps(frames: int, env: dict, seed: int) -> dict:
     def on_answer(frame, request, response):
         answers.append((time.monotonic(), int(request.state_dim), int(request.num_features)))
 
-    saved = {k: os.environ.get(k) for k in env}
-    os.environ.update(env)  # the simulator inherits it
+    # the rtl backend skips the zero columns (skip_zero_columns defaults to True)
+    caller = DirectCaller("rtl", lanes=SLAM_LANES)
     try:
-        caller = DirectCaller("rtl", lanes=SLAM_LANES)
-        try:
-            stats = run_slam(config, caller, 30.0, True, None, on_answer)
-        finally:
-            caller.close()
+        stats = run_slam(config, caller, 30.0, True, None, on_answer)
     finally:
-        for k, v in saved.items():
-            if v is None:
-                os.environ.pop(k, None)
-            else:
-                os.environ[k] = v
+        caller.close()
     full = [a for a in answers if a[1] + 6 * a[2] >= SLAM_MAX_STATE - 6]
     times = [a[0] for a in full]
     fps = (len(times) - 1) / (times[-1] - times[0]) if len(times) > 1 else float("nan")
@@ -130,7 +116,7 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     skip = set(filter(None, args.skip.split(",")))
     rng = np.random.default_rng(args.seed)
-    sparse_kwargs, sparse_env, how = _skip_zero_columns_kwargs()
+    how = "Coprocessor(skip_zero_columns=True)"
     quiet = {"log": lambda m: None}
     out = {}
     t0 = time.perf_counter()
@@ -140,13 +126,13 @@ def main(argv=None) -> int:
                 "1. n = 64, N = 13, LANES 36 (all 13 dv columns)", cop,
                 bridge_job(rng, 13, 64), args.repeats)
     if "slam6" not in skip:
-        with Coprocessor(lanes=SLAM_LANES, timeout_s=120.0, extra_env=sparse_env,
-                         **sparse_kwargs, **quiet) as cop:
+        with Coprocessor(lanes=SLAM_LANES, timeout_s=120.0, skip_zero_columns=True,
+                         **quiet) as cop:
             out["slam6"] = round_trip_case(
                 f"2. SLAM request N = 613, n = 8, Civera's zero columns skipped ({how}), "
                 f"LANES {SLAM_LANES}", cop, bridge_job(rng, 613, 8), args.repeats)
     if "demo" not in skip:
-        out["demo"] = slam_demo_fps(args.slam_frames, sparse_env, args.seed)
+        out["demo"] = slam_demo_fps(args.slam_frames, args.seed)
     load = ", ".join(f"{v:.1f}" for v in os.getloadavg())
     print(f"\n({time.perf_counter() - t0:.0f} s; load average {load} on {os.cpu_count()} cores)")
     print("| figure | measured | target | met |")
