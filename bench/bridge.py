@@ -97,6 +97,7 @@ def main(argv=None) -> int:
             print(f"          modeled FPGA at {args.clock_hz / 1e6:.0f} MHz: "
                   f"{result.fpga_time_s * 1e3:.3f} ms ({result.total_cycles} cycles, "
                   f"compute {result.compute_cycles}, {result.multiplications} muls, "
+                  f"DV_COLS 0x{result.dv_cols:04x}: {result.skipped_columns} columns skipped, "
                   f"in {result.in_words} words, out {result.out_words} words / "
                   f"{result.out_beats} beats); simulated {result.sim_cycles} cycles at "
                   f"{cycles_per_s / 1e3:.0f} k cycles/s wall, simulator CPU "

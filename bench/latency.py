@@ -36,6 +36,8 @@ def measure(client: CovAccelClient, n: int, repeats: int, map_features: int = 0,
             "service_p50_ms": pct(service, 50) * 1e3,
             "fpga_ms": response.timing.fpga_time_s * 1e3,
             "device_ms": response.timing.device_time_s * 1e3,
+            "dv_cols": int(response.timing.dv_cols),  # DV_COLS the engine ran with
+            "dv_cols_skipped": int(response.timing.dv_cols_skipped),
             "clock_source": response.timing.clock_source,
             "response_mb": len(response.p) * 8 / 1e6}
 
@@ -54,12 +56,13 @@ def main(argv=None) -> int:
             return 2
         print(f"{'backend':<12} {'N':>4} {'n':>3} {'p50 ms':>8} {'p95 ms':>8} "
               f"{'backend p50 ms':>14} {'in-node p50 ms':>14} {'fpga ms':>8} {'device ms':>9} "
-              f"{'resp MB':>8}")
+              f"{'dv_cols':>7} {'skip':>4} {'resp MB':>8}")
         for n in (int(x) for x in args.features.split(",")):
             r = measure(client, n, args.repeats, args.map_features)
             print(f"{r['backend']:<12} {r['N']:>4} {r['n']:>3} {r['p50_ms']:>8.2f} "
                   f"{r['p95_ms']:>8.2f} {r['backend_p50_ms']:>14.3f} "
                   f"{r['service_p50_ms']:>14.3f} {r['fpga_ms']:>8.3f} {r['device_ms']:>9.3f} "
+                  f"{'0x%04x' % r['dv_cols']:>7} {r['dv_cols_skipped']:>4} "
                   f"{r['response_mb']:>8.3f}")
         print(f"clock: {r['clock_source']}")
         client.close()

@@ -40,6 +40,7 @@ from fpga_sim import (
     profiles,
 )
 from fpga_sim.engine_format import ALL_COLS, ideal_cycles, in_words, out_words, padd_mode_of
+from fpga_sim.shapes import CAMERA_STATE
 
 BACKENDS = ("rtl", "golden", "conventional")
 
@@ -60,6 +61,11 @@ class BackendResult:
     link_time_s: float = 0.0  # the job's words over the profile's host link
     device_time_s: float = 0.0  # fpga_time_s + link_time_s
     dv_cols: int = ALL_COLS  # DV_COLS mask the engine ran with (rtl; software: all 13)
+
+    @property
+    def skipped_columns(self) -> int:
+        """The dydxv columns the engine left out (0 when it ran all 13)."""
+        return CAMERA_STATE - bin(self.dv_cols & ALL_COLS).count("1")
 
 
 class Backend:

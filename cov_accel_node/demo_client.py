@@ -78,7 +78,8 @@ def main(argv=None) -> int:
         backend = params.get("backend", "?")
         print(f"cov_accel backend: {backend}")
         print(f"{'m':>3} {'N':>4} {'n':>3} {'ok':<3} {'latency ms':>10} {'backend ms':>10} "
-              f"{'cycles':>10} {'mults':>9} {'fpga ms':>8} {'bit-exact':<9} "
+              f"{'cycles':>10} {'mults':>9} {'dv_cols':>7} {'skip':>4} {'fpga ms':>8} "
+              f"{'bit-exact':<9} "
               f"{'rel err vs JPJ':>14}")
         for m, n in _parse_jobs(args.jobs):
             job = random_scenario(rng, m, n)
@@ -98,7 +99,8 @@ def main(argv=None) -> int:
             failures += not ok
             print(f"{m:>3} {job.state_dim:>4} {n:>3} {'yes' if ok else 'NO':<3} "
                   f"{elapsed * 1e3:>10.2f} {t.backend_wall_s * 1e3:>10.2f} "
-                  f"{t.total_cycles:>10} {t.multiplications:>9} {t.fpga_time_s * 1e3:>8.3f} "
+                  f"{t.total_cycles:>10} {t.multiplications:>9} {f'0x{t.dv_cols:04x}':>7} "
+                  f"{t.dv_cols_skipped:>4} {t.fpga_time_s * 1e3:>8.3f} "
                   f"{'yes' if exact else 'no':<9} {rel:>14.2e}")
         log = params.get("timing_log")
         if log:

@@ -22,6 +22,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from fpga_sim.engine_format import ALL_COLS
+from fpga_sim.shapes import CAMERA_STATE
+
 OK, WARN, ERROR = 0, 1, 2  # diagnostic_msgs/DiagnosticStatus OK, WARN, ERROR
 LEVEL_NAMES = {OK: "OK", WARN: "WARN", ERROR: "ERROR"}
 RESTART_WINDOW_S = 60.0
@@ -51,8 +54,9 @@ class BackendHealth:
 
 
 class RequestStats:
-    """Requests served and refused and their latency (the node's service wall time);
-    thread-safe, the service callbacks run in several executor threads."""
+    """Requests served and refused, their latency (the node's service wall time) and the
+    dv columns the engine skipped (DV_COLS); thread-safe, the service callbacks run in
+    several executor threads."""
 
     def __init__(self, window: int = LATENCY_WINDOW):
         self._lock = threading.Lock()
@@ -60,17 +64,29 @@ class RequestStats:
         self.served = 0
         self.refused = 0
         self.last_latency_s = float("nan")
+        self.last_dv_cols = 0  # DV_COLS of the last request served; 0: none yet
+        self.served_with_skipped_columns = 0
 
-    def record(self, success: bool, latency_s: float | None) -> None:
-        """One answered request; ``latency_s`` None when it was not measured."""
+    def record(self, success: bool, latency_s: float | None, dv_cols: int = 0) -> None:
+        """One answered request; ``latency_s`` None when it was not measured; ``dv_cols``
+        the DV_COLS mask it ran with (AccelTiming.dv_cols; 0: not known)."""
         with self._lock:
             if success:
                 self.served += 1
+                if dv_cols:
+                    self.last_dv_cols = int(dv_cols) & ALL_COLS
+                    self.served_with_skipped_columns += self.last_dv_cols != ALL_COLS
             else:
                 self.refused += 1
             if latency_s is not None:
                 self.last_latency_s = float(latency_s)
                 self._latencies.append(float(latency_s))
+
+    def columns(self) -> tuple[int, int]:
+        """(DV_COLS of the last request served, 0 if none; requests served with columns
+        skipped)."""
+        with self._lock:
+            return self.last_dv_cols, self.served_with_skipped_columns
 
     def snapshot(self) -> tuple[int, int, float, float]:
         """(served, refused, last latency s, p95 latency s over the window; NaN if none)."""
@@ -92,6 +108,14 @@ class Status:
 
 def _ms(seconds: float) -> str:
     return "-" if seconds != seconds else f"{seconds * 1e3:.3f}"  # NaN: no request yet
+
+
+def describe_dv_cols(dv_cols: int) -> str:
+    """'0x007f (6 of 13 skipped)'; '-' for 0 (no request yet, or not recorded)."""
+    if not dv_cols:
+        return "-"
+    skipped = CAMERA_STATE - bin(dv_cols & ALL_COLS).count("1")
+    return f"0x{dv_cols:04x} ({skipped} of {CAMERA_STATE} skipped)"
 
 
 class CoprocessorDiagnostics:
@@ -130,6 +154,7 @@ class CoprocessorDiagnostics:
             backend_name, lanes, clock_hz = health.backend, health.lanes, health.clock_hz
         level, message = self._level(health, now)
         served, refused, last, p95 = stats.snapshot()
+        last_cols, with_skips = stats.columns()
         sims = health.simulators if health is not None else ()
         pids = ", ".join(str(s.pid) for s in sims if s.running) or "-"
         values = [
@@ -145,6 +170,8 @@ class CoprocessorDiagnostics:
             ("requests_refused", str(refused)),
             ("last_latency_ms", _ms(last)),
             ("p95_latency_ms", _ms(p95)),
+            ("last_dv_cols", describe_dv_cols(last_cols)),
+            ("requests_with_skipped_columns", str(with_skips)),
             ("timing_log", self.timing_log),
         ]
         return Status(level, message, values)

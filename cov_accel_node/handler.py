@@ -15,6 +15,7 @@ from cov_accel_msgs.msg import AccelTiming
 from cov_accel_node.backends import Backend, BackendError
 from cov_accel_node.conversions import as_numpy, to_float64_array
 from fpga_sim import Limits, ValidationError, conventional_augment, validate_request
+from fpga_sim.engine_format import ALL_COLS
 
 
 def _first_non_finite(matrix: np.ndarray) -> str:
@@ -84,6 +85,8 @@ class RequestHandler:
         timing.fpga_time_s = result.fpga_time_s
         timing.link_time_s = result.link_time_s
         timing.device_time_s = result.device_time_s
+        timing.dv_cols = result.dv_cols & ALL_COLS  # the columns the engine computed
+        timing.dv_cols_skipped = result.skipped_columns
         covariance = result.covariance
         if covariance.shape != (job.output_dim, job.output_dim):
             return (f"the {self.backend.name} backend returned a {covariance.shape} matrix; "

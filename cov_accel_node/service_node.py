@@ -312,7 +312,7 @@ class CovAccelNode(Node):
             response.message = f"internal error: {exc!r}"
             self.request_stats.record(False, None)
             return response
-        self.request_stats.record(response.success, timing.service_wall_s)
+        self.request_stats.record(response.success, timing.service_wall_s, timing.dv_cols)
         if not response.success:
             self.get_logger().warning(f"request {request_id} refused: {response.message}")
         try:

@@ -191,8 +191,8 @@ def recover(path: str | os.PathLike, out: str | os.PathLike) -> int:
 
 def read_timings(path: str | os.PathLike) -> list:
     """The ``AccelTiming`` messages of a log, decoded with rclpy. A log written with an
-    older ``AccelTiming`` (fields appended since) reads too, those fields empty or NaN
-    (``cov_accel_node.bags.bag_io.upgrade_cdr``)."""
+    older ``AccelTiming`` (fields appended since) reads too, those fields empty, NaN or 0
+    (``dv_cols`` 0: not recorded; ``cov_accel_node.bags.bag_io.upgrade_cdr``)."""
     from cov_accel_msgs.msg import AccelTiming
 
     from cov_accel_node.bags.bag_io import check_schema, deserialize
@@ -213,12 +213,15 @@ def _print_table(path: str) -> None:
     rows = read_timings(path)
     print(f"{path}: {len(rows)} AccelTiming records on {DEFAULT_TOPIC}")
     header = (f"{'id':>5} {'backend':<12} {'ok':<3} {'N':>4} {'n':>3} {'cycles':>10} "
-              f"{'fpga ms':>9} {'link ms':>9} {'device ms':>9} {'backend ms':>10} "
-              f"{'service ms':>10} {'max err':>9}")
+              f"{'dv_cols':>7} {'skip':>4} {'fpga ms':>9} {'link ms':>9} {'device ms':>9} "
+              f"{'backend ms':>10} {'service ms':>10} {'max err':>9}")
     print(header)
     for t in rows:
+        # dv_cols 0: a failed request, or a record older than the field ("-")
+        cols, skip = (f"0x{t.dv_cols:04x}", str(t.dv_cols_skipped)) if t.dv_cols else ("-", "-")
         print(f"{t.request_id:>5} {t.backend:<12} {'y' if t.success else 'n':<3} "
               f"{t.state_dim_in:>4} {t.num_features:>3} {t.total_cycles:>10} "
+              f"{cols:>7} {skip:>4} "
               f"{t.fpga_time_s * 1e3:>9.3f} {t.link_time_s * 1e3:>9.3f} "
               f"{t.device_time_s * 1e3:>9.3f} {t.backend_wall_s * 1e3:>10.3f} "
               f"{t.service_wall_s * 1e3:>10.3f} {t.max_abs_error:>9.2e}")

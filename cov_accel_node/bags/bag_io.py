@@ -21,10 +21,11 @@ knows (by name, encoding and field layout), message sizes are bounded, and messa
 decoded by rclpy's C deserializer into the generated classes (never pickle or eval).
 
 Older layouts: a schema whose ``AccelTiming`` lacks fields that were appended since (the
-timing fields ``clock_source``, ``link_time_s``, ``device_time_s``) is still read. Such a
-message is decoded after appending the CDR of the missing fields (``upgrade_cdr``: empty
-strings, NaN for floats, zero for integers): the record then says "not recorded" rather
-than a value. Any other difference of layout is refused.
+timing fields ``clock_source``, ``link_time_s``, ``device_time_s``, then ``dv_cols``,
+``dv_cols_skipped``) is still read. Such a message is decoded after appending the CDR of
+the missing fields (``upgrade_cdr``: empty strings, NaN for floats, zero for integers):
+the record then says "not recorded" rather than a value (``dv_cols`` 0 is no DV_COLS
+value). Any other difference of layout is refused.
 """
 
 from __future__ import annotations

@@ -131,7 +131,8 @@ def replay(records, caller, tolerance: float = DEFAULT_TOLERANCE, timing: Timing
                "max_abs_difference": 0.0, "tolerance": tolerance, "recorded_backends": set(),
                "backends": set(), "compute_cycles": 0, "total_cycles": 0,
                "multiplications": 0, "fpga_time_s": 0.0, "link_time_s": 0.0,
-               "device_time_s": 0.0, "clock_sources": set(), "problems": []}
+               "device_time_s": 0.0, "clock_sources": set(), "dv_cols": {},
+               "requests_with_skipped_columns": 0, "problems": []}
     latencies, service_walls = [], []
     total = len(records)
     for record in records:
@@ -171,6 +172,10 @@ def replay(records, caller, tolerance: float = DEFAULT_TOLERANCE, timing: Timing
             summary["device_time_s"] += float(t.device_time_s)
             if t.clock_source:
                 summary["clock_sources"].add(str(t.clock_source))
+            # the DV_COLS each answer ran with: requests per mask, requests that skipped
+            mask = f"0x{int(t.dv_cols):04x}"
+            summary["dv_cols"][mask] = summary["dv_cols"].get(mask, 0) + 1
+            summary["requests_with_skipped_columns"] += int(t.dv_cols_skipped) > 0
             service_walls.append(float(t.service_wall_s))
         elif record.response is None or record.response.success:
             summary["failed"] += 1
@@ -188,7 +193,8 @@ def replay(records, caller, tolerance: float = DEFAULT_TOLERANCE, timing: Timing
         if progress:
             status = "ok" if same else "MISMATCH"
             progress(f"{where} N {req.state_dim:4d} n {req.num_features:2d} "
-                     f"{latency * 1e3:8.1f} ms  {status} ({how})")
+                     f"{latency * 1e3:8.1f} ms  dv_cols 0x{int(t.dv_cols):04x} "
+                     f"({int(t.dv_cols_skipped)} skipped)  {status} ({how})")
     summary["recorded_backends"] = sorted(summary["recorded_backends"])
     summary["backends"] = sorted(summary["backends"])
     summary["clock_sources"] = sorted(summary["clock_sources"])
@@ -217,6 +223,9 @@ def print_summary(s: dict, out=None) -> None:
           f"multiplications {s['multiplications']}, modeled FPGA time "
           f"{s['fpga_time_s'] * 1e3:.3f} ms + host link {s['link_time_s'] * 1e3:.3f} ms = "
           f"device time {s['device_time_s'] * 1e3:.3f} ms", file=out)
+    masks = ", ".join(f"{mask} x {count}" for mask, count in sorted(s["dv_cols"].items()))
+    print(f"dv columns (DV_COLS) the engine ran with: {masks or '-'} "
+          f"({s['requests_with_skipped_columns']} answers with columns skipped)", file=out)
     for source in s["clock_sources"]:
         print(f"clock: {source}", file=out)
     print(f"timing log: {s['timing_log']}", file=out)

@@ -19,3 +19,8 @@ bool success
 string clock_source       # where clock_hz comes from: profile, tool, device, figure, RTL hash
 float64 link_time_s       # input + output words over the profile's host link model
 float64 device_time_s     # fpga_time_s + link_time_s (serial: transfers not overlapped)
+uint16 dv_cols            # DV_COLS mask the engine ran with: bit j set = dydxv column j computed
+                          # (0x1FFF: all 13; Civera's zero v, w columns skipped: 0x007F);
+                          # golden / conventional: 0x1FFF; 0: the request never reached
+                          # the backend (refused or the backend failed), or not recorded
+uint8 dv_cols_skipped     # dydxv columns left out: 13 - popcount(dv_cols) (software backends: 0)

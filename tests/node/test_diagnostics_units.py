@@ -99,14 +99,33 @@ def test_request_stats_and_key_values():
     assert list(kv) == ["backend", "lanes", "clock_hz", "clock_source", "build_id",
                         "simulator_pids", "restarts", "restarts_last_window",
                         "requests_served", "requests_refused", "last_latency_ms",
-                        "p95_latency_ms", "timing_log"]
+                        "p95_latency_ms", "last_dv_cols", "requests_with_skipped_columns",
+                        "timing_log"]
     assert kv["requests_served"] == "180" and kv["requests_refused"] == "21"
     assert float(kv["last_latency_ms"]) == pytest.approx(lat[-1] * 1e3, abs=1e-3)
     assert float(kv["p95_latency_ms"]) == pytest.approx(p95 * 1e3, abs=1e-3)
     assert kv["build_id"] == "cov_engine-abc" and kv["clock_hz"] == "125000000"
     assert kv["timing_log"] == "/logs/t.mcap" and kv["clock_source"] == "clock_hz parameter"
+    assert kv["last_dv_cols"] == "-" and kv["requests_with_skipped_columns"] == "0"
     empty = values(diag.status(rtl((7, True, 1)), RequestStats(), 1.0))
     assert empty["last_latency_ms"] == "-" and empty["p95_latency_ms"] == "-"
+    assert empty["last_dv_cols"] == "-"
+
+
+def test_dv_cols_of_the_requests():
+    """The last served request's DV_COLS and how many served requests skipped columns;
+    refused requests (dv_cols 0) change neither."""
+    stats = RequestStats()
+    diag = CoprocessorDiagnostics("x", "none")
+    for success, cols in ((True, 0x007F), (True, 0x1FFF), (True, 0x007F), (False, 0)):
+        stats.record(success, 0.01, cols)
+    kv = values(diag.status(rtl((7, True, 1)), stats, 0.0))
+    assert kv["last_dv_cols"] == "0x007f (6 of 13 skipped)"
+    assert kv["requests_with_skipped_columns"] == "2"
+    stats.record(True, 0.01, 0x1FFF)
+    kv = values(diag.status(rtl((7, True, 1)), stats, 0.0))
+    assert kv["last_dv_cols"] == "0x1fff (0 of 13 skipped)"
+    assert kv["requests_with_skipped_columns"] == "2"
 
 
 def test_bad_window():

@@ -41,7 +41,9 @@ def test_sigterm_finishes_log(start_node, ros_context):
 
     with open(node.timing_log, "rb") as f:
         assert make_reader(f).get_summary().statistics.message_count == 6
-    assert [t.request_id for t in read_timings(node.timing_log)] == ids
+    records = read_timings(node.timing_log)
+    assert [t.request_id for t in records] == ids
+    assert {(t.dv_cols, t.dv_cols_skipped) for t in records} == {(0x1FFF, 0)}  # golden: all 13
     assert doctor_problems(node.timing_log) == []
 
 

@@ -18,6 +18,7 @@ from node_harness import alive, bits_equal, connect, descendants
 
 from cov_accel_node.timing_log import read_timings
 from fpga_sim import block_augment, conventional_augment, profiles
+from fpga_sim.engine_format import ALL_COLS, CIVERA_COLS, multiplications_issued
 from fpga_sim.scenarios import random_scenario
 
 DOMAIN_ID = 64
@@ -52,6 +53,11 @@ def test_rtl_bit_exact(rtl, m, n):
         assert t.clock_source == f"profile {PROFILE.name}: {PROFILE.clock_source}"
         assert t.device_time_s == pytest.approx(t.fpga_time_s + t.link_time_s)
         assert t.link_time_s > 2 * PROFILE.link.latency_s
+        # skip_zero_columns (default): Civera's zero v, w columns 7..12 left out, bit-exact;
+        # a dense dydxv runs all 13
+        assert (t.dv_cols, t.dv_cols_skipped) == ((ALL_COLS, 0) if dense else (CIVERA_COLS, 6))
+        assert t.multiplications == multiplications_issued(job.state_dim, n,
+                                                           13 - t.dv_cols_skipped)
 
 
 def _warnings(output: str) -> list[str]:
@@ -162,6 +168,11 @@ def test_sigint_stops_simulator(rtl):
     assert done and all(r.device_time_s > 0 and
                         r.device_time_s == pytest.approx(r.fpga_time_s + r.link_time_s)
                         for r in done)
+    # and the DV_COLS each ran with: Civera's requests skip 6 columns, dense ones none;
+    # the request cut by the kill reports none
+    assert {(r.dv_cols, r.dv_cols_skipped) for r in done} == {(CIVERA_COLS, 6), (ALL_COLS, 0)}
+    assert sum(r.dv_cols == ALL_COLS for r in done) == 6  # the dense half of the bit-exact test
+    assert {(r.dv_cols, r.dv_cols_skipped) for r in records if not r.success} <= {(0, 0)}
 
 
 def test_no_warning_when_the_profile_is_this_rtl(start_node, ros_context, tmp_path,
@@ -194,6 +205,25 @@ def test_no_warning_when_the_profile_is_this_rtl(start_node, ros_context, tmp_pa
     out = node.output()
     assert "100 MHz from the clock_hz parameter, which overrides the profile's" in out
     assert _warnings(out) == [], out
+
+
+def test_skip_zero_columns_off_runs_every_column(start_node, ros_context):
+    """skip_zero_columns:=false: a Civera-sparse request runs all 13 dv columns (DV_COLS
+    0x1FFF, none skipped, every multiplication of the dense chains issued), and the answer
+    is bit for bit the one the default node gives with 6 columns skipped."""
+    node = start_node("rtl", namespace="all_cols", skip_zero_columns=False, timing_log="none")
+    client = connect(node, ros_context, "all_cols_client")
+    try:
+        job = random_scenario(np.random.default_rng(12), 2, 3)
+        response, matrix, _ = client.compute(job.P, job.dydxv, job.dydhd, job.padd,
+                                             timeout_s=120)
+        assert response.success, response.message
+        assert bits_equal(matrix, block_augment(job.P, job.dydxv, job.dydhd, job.padd))
+        t = response.timing
+        assert (t.dv_cols, t.dv_cols_skipped) == (ALL_COLS, 0)
+        assert t.multiplications == multiplications_issued(job.state_dim, 3, 13)
+    finally:
+        client.close()
 
 
 def test_sigint_during_start(start_node):

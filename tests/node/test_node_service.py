@@ -18,7 +18,7 @@ from service_msgs.msg import ServiceEventInfo
 
 from cov_accel_node.service_node import PARAMETERS
 from fpga_sim import block_augment, conventional_augment, profiles
-from fpga_sim.engine_format import in_words, out_words, padd_mode_of
+from fpga_sim.engine_format import ALL_COLS, in_words, out_words, padd_mode_of
 from fpga_sim.scenarios import random_scenario
 
 PROFILE = profiles.default()  # the node on its defaults
@@ -65,6 +65,7 @@ def test_golden_bit_exact(golden, m, n):
                  + out_words(job.state_dim, n))
         assert t.link_time_s == pytest.approx(PROFILE.link.time_s(8 * words))
         assert t.device_time_s == pytest.approx(t.fpga_time_s + t.link_time_s)
+        assert (t.dv_cols, t.dv_cols_skipped) == (ALL_COLS, 0)  # software: all 13 columns
         assert 0 < t.backend_wall_s <= t.service_wall_s
         # validate:=true compares with conventional_augment
         assert 0 <= t.max_abs_error < 1e-12 * np.max(np.abs(matrix))
@@ -137,8 +138,10 @@ def test_timing_topic_and_introspection(golden, ros_context):
         assert mine, f"no AccelTiming for request {response.timing.request_id}: {timings}"
         assert mine[0].header.frame_id == "cam0"
         assert mine[0].service_wall_s == response.timing.service_wall_s
-        for name in ("clock_source", "link_time_s", "device_time_s"):  # the topic carries them
+        for name in ("clock_source", "link_time_s", "device_time_s", "dv_cols",
+                     "dv_cols_skipped"):  # the topic carries them
             assert getattr(mine[0], name) == getattr(response.timing, name), name
+        assert (mine[0].dv_cols, mine[0].dv_cols_skipped) == (ALL_COLS, 0)
         assert mine[0].link_time_s > 0 and mine[0].clock_source.startswith("profile ")
         kinds = {e.info.event_type for e in events}
         assert ServiceEventInfo.REQUEST_RECEIVED in kinds

@@ -4,6 +4,7 @@ Coprocessor, and the MCAP timing log (schema text, readers, crash recovery)."""
 
 from __future__ import annotations
 
+import struct
 import subprocess
 import sys
 import textwrap
@@ -66,8 +67,10 @@ def test_backend_errors_become_answers(error, expected):
     response, timing = _handle(handler, request)
     assert response.success is False and expected in response.message
     assert timing.success is False and timing.request_id == 1
+    assert (timing.dv_cols, timing.dv_cols_skipped) == (0, 0)  # never ran
     response, timing = _handle(handler, request, 2)  # the next one works
     assert response.success, response.message
+    assert timing.dv_cols == fmt.ALL_COLS
     assert bits_equal(response_matrix(response),
                       block_augment(job.P, job.dydxv, job.dydhd, job.padd))
 
@@ -93,8 +96,8 @@ def test_non_finite_and_misshapen_results_refused():
 
 def test_limits_and_validate():
     handler = RequestHandler(GoldenBackend(36, 125e6), Limits(max_n=1), validate=True)
-    response, _ = _handle(handler, _request(n=2)[0])
-    assert not response.success
+    response, timing = _handle(handler, _request(n=2)[0])
+    assert not response.success and timing.dv_cols == 0  # refused by validation
     assert "num_features is 2; it must be between 1 and 1." in response.message
     response, timing = _handle(handler, _request(n=1)[0])
     assert response.success and 0 <= timing.max_abs_error < 1e-12
@@ -115,6 +118,7 @@ def test_timing_fields_of_golden():
     assert t.total_cycles == words_in + max(t.compute_cycles, -(-words_out // 4))
     assert t.fpga_time_s == pytest.approx(t.total_cycles / 100e6)
     assert t.header.frame_id == "camera" and np.isnan(t.max_abs_error)
+    assert (t.dv_cols, t.dv_cols_skipped) == (fmt.ALL_COLS, 0)  # a software backend: all 13
 
 
 class FakeCoprocessorError(RuntimeError):
@@ -145,6 +149,7 @@ class FakeCoprocessor:
             compute_cycles, total_cycles, multiplications, lanes = 100, 250, 3000, 36
             fpga_time_s, sim_wall_s, wall_s = 2e-6, 0.01, 0.02
             link_time_s, device_time_s = 3e-6, 5e-6
+            dv_cols = fmt.CIVERA_COLS  # the mask the engine ran with
         return R()
 
 
@@ -169,6 +174,7 @@ def test_rtl_backend_layer(monkeypatch):
         assert (t.compute_cycles, t.total_cycles, t.multiplications) == (100, 250, 3000)
         assert (t.fpga_time_s, t.backend_wall_s) == (2e-6, 0.02)
         assert (t.link_time_s, t.device_time_s) == (3e-6, 5e-6)
+        assert (t.dv_cols, t.dv_cols_skipped) == (fmt.CIVERA_COLS, 6)
         assert t.clock_source == backend.clock_source
         assert t.clock_source.startswith("clock_hz 125 MHz given, overriding profile ")
     assert cop.closed
@@ -279,14 +285,24 @@ bool success
 """
 
 
-def _old_log(path: Path, schema_text: str, count: int = 3) -> None:
-    """A timing log as the node wrote it before clock_source / link_time_s / device_time_s:
-    the old schema text and old-layout CDR (serialised by rosbags from the old text)."""
+# the layout of issue 14 (committed bags/ were recorded with it): before dv_cols
+ISSUE14_ACCEL_TIMING = OLD_ACCEL_TIMING + """string clock_source
+float64 link_time_s
+float64 device_time_s
+"""
+
+
+def _old_log(path: Path, schema_text: str, count: int = 3, layout: str = OLD_ACCEL_TIMING,
+             **extra) -> None:
+    """A timing log as the node wrote it with an older AccelTiming (``layout``: before
+    clock_source / link_time_s / device_time_s, or before dv_cols / dv_cols_skipped): the
+    old schema text and old-layout CDR (serialised by rosbags from the old text); ``extra``:
+    the values of the layout's fields beyond OLD_ACCEL_TIMING's."""
     from mcap.writer import Writer
     from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
     store = get_typestore(Stores.ROS2_JAZZY)
-    store.register(get_types_from_msg(OLD_ACCEL_TIMING, "cov_accel_msgs/msg/AccelTiming"))
+    store.register(get_types_from_msg(layout, "cov_accel_msgs/msg/AccelTiming"))
     old = store.types["cov_accel_msgs/msg/AccelTiming"]
     header, stamp = store.types["std_msgs/msg/Header"], store.types["builtin_interfaces/msg/Time"]
     with open(path, "wb") as stream:
@@ -301,7 +317,7 @@ def _old_log(path: Path, schema_text: str, count: int = 3) -> None:
                       lanes=36, compute_cycles=100 + i, total_cycles=200 + i,
                       multiplications=300, clock_hz=125e6, fpga_time_s=(200 + i) / 125e6,
                       backend_wall_s=0.1, service_wall_s=0.2, max_abs_error=float("nan"),
-                      success=True)
+                      success=True, **extra)
             data = store.serialize_cdr(msg, "cov_accel_msgs/msg/AccelTiming")
             writer.add_message(channel, log_time=i, data=bytes(data), publish_time=i)
         writer.finish()
@@ -309,7 +325,7 @@ def _old_log(path: Path, schema_text: str, count: int = 3) -> None:
 
 def test_old_timing_layout_reads(tmp_path):
     """A log of the older AccelTiming reads: every old field as written, the appended
-    fields 'not recorded' (empty, NaN)."""
+    fields 'not recorded' (empty, NaN, dv_cols 0)."""
     path = tmp_path / "old.mcap"
     _old_log(path, OLD_ACCEL_TIMING)
     records = read_timings(path)
@@ -318,6 +334,43 @@ def test_old_timing_layout_reads(tmp_path):
     assert all(t.fpga_time_s == t.total_cycles / 125e6 and t.success for t in records)
     assert all(t.clock_source == "" and np.isnan(t.link_time_s) and np.isnan(t.device_time_s)
                for t in records)
+    assert all((t.dv_cols, t.dv_cols_skipped) == (0, 0) for t in records)
+
+
+def test_issue14_timing_layout_reads(tmp_path, capsys):
+    """A log of issue 14's AccelTiming (clock_source, link and device time; no dv_cols),
+    the layout of the committed bags: its fields as written, dv_cols 0 ('not recorded'),
+    which the table prints as '-'."""
+    from cov_accel_node.timing_log import main as table_main
+
+    path = tmp_path / "issue14.mcap"
+    _old_log(path, ISSUE14_ACCEL_TIMING, layout=ISSUE14_ACCEL_TIMING, clock_source="profile x",
+             link_time_s=3e-6, device_time_s=5e-6)
+    records = read_timings(path)
+    assert [t.request_id for t in records] == [1, 2, 3]
+    assert all((t.clock_source, t.link_time_s, t.device_time_s) == ("profile x", 3e-6, 5e-6)
+               for t in records)
+    assert all((t.dv_cols, t.dv_cols_skipped) == (0, 0) for t in records)
+    assert table_main([str(path)]) == 0
+    rows = capsys.readouterr().out.splitlines()[2:5]
+    assert all(row.split()[6:8] == ["-", "-"] for row in rows), rows
+
+
+def test_timing_table_shows_the_columns_skipped(tmp_path, capsys):
+    from cov_accel_node.timing_log import main as table_main
+
+    path = tmp_path / "log.mcap"
+    with TimingLog(path) as log:
+        for i, (cols, skipped) in enumerate(((fmt.CIVERA_COLS, 6), (fmt.ALL_COLS, 0)), 1):
+            t = _timing(i)
+            t.dv_cols, t.dv_cols_skipped = cols, skipped
+            log.write(t)
+    assert [(t.dv_cols, t.dv_cols_skipped) for t in read_timings(path)] == \
+        [(fmt.CIVERA_COLS, 6), (fmt.ALL_COLS, 0)]
+    assert table_main([str(path)]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert out[1].split()[6:8] == ["dv_cols", "skip"]
+    assert [row.split()[6:8] for row in out[2:4]] == [["0x007f", "6"], ["0x1fff", "0"]]
 
 
 def test_other_timing_layouts_are_refused(tmp_path):
@@ -343,9 +396,18 @@ def test_upgrade_cdr_aligns_the_appended_fields():
     end = next(i for i in range(len(new)) if new[i] != flipped[i]) + 1
     old = new[:end]
     added = [("string", "clock_source"), ("float64", "link_time_s"),
-             ("float64", "device_time_s")]
+             ("float64", "device_time_s"), ("uint16", "dv_cols"), ("uint8", "dv_cols_skipped")]
     upgraded = upgrade_cdr(old, added)
     back = deserialize_message(upgraded, AccelTiming)
     assert (back.request_id, back.backend, back.total_cycles, back.success) == \
         (5, "golden", 123, True)
     assert back.clock_source == "" and np.isnan(back.link_time_s) and np.isnan(back.device_time_s)
+    assert (back.dv_cols, back.dv_cols_skipped) == (0, 0)
+    # issue 14's layout ends after device_time_s (the float64 2.0 above)
+    t.success, t.dv_cols, t.dv_cols_skipped = True, fmt.CIVERA_COLS, 6
+    new = serialize_message(t)
+    end = new.rindex(struct.pack("<d", 2.0)) + 8
+    back = deserialize_message(upgrade_cdr(new[:end], added[3:]), AccelTiming)
+    assert (back.clock_source, back.link_time_s, back.device_time_s) == ("x", 1.0, 2.0)
+    assert (back.dv_cols, back.dv_cols_skipped) == (0, 0) and back.request_id == 5
+    assert deserialize_message(new, AccelTiming).dv_cols == fmt.CIVERA_COLS

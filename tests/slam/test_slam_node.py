@@ -106,6 +106,8 @@ def test_replay_bag_through_the_golden_node(golden_node, bag, tmp_path):
     assert summary["requests"] == summary["answered"] == len(records)
     assert summary["mismatches"] == 0 and summary["failed"] == 0
     assert summary["compared_bitwise"] == len(records)
+    assert summary["dv_cols"] == {"0x1fff": len(records)}  # golden runs all 13 columns
+    assert summary["requests_with_skipped_columns"] == 0
     assert log.is_file()
 
 
@@ -116,6 +118,9 @@ def test_replay_bag_through_the_rtl_node(rtl_node, bag):
     summary = json_of(proc)
     assert proc.returncode == 0, summary["problems"]
     assert summary["mismatches"] == 0 and summary["compared_bitwise"] == summary["requests"]
+    # the SLAM requests carry Civera's Jacobians: the rtl node skips the 6 zero columns
+    assert summary["dv_cols"] == {"0x007f": summary["answered"]}
+    assert summary["requests_with_skipped_columns"] == summary["answered"] > 0
 
 
 def test_make_bags_remakes_the_growing_bag(tmp_path):
