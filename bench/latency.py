@@ -59,10 +59,11 @@ def main(argv=None) -> int:
               f"{'dv_cols':>7} {'skip':>4} {'resp MB':>8}")
         for n in (int(x) for x in args.features.split(",")):
             r = measure(client, n, args.repeats, args.map_features)
+            cols = f"0x{r['dv_cols']:04x}"
             print(f"{r['backend']:<12} {r['N']:>4} {r['n']:>3} {r['p50_ms']:>8.2f} "
                   f"{r['p95_ms']:>8.2f} {r['backend_p50_ms']:>14.3f} "
                   f"{r['service_p50_ms']:>14.3f} {r['fpga_ms']:>8.3f} {r['device_ms']:>9.3f} "
-                  f"{'0x%04x' % r['dv_cols']:>7} {r['dv_cols_skipped']:>4} "
+                  f"{cols:>7} {r['dv_cols_skipped']:>4} "
                   f"{r['response_mb']:>8.3f}")
         print(f"clock: {r['clock_source']}")
         client.close()

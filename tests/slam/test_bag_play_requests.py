@@ -7,8 +7,12 @@ Jazzy branch), independently of our bag reader:
   (metadata.yaml and the MCAP schema name, where rosbag2's MCAP storage takes it from)
   contains ``/srv/`` and ends with ``_Event``; the service the player's generic client
   calls is the name without the suffix, its type the type without ``_Event``;
-* every message deserialises as the installed ``_Event`` type, whose three members are
-  ``info``, ``request`` (a sequence) and ``response`` (the player checks that shape);
+* every request event deserialises as the installed ``_Event`` type, whose three members
+  are ``info``, ``request`` (a sequence) and ``response`` (the player checks that shape);
+  a response event deserialises too, or, in a bag recorded with an older ``AccelTiming``
+  (the committed bags: before ``dv_cols``), does not: the player then logs "Failed to
+  deserialize service event message" and skips it, as it skips every response event
+  (player.cpp ``publish_message``), so the requests still all go out;
 * with the default ``--service-requests-source service_introspection`` the player sends
   the request of each ``REQUEST_RECEIVED`` event that holds one (introspection
   ``contents``: a request sequence of length 1); response events are skipped. Here every
@@ -47,10 +51,23 @@ def _events(bag):
     return meta, out
 
 
+def _older_layout(bag) -> bool:
+    """True when the bag's AccelTiming lacks fields the installed one has."""
+    from mcap.reader import make_reader
+
+    from cov_accel_node.bags.bag_io import check_schema
+
+    (path,) = bag.glob("*.mcap")
+    with open(path, "rb") as stream:
+        schemas = list(make_reader(stream).get_summary().schemas.values())
+    return any(check_schema(s.name, s.encoding, s.data) for s in schemas)
+
+
 @pytest.mark.parametrize("bag", BAGS, ids=[b.name for b in BAGS])
 def test_bag_replays_with_publish_service_requests(bag):
     from cov_accel_msgs.srv import ComputeCovariance
     from rclpy.serialization import deserialize_message
+    from service_msgs.msg import ServiceEventInfo
 
     meta, messages = _events(bag)
     topics = {t["topic_metadata"]["name"]: t["topic_metadata"]["type"]
@@ -70,12 +87,19 @@ def test_bag_replays_with_publish_service_requests(bag):
     assert fields["request"].startswith("sequence<") and fields["request"].endswith(", 1>")
 
     requests, responses, keys, times = [], 0, [], []
+    older = _older_layout(bag)
     for _, _, log_time, data in messages:
-        event = deserialize_message(data, ComputeCovariance.Event)
-        kind = event.info.event_type
+        # the ServiceEventInfo leads the message (the player's get_msg_event_type)
+        kind = deserialize_message(data, ServiceEventInfo).event_type
         if kind == RESPONSE_SENT:
             responses += 1
+            try:
+                deserialize_message(data, ComputeCovariance.Event)
+            except Exception:  # noqa: BLE001 - rclpy's RMWError
+                assert older, "a response event of the installed layout does not decode"
             continue
+        event = deserialize_message(data, ComputeCovariance.Event)
+        assert event.info.event_type == kind
         assert kind == REQUEST_RECEIVED, f"unexpected event type {kind}"
         assert len(event.request) == 1, "a request event without contents (metadata only)"
         requests.append(event.request[0])

@@ -1,6 +1,11 @@
 """The committed bags: rosbag2 layout, read by rosbags and by mcap (independent readers),
-every recorded call complete and valid; replay refuses what it must not read."""
+every recorded call complete and valid; replay refuses what it must not read.
 
+The committed bags were recorded before ``dv_cols`` / ``dv_cols_skipped`` were appended to
+``AccelTiming``: every reader must still take them (tests/node/test_rosbag2_layout.py checks
+their schema text and type hash against the installed interfaces cut back to that layout)."""
+
+import re
 from pathlib import Path
 
 import numpy as np
@@ -35,9 +40,34 @@ def test_layout_and_metadata(bag: Path):
     meta = topic["topic_metadata"]
     assert meta["name"] == EVENT_TOPIC and meta["type"] == EVENT_TYPE
     assert meta["serialization_format"] == "cdr"
-    assert meta["type_description_hash"] == bag_io.type_hash(EVENT_TYPE)
+    # the hash of the layout recorded (older than the installed one: see the docstring),
+    # the same in metadata.yaml as in the MCAP channel rosbag2 reads at play
+    assert re.fullmatch(r"RIHS01_[0-9a-f]{64}", meta["type_description_hash"])
+    from mcap.reader import make_reader
+
+    with open(bag / files[0], "rb") as stream:
+        (channel,) = make_reader(stream).get_summary().channels.values()
+    assert channel.metadata["topic_type_hash"] == meta["type_description_hash"]
     assert meta["offered_qos_profiles"][0]["reliability"] == "reliable"
     assert topic["message_count"] == info["message_count"] > 0
+
+
+_TIMING_BLOCK = re.compile(r"(^MSG: cov_accel_msgs/AccelTiming\n)(.*?)(?=\n*(?:^={80}$|\Z))",
+                           flags=re.MULTILINE | re.DOTALL)
+
+
+def _event_definition(recorded_schema: str) -> str:
+    """The installed _Event definition (ros2msg form) with the recorded AccelTiming."""
+    recorded = _TIMING_BLOCK.search(recorded_schema).group(2)
+    return _TIMING_BLOCK.sub(lambda m: m.group(1) + recorded,
+                             bag_io.ros2msg_definition(EVENT_TYPE), count=1)
+
+
+def test_event_definition_splices_the_recorded_accel_timing():
+    installed = bag_io.ros2msg_definition(EVENT_TYPE)
+    assert _event_definition(bag_io.rosbag2_definition(EVENT_TYPE)) == installed
+    older = bag_io.rosbag2_definition(EVENT_TYPE).replace("uint8 dv_cols_skipped", "")
+    assert "dv_cols_skipped" in installed and "dv_cols_skipped" not in _event_definition(older)
 
 
 @pytest.mark.parametrize("bag", BAGS, ids=lambda p: p.name)
@@ -53,10 +83,10 @@ def test_read_with_rosbags(bag: Path):
         assert conn.topic == EVENT_TOPIC and conn.msgtype == EVENT_TYPE
         # rosbag2 stores the service (SRV: block) as the schema of the event topic, which
         # rosbags' parser does not read (ros2/rosbag2#2365): the types come from the
-        # installed interface files instead, as the _Event message
+        # installed interface files instead, as the _Event message, with the AccelTiming
+        # the bag recorded (its schema's block: an older layout lacks fields appended since)
         assert conn.msgdef.data.startswith("=" * 80 + "\nSRV: ")
-        store.register(get_types_from_msg(bag_io.ros2msg_definition(EVENT_TYPE),
-                                          conn.msgtype))
+        store.register(get_types_from_msg(_event_definition(conn.msgdef.data), conn.msgtype))
         msgtype = normalize_msgtype(conn.msgtype)  # rosbags: pkg/srv/msg/X
         for _, _, raw in reader.messages():
             event = store.deserialize_cdr(raw, msgtype)
@@ -95,10 +125,16 @@ def test_read_with_mcap(bag: Path):
             "=" * 80 + "\nSRV: cov_accel_msgs/srv/ComputeCovariance\n")
         chunks = summary.chunk_indexes
         assert chunks and all(c.compression == "zstd" for c in chunks)
+        # an older AccelTiming (fields appended since): rclpy decodes the response events
+        # once those fields are appended as 'not recorded' (bag_io.installed_layout)
+        missing = bag_io.check_schema(schema.name, schema.encoding, schema.data)
         count = 0
         for _, _, message in reader.iter_messages():
-            event = deserialize_message(message.data, ComputeCovariance.Event)
+            data = bag_io.installed_layout(message.data, ComputeCovariance.Event, missing)
+            event = deserialize_message(data, ComputeCovariance.Event)
             assert event.info.event_type in (1, 2)
+            if event.info.event_type == 2 and missing:
+                assert event.response[0].timing.dv_cols == 0  # not recorded
             count += 1
         assert count == summary.statistics.message_count
 
