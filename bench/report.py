@@ -6,7 +6,8 @@ from __future__ import annotations
 
 from bench.paper import CLOCK_HZ, FIGURE13, PAPER_64_SECONDS, TABLE3
 from fpga_sim import profiles as hw
-from fpga_sim.engine_format import PADD_SHARED, in_words, out_words
+from fpga_sim.engine_format import ALL_COLS, PADD_SHARED, in_words, out_words
+from fpga_sim.shapes import CAMERA_STATE
 
 # the Table 3 job: 64 new features on the camera state alone, one shared Padd
 TABLE3_N, TABLE3_STATE = 64, 13
@@ -225,15 +226,23 @@ def md_table3(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
+def _dv_cols(row: dict) -> str:
+    """'0x007f (6 skipped)': the DV_COLS a job ran with; '-' in results recorded before."""
+    cols = row.get("dv_cols")
+    if not cols:
+        return "-"
+    return f"0x{cols:04x} ({CAMERA_STATE - bin(cols & ALL_COLS).count('1')} skipped)"
+
+
 def md_cycles(rows: list[dict]) -> str:
     lines = ["| LANES | N | n | COMPUTE | ceil(MULS/LANES) | ratio | CYCLES (job) | input words "
-             "| output beats | paper Fig. 9 at 1 mul/cycle | bit-exact |",
-             "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|:---:|"]
+             "| output beats | DV_COLS | paper Fig. 9 at 1 mul/cycle | bit-exact |",
+             "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|:---:|"]
     for r in sorted(rows, key=lambda r: (r["N"], r["lanes"], r["n"])):
         lines.append(f"| {r['lanes']} | {r['N']} | {r['n']} | {r['compute_cycles']:,} "
                      f"| {r['lower_bound_compute_cycles']:,} | {r['compute_over_bound']:.3f} "
                      f"| {r['total_cycles']:,} | {r['in_words']:,} | {r['out_beats']:,} "
-                     f"| {r['paper_cycles_fig9']:,} "
+                     f"| {_dv_cols(r)} | {r['paper_cycles_fig9']:,} "
                      f"| {'yes' if r['bit_exact_vs_block_augment'] else 'NO'} |")
     return "\n".join(lines)
 

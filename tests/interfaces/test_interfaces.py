@@ -9,6 +9,7 @@ TIMING_FIELDS = {
     "header", "request_id", "backend", "num_features", "state_dim_in", "lanes",
     "compute_cycles", "total_cycles", "multiplications", "clock_hz", "fpga_time_s",
     "backend_wall_s", "service_wall_s", "max_abs_error", "success",
+    "clock_source", "link_time_s", "device_time_s", "dv_cols", "dv_cols_skipped",
 }
 
 
@@ -22,6 +23,10 @@ def test_service_and_message_types_import():
     types = ComputeCovariance.Response.get_fields_and_field_types()
     assert types["timing"] == "cov_accel_msgs/AccelTiming"
     assert types["p"] == "sequence<double>"
+    timing = AccelTiming.get_fields_and_field_types()
+    # appended last, so that records of the older layouts still read (bag_io.upgrade_cdr)
+    assert list(timing)[-2:] == ["dv_cols", "dv_cols_skipped"]
+    assert (timing["dv_cols"], timing["dv_cols_skipped"]) == ("uint16", "uint8")
 
 
 def test_service_event_type_exists_for_introspection():
