@@ -6,8 +6,7 @@ from __future__ import annotations
 
 from bench.paper import CLOCK_HZ, FIGURE13, PAPER_64_SECONDS, TABLE3
 from fpga_sim import profiles as hw
-from fpga_sim.engine_format import ALL_COLS, PADD_SHARED, in_words, out_words
-from fpga_sim.shapes import CAMERA_STATE
+from fpga_sim.engine_format import PADD_SHARED, columns_skipped, in_words, out_words
 
 # the Table 3 job: 64 new features on the camera state alone, one shared Padd
 TABLE3_N, TABLE3_STATE = 64, 13
@@ -231,7 +230,7 @@ def _dv_cols(row: dict) -> str:
     cols = row.get("dv_cols")
     if not cols:
         return "-"
-    return f"0x{cols:04x} ({CAMERA_STATE - bin(cols & ALL_COLS).count('1')} skipped)"
+    return f"0x{cols:04x} ({columns_skipped(cols)} skipped)"
 
 
 def md_cycles(rows: list[dict]) -> str:

@@ -39,8 +39,14 @@ from fpga_sim import (
     our_multiplications,
     profiles,
 )
-from fpga_sim.engine_format import ALL_COLS, ideal_cycles, in_words, out_words, padd_mode_of
-from fpga_sim.shapes import CAMERA_STATE
+from fpga_sim.engine_format import (
+    ALL_COLS,
+    columns_skipped,
+    ideal_cycles,
+    in_words,
+    out_words,
+    padd_mode_of,
+)
 
 BACKENDS = ("rtl", "golden", "conventional")
 
@@ -65,7 +71,7 @@ class BackendResult:
     @property
     def skipped_columns(self) -> int:
         """The dydxv columns the engine left out (0 when it ran all 13)."""
-        return CAMERA_STATE - bin(self.dv_cols & ALL_COLS).count("1")
+        return columns_skipped(self.dv_cols)
 
 
 class Backend:

@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from fpga_sim.engine_format import ALL_COLS
+from fpga_sim.engine_format import ALL_COLS, columns_skipped
 from fpga_sim.shapes import CAMERA_STATE
 
 OK, WARN, ERROR = 0, 1, 2  # diagnostic_msgs/DiagnosticStatus OK, WARN, ERROR
@@ -114,8 +114,7 @@ def describe_dv_cols(dv_cols: int) -> str:
     """'0x007f (6 of 13 skipped)'; '-' for 0 (no request yet, or not recorded)."""
     if not dv_cols:
         return "-"
-    skipped = CAMERA_STATE - bin(dv_cols & ALL_COLS).count("1")
-    return f"0x{dv_cols:04x} ({skipped} of {CAMERA_STATE} skipped)"
+    return f"0x{dv_cols:04x} ({columns_skipped(dv_cols)} of {CAMERA_STATE} skipped)"
 
 
 class CoprocessorDiagnostics:

@@ -126,6 +126,12 @@ def dv_cols_of(dydxv: np.ndarray) -> int:
     return mask or 1
 
 
+def columns_skipped(dv_cols: int) -> int:
+    """The dv columns a DV_COLS mask leaves out (bit 15, PACKED, ignored): 0 for 0x1FFF,
+    6 for Civera's 0x007F."""
+    return CAMERA_STATE - bin(dv_cols & ALL_COLS).count("1")
+
+
 def padd_mode_of(padd: np.ndarray) -> int:
     return PADD_SHARED if np.ndim(padd) == 2 else PADD_PER_FEATURE
 

@@ -25,8 +25,8 @@ Each answer is compared with the recorded response:
 Writes its own timing MCAP (``--timing-log``; the node's ``AccelTiming`` of each answer on
 ``/cov_accel/timing`` and the client round trip on ``/cov_accel_replay/round_trip``) and
 prints a summary, including the ``DV_COLS`` masks the answers ran with (``dv_cols``: answers
-per mask; ``requests_with_skipped_columns``). Exit status: 0 when every request was answered and matched, 1 on any
-mismatch or failed or invalid request, 2 when the bag cannot be read.
+per mask; ``requests_with_skipped_columns``). Exit status: 0 when every request was answered
+and matched, 1 on any mismatch or failed or invalid request, 2 when the bag cannot be read.
 """
 
 from __future__ import annotations

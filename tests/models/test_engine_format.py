@@ -67,3 +67,14 @@ def test_register_map_is_word_aligned_and_distinct():
     offsets = [getattr(fmt, name) for name in names]
     assert len(set(offsets)) == len(offsets) and all(o % 4 == 0 for o in offsets)
     assert set(fmt.ERROR_NAMES) == set(range(1, 9))
+
+
+def test_columns_skipped_counts_what_dv_cols_of_leaves_out():
+    rng = np.random.default_rng(6)
+    civera = random_scenario(rng, 0, 3)  # Civera's Jacobians: the v, w columns 7..12 zero
+    dense = random_scenario(rng, 0, 3, dense=True)
+    assert fmt.dv_cols_of(civera.dydxv) == fmt.CIVERA_COLS
+    assert fmt.columns_skipped(fmt.dv_cols_of(civera.dydxv)) == 6
+    assert fmt.columns_skipped(fmt.dv_cols_of(dense.dydxv)) == 0
+    assert fmt.columns_skipped(fmt.CIVERA_COLS | fmt.DV_PACKED) == 6  # PACKED is no column
+    assert fmt.columns_skipped(1) == 12
