@@ -39,7 +39,14 @@ from fpga_sim import (
     our_multiplications,
     profiles,
 )
-from fpga_sim.engine_format import ALL_COLS, ideal_cycles, in_words, out_words, padd_mode_of
+from fpga_sim.engine_format import (
+    ALL_COLS,
+    columns_skipped,
+    ideal_cycles,
+    in_words,
+    out_words,
+    padd_mode_of,
+)
 
 BACKENDS = ("rtl", "golden", "conventional")
 
@@ -60,6 +67,11 @@ class BackendResult:
     link_time_s: float = 0.0  # the job's words over the profile's host link
     device_time_s: float = 0.0  # fpga_time_s + link_time_s
     dv_cols: int = ALL_COLS  # DV_COLS mask the engine ran with (rtl; software: all 13)
+
+    @property
+    def skipped_columns(self) -> int:
+        """The dydxv columns the engine left out (0 when it ran all 13)."""
+        return columns_skipped(self.dv_cols)
 
 
 class Backend:
