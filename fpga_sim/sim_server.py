@@ -17,6 +17,7 @@ streams) is clocked by cocotb's C++ clock. ``$COV_ACCEL_SIM_BACKPRESSURE``
 
 from __future__ import annotations
 
+import gc
 import os
 import socket
 import time
@@ -56,6 +57,11 @@ async def serve(dut):
                        out_words=caps["out_words"], fp_latency=caps["fp_latency"],
                        geometry=caps["geometry"], pid=os.getpid(),
                        harness=int(driver.harness), clock_period_ps=period_ps)
+    # Everything imported and built so far (cocotb, numpy, the design's handles) lives as
+    # long as the process: out of the collector's way, so that a collection triggered
+    # during a job does not walk it (they were ~5 % of a SLAM job's simulator CPU).
+    gc.collect()
+    gc.freeze()
     while True:
         sock = _connect(path)
         if sock is None:
@@ -105,8 +111,14 @@ async def _serve_connection(sock, driver: EngineDriver, hello: wire.Hello, dut) 
             wire.send_frame(sock, wire.encode(wire.Kind.BYE, frame.seq))
             return False
         elif frame.kind == wire.Kind.JOB:
-            reply = await _job(frame, driver, hello, dut)
-            wire.send_frame(sock, reply)
+            # no collection while the engine runs: a job allocates only a handful of
+            # objects; what it leaves behind is collected after its reply has gone
+            gc.disable()
+            try:
+                reply = await _job(frame, driver, hello, dut)
+                wire.send_frame(sock, reply)
+            finally:
+                gc.enable()
         else:
             wire.send_frame(sock, wire.encode_error(
                 frame.seq, wire.ErrorCode.BAD_FRAME,

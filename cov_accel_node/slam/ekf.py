@@ -132,7 +132,7 @@ class MonoSlam:
 
     def update(self, seen_ids: np.ndarray, seen_uv: np.ndarray) -> int:
         """EKF update with re-observed map features; returns how many were used."""
-        where = {int(pid): k for k, pid in enumerate(seen_ids)}
+        where = dict(zip(np.asarray(seen_ids).tolist(), range(len(seen_ids)), strict=True))
         candidates = [i for i, f in enumerate(self.features) if f.point_id in where]
         for i in candidates:
             self.features[i].last_seen = self.frame
@@ -167,7 +167,7 @@ class MonoSlam:
         nu = np.concatenate([u for _, _, u in used])
         K = np.linalg.solve(S, PHt.T).T  # P H' S^-1
         self.x = self.x + K @ nu
-        self.P = self.P - K @ PHt.T
+        self.P -= K @ PHt.T  # in place, as predict() updates it
         self._normalise_quaternion()
         self._symmetrize()
         return len(used)
@@ -204,7 +204,10 @@ class MonoSlam:
         """Choose up to ``wanted`` visible points not in the map; make room by deleting.
         Returns (ids, measured distorted pixels) of the chosen points."""
         mapped = {f.point_id for f in self.features}
-        fresh = [k for k, pid in enumerate(seen_ids) if pid not in mapped]
+        # the indices of the seen points not in the map, in order (one vectorised test:
+        # a Python loop over every visible point cost several ms a frame)
+        fresh = np.flatnonzero(~np.isin(seen_ids, np.fromiter(mapped, dtype=np.int64,
+                                                               count=len(mapped))))
         wanted = min(wanted, DEFAULT_MAX_N, len(fresh),
                      (self.cfg.max_state - CAMERA_STATE) // 6)
         if wanted <= 0:
