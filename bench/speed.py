@@ -15,7 +15,12 @@
    frames per second achieved over the full-map frames. Target: at least 25 Hz.
 
 Figures 1 and 2 are medians of ``--repeats`` runs after a warm-up, the two sides
-alternated; every Coprocessor answer is checked bit for bit against ``block_augment``.
+alternated (with a 0.25 s pause after ``conventional_augment``, whose idle OpenBLAS threads
+otherwise spin on the cores the simulator needs); every Coprocessor answer is checked bit
+for bit against ``block_augment``. Each also prints where the round trip went: the host
+side (this process: validation, input stream, socket, assembly), the simulator's CPU
+(cycles x ns per cycle) and the simulator's wall time off a CPU (with the run-queue
+time, Linux schedstat: waiting for a CPU on a loaded machine).
 The machine's load average is printed: on a shared machine the absolute figures are
 upper bounds of what a quiet one gives, the ratios are the same-run comparison.
 """
@@ -36,6 +41,7 @@ from fpga_sim.reference import conventional_augment
 from fpga_sim.scenarios import bridge_job
 
 FRAME_S = 1 / 30
+BLAS_SETTLE_S = 0.25  # pause between conventional_augment and the Coprocessor (below)
 SLAM_LANES = 6
 SLAM_MAX_STATE = 613
 
@@ -44,30 +50,63 @@ def _exact(a: np.ndarray, b: np.ndarray) -> bool:
     return np.array_equal(a.view(np.uint64), b.view(np.uint64))
 
 
+def run_queue_s(pid: int) -> float | None:
+    """Seconds process ``pid`` has spent runnable but waiting for a CPU (Linux
+    schedstat; None where it is not available)."""
+    try:
+        with open(f"/proc/{pid}/schedstat") as f:
+            return int(f.read().split()[1]) / 1e9
+    except (OSError, ValueError, IndexError):
+        return None
+
+
 def round_trip_case(title: str, cop: Coprocessor, job, repeats: int) -> dict:
     golden = block_augment(*job)
     conventional_augment(*job)
     result = cop.compute(*job)  # warm-ups
-    t_conv, t_cop, runs = [], [], []
+    t_conv, t_cop, runs, waits = [], [], [], []
     for _ in range(repeats):
         t0 = time.perf_counter()
         conventional_augment(*job)
         t_conv.append(time.perf_counter() - t0)
+        # OpenBLAS's worker threads spin for a while after a call before they sleep: on
+        # 2 cores they took the simulator's CPU and doubled the host side of the round
+        # trip measured right after (53 ms against 20 ms at load 14). Let them sleep.
+        time.sleep(BLAS_SETTLE_S)
+        before = run_queue_s(result.simulator_pid), run_queue_s(os.getpid())
         result = cop.compute(*job)
+        after = run_queue_s(result.simulator_pid), run_queue_s(os.getpid())
         runs.append(result)
         t_cop.append(result.wall_s)
+        waits.append(tuple(b - a for a, b in zip(before, after, strict=True))
+                     if None not in before + after else None)
         if not _exact(result.covariance, golden):
             raise SystemExit(f"{title}: the Coprocessor's answer differs from block_augment")
     conv, trip = statistics.median(t_conv), statistics.median(t_cop)
     r = runs[len(runs) // 2]
+    # where the round trip goes: this process's work (validation, stream, socket, assembly),
+    # the simulator's CPU, and the rest of the simulator's wall time (waiting for a CPU on a
+    # loaded machine: the run-queue figure says how much of it that is)
+    host = statistics.median(x.wall_s - x.sim_wall_s for x in runs)
+    sim_cpu = statistics.median(x.sim_cpu_s for x in runs)
+    sim_other = statistics.median(x.sim_wall_s - x.sim_cpu_s for x in runs)
+    queue = host_queue = ""
+    if all(w is not None for w in waits):
+        sim_q, host_q = (statistics.median(w[i] for w in waits) for i in (0, 1))
+        queue = f", {sim_q * 1e3:.1f} ms of it in the run queue"
+        host_queue = f", {host_q * 1e3:.1f} ms of it waiting for a CPU"
+    ns = r.sim_cpu_s / max(r.sim_cycles, 1) * 1e9
     print(f"{title}\n  round trip {trip * 1e3:.2f} ms (min {min(t_cop) * 1e3:.2f}), "
           f"conventional_augment {conv * 1e3:.2f} ms (min {min(t_conv) * 1e3:.2f}) -> "
           f"round trip / conventional = {trip / conv:.2f}; engine {r.total_cycles} cycles "
-          f"({r.compute_cycles} compute), in the simulator {r.sim_wall_s * 1e3:.2f} ms wall, "
-          f"{r.sim_cpu_s * 1e3:.2f} ms CPU "
-          f"({r.sim_cpu_s / max(r.sim_cycles, 1) * 1e9:.0f} ns per simulated cycle), "
-          f"bit-identical", flush=True)
-    return {"trip_s": trip, "conv_s": conv, "ratio": trip / conv, "cycles": r.total_cycles}
+          f"({r.compute_cycles} compute), bit-identical\n"
+          f"  medians: host side (validation, stream, socket, assembly) {host * 1e3:.2f} ms"
+          f"{host_queue}, "
+          f"simulator CPU {sim_cpu * 1e3:.2f} ms ({r.sim_cycles} simulated cycles at "
+          f"{ns:.0f} ns), simulator not on a CPU {sim_other * 1e3:.2f} ms{queue}",
+          flush=True)
+    return {"trip_s": trip, "conv_s": conv, "ratio": trip / conv, "cycles": r.total_cycles,
+            "host_s": host, "sim_cpu_s": sim_cpu, "sim_wait_s": sim_other, "ns_per_cycle": ns}
 
 
 def slam_demo_fps(frames: int, seed: int) -> dict:

@@ -86,6 +86,10 @@ def _as_float_array(name: str, values) -> np.ndarray:
 
 
 def _check_finite(name: str, array: np.ndarray) -> None:
+    # max and min propagate NaN and reach +-inf: both finite means every value is (two
+    # reductions, no boolean array the size of P)
+    if array.size and np.isfinite(array.max()) and np.isfinite(array.min()):
+        return
     if not np.isfinite(array).all():
         flat = array.reshape(-1)
         bad = int(np.flatnonzero(~np.isfinite(flat))[0])
@@ -95,8 +99,12 @@ def _check_finite(name: str, array: np.ndarray) -> None:
 
 
 def _check_covariance(name: str, matrix: np.ndarray, rtol: float) -> None:
-    scale = float(np.max(np.abs(matrix))) if matrix.size else 0.0
-    asymmetry = float(np.max(np.abs(matrix - matrix.T))) if matrix.size else 0.0
+    # the values are finite here; one temporary (the difference, made absolute in place)
+    scale = max(float(matrix.max()), -float(matrix.min())) if matrix.size else 0.0
+    asymmetry = 0.0
+    if matrix.size:
+        difference = matrix - matrix.T
+        asymmetry = float(np.abs(difference, out=difference).max())
     if asymmetry > rtol * scale:
         raise ValidationError(
             f"{name} is not symmetric: max |{name} - {name}'| is {asymmetry:.3g}, "

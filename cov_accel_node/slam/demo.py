@@ -15,9 +15,9 @@ a field of random 3D points. Each frame the filter
    ``inverse_depth.inverse_depth_features`` and asks the service to grow the covariance
    with its current P; it adopts the answer as its new P.
 
-Every answer is checked against the client's own numpy J P J' (one BLAS product of the
-whole augmentation Jacobian; no code shared with the node) and, bit for bit, against
-``fpga_sim.block_augment`` when the node reports the rtl or golden backend.
+Every answer is checked against the client's own numpy J P J' (BLAS products of the
+augmentation Jacobian, block by block; no code shared with the node) and, bit for bit,
+against ``fpga_sim.block_augment`` when the node reports the rtl or golden backend.
 
     cov_accel_slam_demo                     # connect to a running node, or start one (rtl)
     cov_accel_slam_demo --node launch --backend golden --frames 20
