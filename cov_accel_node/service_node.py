@@ -246,7 +246,8 @@ class CovAccelNode(Node):
         if cfg["timing_log"].lower() != "none":
             try:
                 self.timing_log = TimingLog(cfg["timing_log"],
-                                            topic=self.resolve_topic_name("~/timing"))
+                                            topic=self.resolve_topic_name("~/timing"),
+                                            notify=lambda text: self._say(text, warning=True))
             except OSError as exc:  # unwritable path, full disk: serve without the file
                 self.get_logger().error(
                     f"the timing log {cfg['timing_log']} cannot be written ({exc}); serving "

@@ -28,6 +28,26 @@ written; the file then lacks its summary and footer, which ``recover`` (or
 and only rewrites its metadata.yaml.) ``close`` writes the
 summary (schemas, channels, statistics, chunk indexes) and the footer.
 
+Write failures (a full disk: ENOSPC, a file-size limit: EFBIG, any OSError): the
+MCAP writer writes into memory (``_StagedFile``) and each record goes to the file
+whole or not at all: a write that fails part-way is cut off again (``ftruncate``),
+so the file always ends after a complete record and never holds a partial chunk.
+The record that could not be written, and every later one, is held in memory
+(up to ``hold_bytes``, 1 MiB by default, about 1,400 records) and written, in order,
+with the next record once the disk has space again; ``write`` raises
+``TimingLogError`` for each record that is not yet in the file (the node logs it
+and answers anyway) and ``notify`` says when writing works again. Beyond
+``hold_bytes`` new records are dropped (counted in ``dropped``; the writer never saw
+them, so the file and its summary stay consistent). ``close`` tries the held
+records once more; what still cannot be written is lost and the error says how
+many. A crash loses the records held in memory, never those in the file.
+
+Reading (``iter_records``, ``recover``) walks the records itself and checks each
+chunk's CRC; where the file holds bytes that are not a record (a partial chunk left
+by another writer, or by an ``ftruncate`` that failed too), it searches forward for
+the next chunk whose CRC checks and goes on from there, so a damaged stretch does
+not hide the records after it.
+
 Run ``python -m cov_accel_node.timing_log FILE`` for a table of the records,
 ``... --recover FILE OUT`` to rebuild a file a crash left unfinished.
 """
@@ -35,16 +55,21 @@ Run ``python -m cov_accel_node.timing_log FILE`` for a table of the records,
 from __future__ import annotations
 
 import argparse
+import errno
+import mmap
 import os
 import sys
 import threading
 import time
-from collections.abc import Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping
+from io import BytesIO
 from pathlib import Path
 
-from mcap.records import Channel, Message, Schema
-from mcap.stream_reader import StreamReader
-from mcap.writer import CompressionType, Writer
+from mcap.data_stream import ReadDataStream
+from mcap.opcode import Opcode
+from mcap.records import Channel, Chunk, Message, Schema
+from mcap.stream_reader import breakup_chunk
+from mcap.writer import MCAP0_MAGIC, CompressionType, Writer
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from cov_accel_node.bags.rosbag2_mcap import Rosbag2McapWriter
@@ -55,6 +80,8 @@ DEFAULT_TOPIC = "/cov_accel/timing"
 TIMING_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 # the QoS recorded for an extra topic unless the caller names one (rclpy's default)
 DEFAULT_QOS = QoSProfile(depth=10)
+# what the log holds in memory while the disk is full (about 1,400 records)
+HOLD_BYTES = 1 << 20
 
 
 def default_log_path(directory: str | os.PathLike | None = None) -> Path:
@@ -63,28 +90,94 @@ def default_log_path(directory: str | os.PathLike | None = None) -> Path:
     return Path(directory or os.getcwd()) / f"cov_accel_timing_{stamp}_{os.getpid()}.mcap"
 
 
+class TimingLogError(OSError):
+    """A record is not (yet) in the file: held in memory or dropped (see the module
+    docstring); the message says which, and why."""
+
+
+class _StagedFile:
+    """What the MCAP writer writes to: bytes wait in memory and go to the file only in
+    ``commit``, all of them or none (a write that fails part-way is cut off again), so
+    the file on disk always ends at a record boundary. ``tell`` is the offset the bytes
+    will have in the file, which is what the writer's chunk indexes need."""
+
+    def __init__(self, fd: int):
+        self._fd = fd
+        self.committed = 0  # bytes in the file (a record boundary)
+        self._pending = bytearray()
+        self._tail_dirty = False  # a cut-off that failed: bytes past `committed` on disk
+
+    def write(self, data) -> int:
+        self._pending += data
+        return len(data)
+
+    def tell(self) -> int:
+        return self.committed + len(self._pending)
+
+    def flush(self) -> None:  # the writer's flush: commit is explicit
+        pass
+
+    @property
+    def pending(self) -> int:
+        return len(self._pending)
+
+    def commit(self) -> None:
+        """Write every pending byte after ``committed``; on an OSError the file is cut
+        back to ``committed``, the bytes stay pending and the error is raised."""
+        if self._tail_dirty:
+            os.ftruncate(self._fd, self.committed)
+            self._tail_dirty = False
+        done = 0
+        try:
+            with memoryview(self._pending) as view:
+                while done < len(view):
+                    written = os.pwrite(self._fd, view[done:], self.committed + done)
+                    if written <= 0:  # (not seen for regular files; never spin)
+                        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+                    done += written
+        except OSError:
+            if done:
+                try:
+                    os.ftruncate(self._fd, self.committed)
+                except OSError:  # tried again before the next write
+                    self._tail_dirty = True
+            raise
+        self.committed += done
+        del self._pending[:]
+
+
 class TimingLog:
     """Append-only MCAP log of ``AccelTiming`` records (and of messages on the
-    ``extra_topics``, topic -> type name); thread-safe."""
+    ``extra_topics``, topic -> type name); thread-safe. ``records``: records in the
+    file; ``held``: records waiting in memory for disk space; ``dropped``: records
+    lost because ``hold_bytes`` were already waiting. ``notify(text)`` (default: stderr)
+    hears when writing fails and when it works again."""
 
     def __init__(self, path: str | os.PathLike, topic: str = DEFAULT_TOPIC,
                  extra_topics: Mapping[str, str] | None = None,
-                 qos: Mapping[str, QoSProfile] | None = None):
+                 qos: Mapping[str, QoSProfile] | None = None,
+                 hold_bytes: int = HOLD_BYTES, notify: Callable[[str], None] | None = None):
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         # 'x': never overwrite an earlier log
-        self._stream = open(self.path, "xb")  # noqa: SIM115 - closed in close()
+        self._file = open(self.path, "xb", buffering=0)  # noqa: SIM115 - closed in close()
+        self._stream = _StagedFile(self._file.fileno())
         self._lock = threading.Lock()
         self._closed = False
         self.records = 0
+        self.held = 0
+        self.dropped = 0
+        self._sequence = 0
+        self._failing: OSError | None = None  # the error of the first failed write
+        self.hold_bytes = hold_bytes
+        self._notify = notify or (lambda text: print(f"[timing_log] {text}", file=sys.stderr,
+                                                     flush=True))
         self._qos = {topic: TIMING_QOS, **(qos or {})}
         try:
             self._start({topic: TIMING_TYPE, **(extra_topics or {})})
+            self._stream.commit()
         except BaseException:  # e.g. a full disk: do not leave the file open
-            try:
-                self._stream.close()
-            except OSError:
-                pass
+            self._file.close()
             raise
 
     def _start(self, topics: Mapping[str, str]) -> None:
@@ -101,7 +194,8 @@ class TimingLog:
         self._writer.flush()
 
     def write(self, timing, stamp_ns: int | None = None) -> None:
-        """Append one ``AccelTiming`` (a message object) and flush it to the OS."""
+        """Append one ``AccelTiming`` (a message object) and write it to the OS;
+        ``TimingLogError`` if it is not in the file (held or dropped)."""
         if stamp_ns is None:
             stamp_ns = timing.header.stamp.sec * 1_000_000_000 + timing.header.stamp.nanosec
         self._append(self._timing_channel, timing, stamp_ns)
@@ -117,20 +211,65 @@ class TimingLog:
         with self._lock:
             if self._closed:
                 return
-            self._writer.write(channel, stamp_ns, data, sequence=self.records)
-            self._writer.flush()  # finishes the chunk, writes its index, flushes
-            self.records += 1
+            if self._stream.pending >= self.hold_bytes:
+                # retry first: the disk may have space again
+                self._commit_held()
+                if self._stream.pending >= self.hold_bytes:
+                    self.dropped += 1
+                    raise TimingLogError(
+                        f"the timing log {self.path} cannot be written ({self._failing}) "
+                        f"and {self.held} records ({self._stream.pending / 1024:.0f} kB) "
+                        f"already wait in memory: this record is dropped ({self.dropped} "
+                        f"dropped so far)")
+            self._writer.write(channel, stamp_ns, data, sequence=self._sequence)
+            self._writer.flush()  # finishes the chunk and its index (into memory)
+            self._sequence += 1
+            self.held += 1
+            if not self._commit_held():
+                raise TimingLogError(
+                    f"the timing log {self.path} cannot be written ({self._failing}); the "
+                    f"record waits in memory with {self.held - 1} others "
+                    f"({self._stream.pending / 1024:.1f} kB) and is written when there is "
+                    f"space again")
+
+    def _commit_held(self) -> bool:
+        """Write what waits in memory; True when the file is up to date."""
+        try:
+            self._stream.commit()
+        except OSError as exc:
+            if self._failing is None:
+                self._failing = exc
+                self._notify(f"the timing log {self.path} cannot be written ({exc}) after "
+                             f"{self.records} records; holding new records in memory (up to "
+                             f"{self.hold_bytes / 1024:.0f} kB) and retrying with each one")
+            return False
+        if self._failing is not None:
+            self._notify(f"the timing log {self.path} is written again: {self.held} records "
+                         f"held in memory are in the file ({self.records + self.held} "
+                         f"records; {self.dropped} dropped while it could not be written)")
+            self._failing = None
+        self.records += self.held
+        self.held = 0
+        return True
 
     def close(self) -> None:
-        """Write the summary and footer and close the file; safe to repeat."""
+        """Write what is held, the summary and the footer, and close the file; safe to
+        repeat. An OSError if that fails: the records in the file are then readable and
+        ``--recover`` finishes it."""
         with self._lock:
             if self._closed:
                 return
             self._closed = True
             try:
+                if not self._commit_held():
+                    lost, self.held = self.held, 0
+                    raise TimingLogError(
+                        f"{self._failing}; {lost} records held in memory are lost, "
+                        f"{self.dropped} were dropped before") from self._failing
                 self._writer.finish()
+                self._stream.commit()
             finally:
-                self._stream.close()
+                self._file.close()
 
     @property
     def closed(self) -> bool:
@@ -143,34 +282,111 @@ class TimingLog:
         self.close()
 
 
-def iter_records(path: str | os.PathLike) -> Iterator[tuple[Schema, Channel, Message]]:
-    """Stream the messages of a log, finished or cut short by a crash
-    (records after the cut are simply absent)."""
+# ----------------------------------------------------------------- reading
+
+# records of a data section the walker knows (anything else means damage)
+_DATA_OPCODES = {Opcode.HEADER, Opcode.SCHEMA, Opcode.CHANNEL, Opcode.MESSAGE, Opcode.CHUNK,
+                 Opcode.MESSAGE_INDEX, Opcode.ATTACHMENT, Opcode.METADATA, Opcode.DATA_END}
+
+
+def _chunk_records(body: bytes) -> list:
+    """The schemas, channels and messages of a chunk record's body; raises unless the
+    chunk parses and its CRC (when it has one) checks."""
+    chunk = Chunk.read(ReadDataStream(BytesIO(body)))
+    return breakup_chunk(chunk, validate_crc=True)
+
+
+def _next_chunk(data, start: int) -> int | None:
+    """The offset of the next chunk at or after ``start`` whose CRC checks, or None."""
+    size = len(data)
+    at = data.find(bytes([Opcode.CHUNK]), start)
+    while at != -1:
+        if at + 9 <= size:
+            length = int.from_bytes(data[at + 1:at + 9], "little")
+            if at + 9 + length <= size:
+                body = data[at + 9:at + 9 + length]
+                try:
+                    chunk = Chunk.read(ReadDataStream(BytesIO(body)))
+                    if chunk.uncompressed_crc != 0:  # only a CRC tells a chunk from noise
+                        breakup_chunk(chunk, validate_crc=True)
+                        return at
+                except Exception:  # noqa: BLE001 - not a chunk: keep looking
+                    pass
+        at = data.find(bytes([Opcode.CHUNK]), at + 1)
+    return None
+
+
+def iter_records(path: str | os.PathLike, gaps: list | None = None,
+                 ) -> Iterator[tuple[Schema, Channel, Message]]:
+    """Stream the messages of a log, finished, cut short by a crash (records after the
+    cut are simply absent) or damaged in the middle (the next chunk whose CRC checks is
+    found and read on). ``gaps`` (a list) receives ``(start, end)`` of each stretch of
+    bytes that is not a record."""
     schemas: dict[int, Schema] = {}
     channels: dict[int, Channel] = {}
     with open(path, "rb") as stream:
-        reader = StreamReader(stream, skip_magic=False, emit_chunks=False)
-        try:
-            for record in reader.records:
+        if os.fstat(stream.fileno()).st_size <= len(MCAP0_MAGIC):
+            return
+        data = mmap.mmap(stream.fileno(), 0, access=mmap.ACCESS_READ)
+    try:
+        if data[:len(MCAP0_MAGIC)] != MCAP0_MAGIC:
+            return  # not an MCAP file
+        at, size = len(MCAP0_MAGIC), len(data)
+        unchecked = None  # start of the last record taken on its length alone
+        while at + 9 <= size:
+            opcode = data[at]
+            end = at + 9 + int.from_bytes(data[at + 1:at + 9], "little")
+            found = None
+            if opcode in _DATA_OPCODES and end <= size:
+                body = data[at + 9:end]
+                try:
+                    if opcode == Opcode.CHUNK:
+                        found = _chunk_records(body)
+                    elif opcode == Opcode.SCHEMA:
+                        found = [Schema.read(ReadDataStream(BytesIO(body)))]
+                    elif opcode == Opcode.CHANNEL:
+                        found = [Channel.read(ReadDataStream(BytesIO(body)))]
+                    elif opcode == Opcode.MESSAGE:
+                        found = [Message.read(ReadDataStream(BytesIO(body)), len(body))]
+                    else:
+                        found = []
+                except Exception:  # noqa: BLE001 - damaged: search on below
+                    found = None
+            if found is None:
+                # a record skipped on its length alone may have been the damaged one
+                start = (unchecked if unchecked is not None else at) + 1
+                resume = _next_chunk(data, start)
+                if gaps is not None:
+                    gaps.append((start - 1, size if resume is None else resume))
+                if resume is None:
+                    return
+                at, unchecked = resume, None
+                continue
+            for record in found:
                 if isinstance(record, Schema):
                     schemas[record.id] = record
                 elif isinstance(record, Channel):
                     channels[record.id] = record
-                elif isinstance(record, Message):
+                elif isinstance(record, Message) and record.channel_id in channels:
                     channel = channels[record.channel_id]
                     yield schemas.get(channel.schema_id), channel, record
-        except Exception:  # truncated tail of a crashed log: stop there
-            return
+            if opcode == Opcode.DATA_END:
+                return  # the summary repeats what the data section held
+            unchecked = at if opcode in (Opcode.MESSAGE_INDEX, Opcode.ATTACHMENT,
+                                         Opcode.METADATA, Opcode.HEADER) else None
+            at = end
+    finally:
+        data.close()
 
 
-def recover(path: str | os.PathLike, out: str | os.PathLike) -> int:
-    """Rewrite the readable records of ``path`` into a finished log ``out``;
-    returns how many records were saved."""
+def recover(path: str | os.PathLike, out: str | os.PathLike, gaps: list | None = None) -> int:
+    """Rewrite the readable records of ``path`` into a finished log ``out`` (past any
+    damaged stretch, see ``iter_records``); returns how many records were saved."""
     writer = None
     count = 0
     with open(out, "xb") as stream:
         channel_ids: dict[int, int] = {}
-        for schema, channel, message in iter_records(path):
+        for schema, channel, message in iter_records(path, gaps):
             if writer is None:
                 writer = Writer(stream, compression=CompressionType.NONE)
                 writer.start(profile="ros2", library="cov_accel timing_log recover")
@@ -231,10 +447,16 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description="Read or recover a cov_accel timing log.")
     parser.add_argument("path")
     parser.add_argument("--recover", metavar="OUT",
-                        help="rebuild a log a crash left unfinished into OUT")
+                        help="rebuild a log a crash or a full disk left unfinished into OUT "
+                             "(records after a damaged stretch are kept)")
     args = parser.parse_args(argv)
     if args.recover:
-        print(f"recovered {recover(args.path, args.recover)} records into {args.recover}")
+        gaps: list = []
+        count = recover(args.path, args.recover, gaps)
+        print(f"recovered {count} records into {args.recover}")
+        for start, end in gaps:
+            print(f"skipped {end - start} bytes at offset {start} that are not a record "
+                  f"(a cut tail or a partial write)")
         return 0
     try:
         _print_table(args.path)

@@ -3,6 +3,8 @@
 # memory and file descriptors of the node and the simulator sampled and printed.
 #   bash scripts/soak.sh               30 minutes
 #   bash scripts/soak.sh --minutes 5   shorter
+#   bash scripts/soak.sh --domain 187  on ROS domain 187 (150..230; default 85)
+#   bash scripts/soak.sh --rate 30     the SLAM frame rate asked, Hz (default 30)
 # (also part of `bash scripts/test.sh --slow`, at 30 minutes)
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -12,8 +14,13 @@ while [ $# -gt 0 ]; do
   case "$1" in
     --minutes) minutes="$2"; shift 2 ;;
     --minutes=*) minutes="${1#--minutes=}"; shift ;;
-    -h|--help) sed -n 2,6p "$0"; exit 0 ;;
-    *) echo "soak.sh: unknown argument $1 (use --minutes M)" >&2; exit 2 ;;
+    --domain) export COV_ACCEL_SOAK_DOMAIN_ID="$2"; shift 2 ;;
+    --domain=*) export COV_ACCEL_SOAK_DOMAIN_ID="${1#--domain=}"; shift ;;
+    --rate) export COV_ACCEL_SOAK_RATE="$2"; shift 2 ;;
+    --rate=*) export COV_ACCEL_SOAK_RATE="${1#--rate=}"; shift ;;
+    -h|--help) sed -n 2,8p "$0"; exit 0 ;;
+    *) echo "soak.sh: unknown argument $1 (use --minutes M, --domain D, --rate R)" >&2
+       exit 2 ;;
   esac
 done
 bash scripts/setup.sh

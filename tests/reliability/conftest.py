@@ -35,7 +35,9 @@ from rel_helpers import FIGURES  # noqa: E402
 @pytest.fixture(scope="module")
 def domain_id(request) -> int:
     value = getattr(request.module, "DOMAIN_ID", None)
-    assert value is not None and 80 <= value <= 99, "set DOMAIN_ID (80..99) in the module"
+    # 80..99: the test files; 150..230: a run beside them (the soak's --domain)
+    assert value is not None and (80 <= value <= 99 or 150 <= value <= 230), \
+        "set DOMAIN_ID (80..99) in the module"
     saved = os.environ.get("ROS_DOMAIN_ID")
     os.environ["ROS_DOMAIN_ID"] = str(value)  # for subprocesses started by the module
     try:

@@ -25,8 +25,11 @@ from cov_accel_node.client import CovAccelClient
 from cov_accel_node.slam.ekf import SlamConfig
 from cov_accel_node.slam.run import run_slam
 
-DOMAIN_ID = 85
+# (a soak run beside other ROS tests on one machine takes a domain of its own:
+# `bash scripts/soak.sh --domain D`)
+DOMAIN_ID = int(os.environ.get("COV_ACCEL_SOAK_DOMAIN_ID", "85"))
 MINUTES = float(os.environ.get("COV_ACCEL_SOAK_MINUTES", "30"))
+RATE_HZ = float(os.environ.get("COV_ACCEL_SOAK_RATE", "30"))  # the SLAM frame rate asked
 NODE_RSS_BOUND_MB = 50
 SIM_RSS_BOUND_MB = 20
 FD_BOUND = 2
@@ -62,7 +65,7 @@ def test_soak(start_node, domain_id):
         while time.monotonic() - t0 < MINUTES * 60:
             config = SlamConfig(frames=300, features_per_frame=4, first_frame_features=16,
                                 max_state=SMALL_RTL["max_state"], seed=runs)
-            stats = run_slam(config, caller, rate_hz=30.0, check_golden=True)
+            stats = run_slam(config, caller, rate_hz=RATE_HZ, check_golden=True)
             assert stats["ok"], stats["failures"]
             assert stats["golden_mismatches"] == 0
             runs += 1
@@ -91,7 +94,8 @@ def test_soak(start_node, domain_id):
     b = base[0]
     growth = {key: max(s[key] for s in after) - b[key]
               for key in ("node_mb", "sim_mb", "node_fds", "sim_fds")}
-    report(f"soak: {elapsed / 60:.1f} min, {runs} SLAM runs, {frames} frames (target 30 Hz, "
+    report(f"soak: {elapsed / 60:.1f} min, {runs} SLAM runs, {frames} frames (target "
+           f"{RATE_HZ:g} Hz, "
            f"achieved {frames / elapsed:.1f} Hz), {requests} requests, all bit-exact; worst "
            f"run p95 latency "
            f"{max(latencies) * 1e3:.1f} ms")
@@ -102,6 +106,10 @@ def test_soak(start_node, domain_id):
            f"{SIM_RSS_BOUND_MB}); fds node +{growth['node_fds']}, simulator "
            f"+{growth['sim_fds']} (bound {FD_BOUND}); {len(samples)} samples; processes "
            f"left after stop: {len(left)}")
+    first, last = samples[0], samples[-1]
+    report(f"soak start -> end: node {first['node_mb']:.1f} -> {last['node_mb']:.1f} MB, "
+           f"{first['node_fds']} -> {last['node_fds']} fds; simulator {first['sim_mb']:.1f} "
+           f"-> {last['sim_mb']:.1f} MB, {first['sim_fds']} -> {last['sim_fds']} fds")
     assert growth["node_mb"] <= NODE_RSS_BOUND_MB
     assert growth["sim_mb"] <= SIM_RSS_BOUND_MB
     assert growth["node_fds"] <= FD_BOUND and growth["sim_fds"] <= FD_BOUND
