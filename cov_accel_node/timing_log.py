@@ -356,8 +356,9 @@ def iter_records(path: str | os.PathLike, gaps: list | None = None,
                 # a record skipped on its length alone may have been the damaged one
                 start = (unchecked if unchecked is not None else at) + 1
                 resume = _next_chunk(data, start)
-                if gaps is not None:
-                    gaps.append((start - 1, size if resume is None else resume))
+                if gaps is not None:  # (from the skipped record if the chunk is in it)
+                    first = at if resume is None or resume >= at else start - 1
+                    gaps.append((first, size if resume is None else resume))
                 if resume is None:
                     return
                 at, unchecked = resume, None
