@@ -82,9 +82,9 @@ def main() -> int:
     result["during"] = {"records": log.records, "held": log.held, "dropped": log.dropped,
                         "size": os.path.getsize(path)}
     os.remove(directory / "filler")
-    result["freed_at"] = i
-    for i in range(i, i + 5):
-        write(log, i)
+    result["freed_at"] = freed = i
+    for k in range(freed, freed + 5):
+        write(log, k)
     log.close()
     result["end"] = {"records": log.records, "held": log.held, "dropped": log.dropped}
     shutil.copyfile(path, out / "fills.mcap")
