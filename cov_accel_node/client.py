@@ -22,6 +22,13 @@ from cov_accel_node.conversions import fill_request, response_matrix
 SERVICE = "/cov_accel/compute_covariance"
 
 
+# At most this many requests of one client in flight (``call_async`` waits for answers
+# beyond it). The service keeps 100 requests (service_node.SERVICE_QOS, keep-last) and
+# the client 100 answers: a client with more in flight loses the excess in DDS,
+# silently (a burst of 1,000 raw calls got 133 answers). Leaves room for a second client.
+MAX_IN_FLIGHT = 64
+
+
 class ServiceTimeout(TimeoutError):
     pass
 
@@ -38,6 +45,7 @@ class CovAccelClient:
         self.executor.add_node(self.node)
         self.timeout_s = timeout_s
         self.description = f"service {service}"
+        self._in_flight: list = []
 
     def wait_for_service(self, timeout_s: float = 30.0) -> bool:
         return self.client.wait_for_service(timeout_sec=timeout_s)
@@ -51,18 +59,38 @@ class CovAccelClient:
         return False
 
     def call_async(self, request):
-        return self.client.call_async(request)
+        """Send ``request``; returns its future. With ``MAX_IN_FLIGHT`` unanswered
+        already, first spins until one is answered (ServiceTimeout if none is within
+        the client's timeout)."""
+        self._in_flight = [f for f in self._in_flight if not f.done()]
+        deadline = time.monotonic() + self.timeout_s
+        while len(self._in_flight) >= MAX_IN_FLIGHT:
+            if time.monotonic() > deadline:
+                raise ServiceTimeout(f"{len(self._in_flight)} requests to "
+                                     f"{self.client.srv_name} unanswered for "
+                                     f"{self.timeout_s:g} s")
+            self.executor.spin_once(timeout_sec=0.05)
+            self._in_flight = [f for f in self._in_flight if not f.done()]
+        future = self.client.call_async(request)
+        self._in_flight.append(future)
+        return future
+
+    def forget(self, future) -> None:
+        """Stop waiting for ``future`` (its answer will not come: the service went)."""
+        self.client.remove_pending_request(future)
+        if future in self._in_flight:
+            self._in_flight.remove(future)
 
     def call(self, request, timeout_s: float | None = None):
         """Send ``request``; return ``(response, round_trip_s)``. ServiceTimeout when no
         answer comes within ``timeout_s`` (default: the client's)."""
         timeout_s = self.timeout_s if timeout_s is None else timeout_s
         start = time.perf_counter()
-        future = self.client.call_async(request)
+        future = self.call_async(request)
         self.executor.spin_until_future_complete(future, timeout_sec=timeout_s)
         elapsed = time.perf_counter() - start
         if not future.done():
-            self.client.remove_pending_request(future)
+            self.forget(future)
             raise ServiceTimeout(f"no answer from {self.client.srv_name} in {timeout_s:g} s")
         return future.result(), elapsed
 
