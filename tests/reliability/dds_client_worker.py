@@ -3,7 +3,9 @@
 answer, ``ANSWERED k``; then, with ``--finish``, waits for all answers and exits 0,
 else keeps spinning until the test kills it (it ends by itself after 120 s).
 
-    python dds_client_worker.py SERVICE COUNT SEED [--finish]
+    python dds_client_worker.py SERVICE COUNT SEED M N [--finish]
+
+(the job: M features already in the state, N = 13 + 6 M, and N new ones)
 """
 
 from __future__ import annotations
@@ -24,7 +26,8 @@ LIFETIME_S = 120.0
 
 def main() -> int:
     service, count, seed = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
-    finish = "--finish" in sys.argv[4:]
+    m, n = int(sys.argv[4]), int(sys.argv[5])
+    finish = "--finish" in sys.argv[6:]
     rclpy.init()
     client = CovAccelClient(f"dds_worker_{seed}", service=service, timeout_s=30)
     try:
@@ -32,7 +35,7 @@ def main() -> int:
             print("NO SERVICE", flush=True)
             return 2
         rng = np.random.default_rng(seed)
-        job = random_scenario(rng, 20, 8)  # N = 133: 141 kB a request, some work each
+        job = random_scenario(rng, m, n)
         request = fill_request(ComputeCovariance.Request(), job.P, job.dydxv, job.dydhd,
                                job.padd)
         for attempt in range(3):  # the first answer after discovery can be lost

@@ -1,7 +1,8 @@
 """Faults of the middleware rather than of the node's own processes, against a running
 golden node (loopback DDS only, bounded in count and time):
 
-* a client process SIGKILLed with requests pending (``dds_client_worker.py``): the node
+* a client process SIGKILLed with requests pending (``dds_client_worker.py``; an rtl
+  node, which takes one job at a time, so that requests wait in it): the node
   finishes them (timing records stamped after the kill), keeps serving a second client,
   and its fd count and RSS return to within ``FD_BOUND`` / ``RSS_BOUND_MB`` of a baseline
   taken after one client came and went;
@@ -31,7 +32,7 @@ import numpy as np
 import pytest
 from cov_accel_msgs.srv import ComputeCovariance
 from node_harness import bits_equal, connect, ros_context_on
-from rel_helpers import proc_stat, report
+from rel_helpers import SMALL_RTL, proc_stat, report
 
 from cov_accel_node.client import MAX_IN_FLIGHT, CovAccelClient, ServiceTimeout
 from cov_accel_node.conversions import fill_request, response_matrix
@@ -47,7 +48,11 @@ RSS_BOUND_MB = 20.0
 BURST = 1000
 BURST_RSS_BOUND_MB = 50.0
 SECOND_CLIENT_BOUND_S = 2.0
-PENDING_BOUND_S = 8.0  # a pending call ends (answer or timeout) within this after a kill
+# the killed clients' job (m, n): N = 37, 4 new features; on the rtl node (one
+# simulator, one job at a time) a few tens of ms each, so requests queue in the node
+WORKER_JOB = (4, 4)
+KILLED_REQUESTS = 20
+PENDING_BOUND_S = 4.0  # a pending call ends (answer or timeout) within this after a kill
 
 
 def _call_with_retry(client: CovAccelClient, request, timeout_s: float = 10.0):
@@ -86,7 +91,8 @@ def _settled_records(path: Path, quiet_s: float = 1.0, timeout_s: float = 30.0) 
 
 def _worker(service: str, count: int, seed: int, finish: bool = False):
     args = [sys.executable, str(HERE / "dds_client_worker.py"), service, str(count),
-            str(seed)] + (["--finish"] if finish else [])
+            str(seed), str(WORKER_JOB[0]), str(WORKER_JOB[1])] + \
+        (["--finish"] if finish else [])
     return subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                             text=True, env=dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN_ID)))
 
@@ -131,19 +137,28 @@ def node(start_node):
     return start_node("golden", namespace="ddsfaults", publish_timing=False)
 
 
+@pytest.fixture(scope="module")
+def rtl_node(start_node):
+    """The rtl backend (small engine): one job at a time, so a client's requests wait
+    in the node while it computes (the golden node may answer them all before a kill)."""
+    return start_node("rtl", namespace="ddsfaults_rtl", publish_timing=False,
+                      request_timeout_s=30.0, **SMALL_RTL)
+
+
 @pytest.mark.parametrize("rounds", [2, pytest.param(10, marks=pytest.mark.slow)])
-def test_client_killed_with_requests_pending(node, ros_context, rounds):
+def test_client_killed_with_requests_pending(rtl_node, ros_context, rounds):
+    node = rtl_node
     client = connect(node, ros_context, f"dds_second_client_{rounds}")
     try:
         # baseline: one client process came with the same load, was served and left
-        warm = _worker(node.service, 40, 1000 + rounds, finish=True)
+        warm = _worker(node.service, KILLED_REQUESTS, 1000 + rounds, finish=True)
         assert warm.wait(90) == 0, warm.stdout.read()
         _settled_records(node.timing_log)
         baseline = proc_stat(node.pid)
         finished_after_kill = []
         for r in range(rounds):
             before = len(read_timings(node.timing_log))
-            worker = _worker(node.service, 40, r)
+            worker = _worker(node.service, KILLED_REQUESTS, r)
             _wait_line(worker, "ANSWERED")
             worker.kill()  # SIGKILL, requests pending
             killed_at = time.time()
@@ -155,7 +170,7 @@ def test_client_killed_with_requests_pending(node, ros_context, rounds):
             finished_after_kill.append(len(late))
         # the node finished requests of clients that were gone
         assert sum(finished_after_kill) > 0, finished_after_kill
-        request, golden = _job_request(7)
+        request, golden = _job_request(7, m=4, n=4)
         for _ in range(3):  # a second client is served, bit for bit
             response, _ = _call_with_retry(client, request)
             assert response.success and bits_equal(response_matrix(response), golden)
@@ -166,8 +181,9 @@ def test_client_killed_with_requests_pending(node, ros_context, rounds):
     assert after["fds"] <= baseline["fds"] + FD_BOUND, (baseline, after)
     assert rss_growth <= RSS_BOUND_MB, (baseline, after)
     assert "Traceback" not in node.output() and "internal error" not in node.output()
-    report(f"DDS fault: {rounds} client processes SIGKILLed with requests pending (40 of "
-           f"N = 133 each): the node finished {sum(finished_after_kill)} requests after "
+    report(f"DDS fault: {rounds} client processes SIGKILLed with requests pending "
+           f"({KILLED_REQUESTS} of N = 37, n = 4 each, rtl node): the node finished "
+           f"{sum(finished_after_kill)} requests after "
            f"their clients died ({finished_after_kill}), then served a second client "
            f"bit-exact; node fds {baseline['fds']} -> {after['fds']} (bound "
            f"+{FD_BOUND}, settled after {waited:.1f} s), RSS "
