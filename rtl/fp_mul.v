@@ -14,12 +14,17 @@
 //      them into three tiles of T bits each (T = 18 for binary64: the 18x18
 //      multiplier tiles of the FPGA); result exponent for a product whose
 //      leading one is its top bit. These are the multiplier input registers.
-//   S4 tile products: nine T x T products (the multiplier output registers);
-//      subnormal-result shift decoded from the exponent.
+//   S4 tile products: nine products of at most T x (T-1) significant bits
+//      (the multiplier output registers), so each fits one 18x18 unsigned
+//      ECP5 MULT18X18D and one 25x18 signed DSP48E1; the four tiles whose
+//      operands both have T significant bits leave the top bit of b's tile out
+//      and register its correction words kx, ky beside them (README_fp.md,
+//      "Multiplier tiles"); subnormal-result shift decoded from the exponent.
 //   S5..S8 registered adder tree, two-input adds of at most 3T+3 bits: columns
-//      of equal weight, then the low and high halves, then the carry of the low
-//      half into the high one. S8 holds the product's top MAN_W+2 bits (H) and
-//      the OR of the bits below (sticky only).
+//      of equal weight (the corrections ride in with the two tiles that are
+//      not summed in S5), then the low and high halves, then the carry of the
+//      low half into the high one. S8 holds the product's top MAN_W+2 bits (H)
+//      and the OR of the bits below (sticky only).
 //   S9 normalise: H or H << 1 (the product of two normalised significands has
 //      its leading one at the top bit or one below), or a right shift into the
 //      subnormal range; guard and sticky.
@@ -219,7 +224,20 @@ module fp_mul #(
                            ($signed(rsh_e) >= $signed(E_XW)) ? E_XW[SH_W-1:0] :
                            rsh_e[SH_W-1:0];
 
+  // A DSP48E1 multiplies 25 x 18 signed, i.e. 24 x 17 unsigned: a product of
+  // two T = 18 bit tiles would take two. Tiles 0 have T - PAD significant bits
+  // (binary64: 17, the bottom pad bit is a constant 0), so every product with
+  // a0 or b0 fits; for the four others b_j's top bit is left out,
+  //   a_i * b_j = a_i * b_j[T-2:0] + (b_j[T-1] ? a_i : 0) * 2^(T-1),
+  // and the corrections K_ij = b_j[T-1] ? a_i : 0 (weight 2^(T*(i+j)+T-1))
+  // are registered as two words whose halves do not overlap:
+  //   kx = {K12, K11} at 2^(3T-1), ky = {K22, K21} at 2^(4T-1).
   reg [2*T-1:0] p00_q, p01_q, p02_q, p10_q, p11_q, p12_q, p20_q, p21_q, p22_q;
+  reg [2*T-1:0] kx_q, ky_q;
+  wire [T-1:0]  k11_d = b1_q[T-1] ? a1_q : {T{1'b0}};
+  wire [T-1:0]  k12_d = b2_q[T-1] ? a1_q : {T{1'b0}};
+  wire [T-1:0]  k21_d = b1_q[T-1] ? a2_q : {T{1'b0}};
+  wire [T-1:0]  k22_d = b2_q[T-1] ? a2_q : {T{1'b0}};
   // exponent, subnormal flag and shift, packed, S4..S8
   localparam integer EX_W = E_W + 1 + SH_W;
   reg [EX_W-1:0] ex4_q, ex5_q, ex6_q, ex7_q, ex8_q;
@@ -230,29 +248,34 @@ module fp_mul #(
       p01_q   <= {{T{1'b0}}, a0_q} * {{T{1'b0}}, b1_q};
       p02_q   <= {{T{1'b0}}, a0_q} * {{T{1'b0}}, b2_q};
       p10_q   <= {{T{1'b0}}, a1_q} * {{T{1'b0}}, b0_q};
-      p11_q   <= {{T{1'b0}}, a1_q} * {{T{1'b0}}, b1_q};
-      p12_q   <= {{T{1'b0}}, a1_q} * {{T{1'b0}}, b2_q};
+      p11_q   <= {{T{1'b0}}, a1_q} * {{(T + 1){1'b0}}, b1_q[T-2:0]};
+      p12_q   <= {{T{1'b0}}, a1_q} * {{(T + 1){1'b0}}, b2_q[T-2:0]};
       p20_q   <= {{T{1'b0}}, a2_q} * {{T{1'b0}}, b0_q};
-      p21_q   <= {{T{1'b0}}, a2_q} * {{T{1'b0}}, b1_q};
-      p22_q   <= {{T{1'b0}}, a2_q} * {{T{1'b0}}, b2_q};
+      p21_q   <= {{T{1'b0}}, a2_q} * {{(T + 1){1'b0}}, b1_q[T-2:0]};
+      p22_q   <= {{T{1'b0}}, a2_q} * {{(T + 1){1'b0}}, b2_q[T-2:0]};
+      kx_q    <= {k12_d, k11_d};
+      ky_q    <= {k22_d, k21_d};
       ex4_q   <= {etop2_q, sub_d, rsh_d};
     end
   end
 
   // ---------------------------------------------------------------------------
-  // S5: column sums, first level (product weight 2^(T*(i+j)) for p_ij)
+  // S5: column sums, first level (product weight 2^(T*(i+j)) for p_ij); the
+  //     tiles not summed here take the corrections: p11 + kx (column 2),
+  //     and column 4 moves to weight 2^(4T-1) to take ky.
   // ---------------------------------------------------------------------------
-  reg [2*T-1:0] c0_4_q, p11_4_q, c4_4_q;
-  reg [2*T:0]   c1_4_q, c2a_4_q, c3_4_q;
+  reg [2*T-1:0] c0_4_q;
+  reg [3*T-1:0] p11_4_q;
+  reg [2*T:0]   c1_4_q, c2a_4_q, c3_4_q, c4_4_q;
 
   always @(posedge clk) begin
     if (v_q[3]) begin
       c0_4_q   <= p00_q;
       c1_4_q   <= {1'b0, p01_q} + {1'b0, p10_q};
       c2a_4_q  <= {1'b0, p02_q} + {1'b0, p20_q};
-      p11_4_q  <= p11_q;
+      p11_4_q  <= {{T{1'b0}}, p11_q} + {1'b0, kx_q, {(T - 1){1'b0}}};
       c3_4_q   <= {1'b0, p12_q} + {1'b0, p21_q};
-      c4_4_q   <= p22_q;
+      c4_4_q   <= {p22_q, 1'b0} + {1'b0, ky_q};
       ex5_q    <= ex4_q;
     end
   end
@@ -260,15 +283,15 @@ module fp_mul #(
   // ---------------------------------------------------------------------------
   // S6: middle column; low half (columns 0, 1), high half (columns 3, 4)
   // ---------------------------------------------------------------------------
-  reg [2*T+1:0] c2_5_q;
+  reg [3*T:0]   c2_5_q;
   reg [3*T+1:0] l1_5_q;
   reg [3*T:0]   h1_5_q;
 
   always @(posedge clk) begin
     if (v_q[4]) begin
-      c2_5_q   <= {1'b0, c2a_4_q} + {2'b00, p11_4_q};
+      c2_5_q   <= {{T{1'b0}}, c2a_4_q} + {1'b0, p11_4_q};
       l1_5_q   <= {{(T + 2){1'b0}}, c0_4_q} + {1'b0, c1_4_q, {T{1'b0}}};
-      h1_5_q   <= {{T{1'b0}}, c3_4_q} + {1'b0, c4_4_q, {T{1'b0}}};
+      h1_5_q   <= {{T{1'b0}}, c3_4_q} + {1'b0, c4_4_q, {(T - 1){1'b0}}};
       ex6_q    <= ex5_q;
     end
   end
@@ -283,7 +306,7 @@ module fp_mul #(
   always @(posedge clk) begin
     if (v_q[5]) begin
       qlo6_q   <= {1'b0, l1_5_q} + {3'b000, c2_5_q[T-1:0], {(2 * T){1'b0}}};
-      hm6_q    <= {1'b0, h1_5_q} + {{(2 * T){1'b0}}, c2_5_q[2*T+1:T]};
+      hm6_q    <= {1'b0, h1_5_q} + {{(T + 1){1'b0}}, c2_5_q[3*T:T]};
       ex7_q    <= ex6_q;
     end
   end
