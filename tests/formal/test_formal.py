@@ -61,8 +61,13 @@ CHECKS = {
     "obuf_l6": ("obuf.sby", "l6"),
     "engine_short": ("engine_in.sby", "short"),
     "engine_short24": ("engine_in.sby", "short24"),
+    "engine_long": ("engine_long.sby", "long"),
+    "engine_job_l6": ("engine_job.sby", "l6"),
 }
-SLOW = {"opack_w2", "opack_w4", "obuf_l2", "obuf_l6", "engine_short24"}
+SLOW = {"opack_w2", "opack_w4", "obuf_l2", "obuf_l6", "engine_short24", "engine_long",
+        "engine_job_l6"}
+# mutations run by the slow tests (their property runs are deep whole-engine BMCs)
+SLOW_MUTATIONS = {"engine_long.sby", "engine_job.sby"}
 
 MUTATIONS = {
     "skid.sby": (
@@ -183,6 +188,48 @@ MUTATIONS = {
                  r"else if \(fire && s_axis_tlast\) tready_q <= 1'b0;", "", "short",
                  ("a_idle", "a_short", "a_short_rdy")),
     ),
+    "engine_long.sby": (
+        # a long input is not recognised: the expected words without tlast pass as a job
+        Mutation("engine_long_ignored", "cov_engine.v",
+                 r"wire in_err_long  = in_wr && !in_err_short && "
+                 r"\(bt_in_extra \|\| \(bt_in_complete && !bt_in_last\)\);",
+                 "wire in_err_long = 1'b0;", "long",
+                 ("a_code", "a_noout", "a_long", "a_count")),
+        # surplus words in the beat that holds the last expected word are not seen
+        Mutation("engine_long_extra", "cov_engine_in.v",
+                 r"\(to_end && \(\{17'd0, bnw_q\} > rem_q\)\);", "1'b0;", "long",
+                 ("a_code", "a_noout", "a_long", "a_count")),
+        # the discard state never ends: the engine hangs after a long input
+        Mutation("engine_long_hang", "cov_engine.v",
+                 r"S_DISCARD: if \(bt_in && bt_in_last\) begin",
+                 "S_DISCARD: if (1'b0) begin", "long", ("a_long", "a_code")),
+        # a long input reports the wrong code
+        Mutation("engine_long_code", "cov_engine.v",
+                 r"err_q   <= E_LONG;\n(\s*)state_q <= S_DISCARD;",
+                 r"err_q   <= E_SHORT;\n\1state_q <= S_DISCARD;", "long", ("a_code",)),
+        # the discarded words are not counted in IN_COUNT
+        Mutation("engine_long_count", "cov_engine.v",
+                 r"if \(bt_in && \(\(state_q == S_INPUT\) \|\| \(state_q == S_DISCARD\)\)\)",
+                 "if (bt_in && (state_q == S_INPUT))", "long", ("a_count",)),
+    ),
+    "engine_job.sby": (
+        # DONE when the scheduler has issued everything, before the last beat has left
+        Mutation("engine_job_done_early", "cov_engine.v",
+                 r"if \(out_last\) begin", "if (sched_done) begin", "l6",
+                 ("a_done", "a_done_now", "a_after")),
+        # the job's last tile is not flagged: no tlast, the job never ends
+        Mutation("engine_job_no_last", "cov_engine.v",
+                 r"\.wr_last_i \(p_jlastpd\)", ".wr_last_i (1'b0)", "l6",
+                 ("a_last", "a_bound", "a_beats")),
+        # lane 0's results are not written: results lost
+        Mutation("engine_job_lose_lane", "cov_engine.v",
+                 r"\.wr_mask_i \(p_maskpd\)", ".wr_mask_i ({p_maskpd[LANES-1:1], 1'b0})", "l6",
+                 ("a_last", "a_keep", "a_count", "a_beats", "a_bound")),
+        # no compute during the input (the overlap lost): the job takes longer than its bound
+        Mutation("engine_job_slow", "cov_engine.v",
+                 r"wire sched_go = \(state_q == S_RUN\) \|\|",
+                 "wire sched_go = (state_q == S_RUN) || 1'b0 &&", "l6", ("a_bound",)),
+    ),
 }
 
 
@@ -260,8 +307,9 @@ def _check_ids(slow: bool) -> list[str]:
     return [name for name in CHECKS if (name in SLOW) == slow]
 
 
-def _mutation_ids() -> list[str]:
-    return [m.name for ms in MUTATIONS.values() for m in ms]
+def _mutation_ids(slow: bool = False) -> list[str]:
+    return [m.name for sby, ms in MUTATIONS.items() for m in ms
+            if (sby in SLOW_MUTATIONS) == slow]
 
 
 def _mutation(name: str) -> tuple[str, Mutation]:
@@ -302,6 +350,19 @@ def test_properties_hold_deep(sby_env, tmp_path, name):
 def test_mutation_caught(ci_runs, name):
     _, m = _mutation(name)
     res = ci_runs[name]
+    if res.status == "MUTATION_STALE":
+        pytest.fail(res.log)
+    print(f"{m.name}: {res.status}, failed {sorted(set(res.failed))} at step "
+          f"{res.steps} in {res.seconds:.1f} s")
+    assert res.status == "FAIL", f"{m.name} not caught:\n{res.log[-4000:]}"
+    assert set(res.failed) & set(m.expect), (m.name, res.failed, m.expect)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", _mutation_ids(slow=True))
+def test_mutation_caught_deep(sby_env, tmp_path, name):
+    sby, m = _mutation(name)
+    res = run_sby(sby_env, tmp_path, sby, m.task, m)
     if res.status == "MUTATION_STALE":
         pytest.fail(res.log)
     print(f"{m.name}: {res.status}, failed {sorted(set(res.failed))} at step "

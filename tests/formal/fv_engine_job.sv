@@ -1,0 +1,197 @@
+// Engine-level formal wrapper of rtl/cov_engine.v: one whole, correct job (engine 2.0,
+// MAX_N 2, MAX_STATE 13, IN_WORDS 4; fp_mul / fp_add replaced by fp_standin.v; LANES,
+// OUT_WORDS from the .sby task). The smallest job: n = 1, N = 13, a packed stream with
+// the dv columns DV_COLS = COLS (PACKED), shared or per-feature Padd (free):
+// 13 N + 6 K + 18 + 9 input words, EXPECT_OUT = 6 n N + 18 n (n - 1) + 21 n = 99 result
+// words. A host model programs it over AXI4-Lite, starts it and streams exactly the
+// expected words (4 a beat, tkeep on the kept words of the partial last beat, tlast on
+// it), with free tvalid gaps and free data; m_axis_tready is free. Checked at the ports:
+//   a_beats    never more than NB = ceil(99 / OUT_WORDS) output beats
+//   a_last     tlast exactly on beat NB - 1 (the last), on no other
+//   a_keep     tkeep all ones on every beat but the last; on the last the low
+//              99 - (NB - 1) OUT_WORDS words
+//   a_after    no output beat after the tlast beat (tvalid low until the next job)
+//   a_hold     while tvalid && !tready, tdata / tkeep / tlast hold and tvalid stays high
+//   a_done     DONE (irq) and BUSY low only after the tlast handshake (the job reports
+//              done only after its last result has left); DONE in the cycle after it
+//   a_noerr    no input error on the correct packet (irq never before the output)
+//   a_count    OUT_COUNT read after the job: 99 (every result word counted once)
+//   a_bound    the job finishes in a bounded time: BUSY cycles, not counting the
+//              cycles the environment stalls (an input gap: tready && !tvalid; output
+//              back-pressure: tvalid && !tready), are at most BOUND (from the .sby task,
+//              the formula is in test_formal.py)
+module fv_engine_job #(
+  parameter integer LANES     = 6,
+  parameter integer OUT_WORDS = 4,
+  parameter integer COLS      = 3,           // DV_COLS (K = popcount) of the job
+  parameter integer BOUND     = 200
+) (
+  input wire         clk,
+  input wire         rst,
+  input wire         tvalid_free,
+  input wire [255:0] tdata_free,
+  input wire         m_ready_free
+);
+  localparam integer K       = ((COLS >> 0) & 1) + ((COLS >> 1) & 1) + ((COLS >> 2) & 1) +
+                               ((COLS >> 3) & 1) + ((COLS >> 4) & 1) + ((COLS >> 5) & 1) +
+                               ((COLS >> 6) & 1) + ((COLS >> 7) & 1) + ((COLS >> 8) & 1) +
+                               ((COLS >> 9) & 1) + ((COLS >> 10) & 1) + ((COLS >> 11) & 1) +
+                               ((COLS >> 12) & 1);
+  localparam integer E_IN    = 13 * 13 + 6 * K + 18 + 9;
+  localparam integer E_OUT   = 6 * 13 + 21;
+  localparam integer NB      = (E_OUT + OUT_WORDS - 1) / OUT_WORDS;
+  localparam integer LASTW   = E_OUT - (NB - 1) * OUT_WORDS;   // words of the last beat
+  localparam integer OWB     = OUT_WORDS * 8;
+
+  reg  [11:0] awaddr, araddr;
+  reg  [31:0] wdata;
+  reg         awvalid, wvalid, arvalid;
+  wire        awready, wready, bvalid, arready, rvalid;
+  wire [31:0] rdata;
+  wire [1:0]  bresp, rresp;
+  reg         s_tvalid, s_tlast;
+  reg  [31:0] s_tkeep;
+  wire        s_tready;
+  wire [OUT_WORDS*64-1:0] m_tdata;
+  wire [OWB-1:0]          m_tkeep;
+  wire        m_tvalid, m_tlast, irq, busy;
+
+  cov_engine #(.LANES(LANES), .MAX_N(2), .MAX_STATE(13), .OUT_WORDS(OUT_WORDS),
+               .IN_WORDS(4), .OFIFO_WORDS(LANES)) dut (
+    .clk (clk), .rst (rst),
+    .s_axil_awaddr (awaddr), .s_axil_awprot (3'd0), .s_axil_awvalid (awvalid),
+    .s_axil_awready (awready), .s_axil_wdata (wdata), .s_axil_wstrb (4'hF),
+    .s_axil_wvalid (wvalid), .s_axil_wready (wready), .s_axil_bresp (bresp),
+    .s_axil_bvalid (bvalid), .s_axil_bready (1'b1),
+    .s_axil_araddr (araddr), .s_axil_arprot (3'd0), .s_axil_arvalid (arvalid),
+    .s_axil_arready (arready), .s_axil_rdata (rdata), .s_axil_rresp (rresp),
+    .s_axil_rvalid (rvalid), .s_axil_rready (1'b1),
+    .s_axis_tdata (tdata_free), .s_axis_tkeep (s_tkeep),
+    .s_axis_tvalid (s_tvalid), .s_axis_tready (s_tready),
+    .s_axis_tlast (s_tlast),
+    .m_axis_tdata (m_tdata), .m_axis_tkeep (m_tkeep), .m_axis_tvalid (m_tvalid),
+    .m_axis_tready (m_ready_free), .m_axis_tlast (m_tlast),
+    .irq (irq), .busy (busy)
+  );
+
+  (* anyconst *) reg cfg_pf;            // per-feature Padd
+
+  reg f_past = 1'b0;
+  always @(posedge clk) f_past <= 1'b1;
+  initial assume (rst);
+
+  // host: 5 register writes (N_FEAT, N_STATE, PADD_MODE, DV_COLS, CTRL = START), the
+  // stream, then (after DONE) the OUT_COUNT read
+  localparam [2:0] H_CFG = 3'd0, H_STREAM = 3'd1, H_WAIT = 3'd2, H_READ = 3'd3,
+                   H_DONE = 3'd4;
+  reg [2:0] hs;
+  reg [2:0] wi;
+  reg [8:0] sent;
+  wire [8:0] left = E_IN[8:0] - sent;
+  always @* begin
+    case (wi)
+      3'd0: begin awaddr = 12'h010; wdata = 32'd1; end
+      3'd1: begin awaddr = 12'h014; wdata = 32'd13; end
+      3'd2: begin awaddr = 12'h018; wdata = {31'd0, cfg_pf}; end
+      3'd3: begin awaddr = 12'h01C; wdata = 32'h8000 | COLS; end
+      default: begin awaddr = 12'h000; wdata = 32'd1; end
+    endcase
+    awvalid  = (hs == H_CFG) && !bvalid && !rst;
+    wvalid   = awvalid;
+    araddr   = 12'h03C;
+    arvalid  = (hs == H_READ) && !rst;
+    s_tvalid = (hs == H_STREAM) && tvalid_free && !rst;
+    s_tlast  = (left <= 9'd4);
+    s_tkeep  = (left >= 9'd4) ? 32'hFFFF_FFFF : (left == 9'd3) ? 32'h00FF_FFFF :
+               (left == 9'd2) ? 32'h0000_FFFF : 32'h0000_00FF;
+  end
+  wire w_fire  = awvalid && awready;
+  wire in_fire = s_tvalid && s_tready;
+  wire m_fire  = m_tvalid && m_ready_free;
+
+  reg [7:0]  beats;       // output beats handed over
+  reg        out_done;    // the tlast beat was handed over
+  reg [9:0]  act;         // busy cycles the environment did not stall
+  always @(posedge clk) begin
+    if (rst) begin
+      hs <= H_CFG;
+      wi <= 3'd0;
+      sent <= 9'd0;
+      beats <= 8'd0;
+      out_done <= 1'b0;
+      act <= 10'd0;
+    end else begin
+      case (hs)
+        H_CFG: if (w_fire) begin
+          wi <= wi + 3'd1;
+          if (wi == 3'd4) hs <= H_STREAM;
+        end
+        H_STREAM: if (in_fire) begin
+          sent <= s_tlast ? E_IN[8:0] : sent + 9'd4;
+          if (s_tlast) hs <= H_WAIT;
+        end
+        H_WAIT: if (irq) hs <= H_READ;
+        H_READ: if (arvalid && arready) hs <= H_DONE;
+        default: ;
+      endcase
+      if (m_fire) beats <= beats + 8'd1;
+      if (m_fire && m_tlast) out_done <= 1'b1;
+      if (busy && !(s_tready && !s_tvalid) && !(m_tvalid && !m_ready_free) && (act != 10'h3FF))
+        act <= act + 10'd1;
+    end
+  end
+
+  wire [OWB-1:0] keep_last = {{(OWB - LASTW * 8){1'b0}}, {(LASTW * 8){1'b1}}};
+  // Each check sets a sticky flag when it is violated and the flags are asserted in
+  // every cycle: the .sby file skips the solver calls of the cycles before the job can
+  // have ended, and a violation in any earlier cycle is still seen.
+  reg                 rst_q = 1'b1;
+  reg                 seen_busy;
+  reg                 p_stall, p_fire_last;
+  reg [OUT_WORDS*64-1:0] p_data;
+  reg [OWB-1:0]       p_keep;
+  reg                 p_last;
+  reg v_beats, v_last, v_keep, v_after, v_hold, v_done, v_done_now, v_noerr, v_count, v_bound;
+  wire chk = f_past && !rst && !rst_q;
+  always @(posedge clk) begin
+    rst_q       <= rst;
+    p_stall     <= m_tvalid && !m_ready_free;
+    p_fire_last <= m_fire && m_tlast;
+    p_data      <= m_tdata;
+    p_keep      <= m_tkeep;
+    p_last      <= m_tlast;
+    if (rst) begin
+      seen_busy <= 1'b0;
+      {v_beats, v_last, v_keep, v_after, v_hold, v_done, v_done_now, v_noerr, v_count,
+       v_bound} <= 10'd0;
+    end else begin
+      if (busy) seen_busy <= 1'b1;
+      if (chk) begin
+        if (m_tvalid && !(beats < NB)) v_beats <= 1'b1;
+        if (m_tvalid && (m_tlast != (beats == NB - 1))) v_last <= 1'b1;
+        if (m_tvalid && (m_tkeep != ((beats == NB - 1) ? keep_last : {OWB{1'b1}})))
+          v_keep <= 1'b1;
+        if (out_done && m_tvalid) v_after <= 1'b1;
+        if (p_stall && !(m_tvalid && (m_tdata == p_data) && (m_tkeep == p_keep) &&
+                         (m_tlast == p_last))) v_hold <= 1'b1;
+        if ((irq || (seen_busy && !busy)) && !out_done) v_done <= 1'b1;
+        if (p_fire_last && !(irq && !busy)) v_done_now <= 1'b1;
+        if ((hs == H_STREAM) && irq) v_noerr <= 1'b1;
+        if (rvalid && (hs == H_DONE) && (rdata != E_OUT)) v_count <= 1'b1;
+        if (act > BOUND) v_bound <= 1'b1;
+      end
+    end
+  end
+  always @* begin
+    a_beats: assert (!v_beats);
+    a_last: assert (!v_last);
+    a_keep: assert (!v_keep);
+    a_after: assert (!v_after);
+    a_hold: assert (!v_hold);
+    a_done: assert (!v_done);
+    a_done_now: assert (!v_done_now);
+    a_noerr: assert (!v_noerr);
+    a_count: assert (!v_count);
+    a_bound: assert (!v_bound);
+  end
+endmodule

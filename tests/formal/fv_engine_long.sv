@@ -1,0 +1,158 @@
+// Engine-level formal wrapper of rtl/cov_engine.v: the long input (engine 2.0, LANES 1,
+// MAX_N 2, MAX_STATE 13, OUT_WORDS 1, IN_WORDS 4; fp_mul / fp_add replaced by
+// fp_standin.v). The smallest job keeps the input short enough for a BMC: n = 1, N = 13,
+// a packed stream with one dv column (DV_COLS = one free column | PACKED), shared or
+// per-feature Padd (free): EXPECT = 13 N + 6 + 18 + 9 = 202 words, 51 beats of 4.
+// A host model programs it over AXI4-Lite, starts it and streams L > 202 words (L free,
+// 203 .. 202 + MAXX), 4 words a beat, the last beat partial with tkeep on its kept words
+// (the kept words first) and tlast on it; tvalid gaps and the data are free, m_axis_tready
+// is free. Both kinds of long input are reached: the beat holding word 202 holds more
+// words (L = 203, 204), or the expected words end with a beat that has no tlast.
+// Checked at the ports:
+//   a_take      while the host streams, s_axis_tready is high (the surplus words are
+//               consumed and discarded: never a hang)
+//   a_long_rdy  s_axis_tready (a register) low in the cycle after the tlast handshake
+//   a_long      in the second cycle after it irq (DONE) is high, busy and tready low
+//   a_code      STATUS read after it: ERR_CODE = 5 (INPUT_LONG), BUSY 0, DONE 1
+//   a_count     IN_COUNT read after that: all L words were consumed
+//   a_noout     no output beat, ever, for the failed job
+//   a_idle      s_axis_tready only while a job runs (busy)
+module fv_engine_long #(
+  parameter integer MAXX = 6           // most surplus words tried
+) (
+  input wire         clk,
+  input wire         rst,
+  input wire         tvalid_free,
+  input wire [255:0] tdata_free,
+  input wire         m_ready_free
+);
+  localparam integer EXPECT = 202;
+  reg  [11:0] awaddr, araddr;
+  reg  [31:0] wdata;
+  reg         awvalid, wvalid, arvalid;
+  wire        awready, wready, bvalid, arready, rvalid;
+  wire [31:0] rdata;
+  wire [1:0]  bresp, rresp;
+  reg         s_tvalid, s_tlast;
+  reg  [31:0] s_tkeep;
+  wire        s_tready;
+  wire [63:0] m_tdata;
+  wire [7:0]  m_tkeep;
+  wire        m_tvalid, m_tlast, irq, busy;
+
+  cov_engine #(.LANES(1), .MAX_N(2), .MAX_STATE(13), .OUT_WORDS(1), .IN_WORDS(4),
+               .OFIFO_WORDS(1)) dut (
+    .clk (clk), .rst (rst),
+    .s_axil_awaddr (awaddr), .s_axil_awprot (3'd0), .s_axil_awvalid (awvalid),
+    .s_axil_awready (awready), .s_axil_wdata (wdata), .s_axil_wstrb (4'hF),
+    .s_axil_wvalid (wvalid), .s_axil_wready (wready), .s_axil_bresp (bresp),
+    .s_axil_bvalid (bvalid), .s_axil_bready (1'b1),
+    .s_axil_araddr (araddr), .s_axil_arprot (3'd0), .s_axil_arvalid (arvalid),
+    .s_axil_arready (arready), .s_axil_rdata (rdata), .s_axil_rresp (rresp),
+    .s_axil_rvalid (rvalid), .s_axil_rready (1'b1),
+    .s_axis_tdata (tdata_free), .s_axis_tkeep (s_tkeep),
+    .s_axis_tvalid (s_tvalid), .s_axis_tready (s_tready),
+    .s_axis_tlast (s_tlast),
+    .m_axis_tdata (m_tdata), .m_axis_tkeep (m_tkeep), .m_axis_tvalid (m_tvalid),
+    .m_axis_tready (m_ready_free), .m_axis_tlast (m_tlast),
+    .irq (irq), .busy (busy)
+  );
+
+  (* anyconst *) reg       cfg_pf;      // per-feature Padd
+  (* anyconst *) reg [3:0] col;         // the one dv column sent
+  (* anyconst *) reg [3:0] extra;       // surplus words, tlast on the last
+  always @* assume ((col <= 4'd12) && (extra >= 4'd1) && (extra <= MAXX));
+  wire [8:0] len = EXPECT[8:0] + {5'd0, extra};
+
+  reg f_past = 1'b0;
+  always @(posedge clk) f_past <= 1'b1;
+  initial assume (rst);
+
+  // host: 5 register writes (N_FEAT, N_STATE, PADD_MODE, DV_COLS, CTRL = START), the
+  // stream, then the STATUS and IN_COUNT reads
+  localparam [2:0] H_CFG = 3'd0, H_STREAM = 3'd1, H_WAIT = 3'd2, H_READ = 3'd3,
+                   H_READ2 = 3'd4, H_DONE = 3'd5;
+  reg [2:0] hs;
+  reg [2:0] wi;          // write index
+  reg [8:0] sent;        // words sent
+  wire [8:0] left = len - sent;
+  always @* begin
+    case (wi)
+      3'd0: begin awaddr = 12'h010; wdata = 32'd1; end
+      3'd1: begin awaddr = 12'h014; wdata = 32'd13; end
+      3'd2: begin awaddr = 12'h018; wdata = {31'd0, cfg_pf}; end
+      3'd3: begin awaddr = 12'h01C; wdata = 32'h8000 | (32'd1 << col); end
+      default: begin awaddr = 12'h000; wdata = 32'd1; end
+    endcase
+    awvalid  = (hs == H_CFG) && !bvalid && !rst;
+    wvalid   = awvalid;
+    araddr   = (hs == H_READ) ? 12'h004 : 12'h038;
+    arvalid  = ((hs == H_READ) || (hs == H_READ2)) && !rst;
+    s_tvalid = (hs == H_STREAM) && tvalid_free && !rst;
+    s_tlast  = (left <= 9'd4);
+    s_tkeep  = (left >= 9'd4) ? 32'hFFFF_FFFF : (left == 9'd3) ? 32'h00FF_FFFF :
+               (left == 9'd2) ? 32'h0000_FFFF : 32'h0000_00FF;
+  end
+  wire w_fire  = awvalid && awready;
+  wire in_fire = s_tvalid && s_tready;
+  wire r_fire  = arvalid && arready;
+  always @(posedge clk) begin
+    if (rst) begin
+      hs <= H_CFG;
+      wi <= 3'd0;
+      sent <= 9'd0;
+    end else begin
+      case (hs)
+        H_CFG: if (w_fire) begin
+          wi <= wi + 3'd1;
+          if (wi == 3'd4) hs <= H_STREAM;
+        end
+        H_STREAM: if (in_fire) begin
+          sent <= s_tlast ? len : sent + 9'd4;
+          if (s_tlast) hs <= H_WAIT;
+        end
+        H_WAIT: hs <= H_READ;      // the registered tlast beat is checked here
+        H_READ: if (r_fire) hs <= H_READ2;
+        H_READ2: if (r_fire) hs <= H_DONE;
+        default: ;
+      endcase
+    end
+  end
+
+  // which read the response in flight answers (bready / rready are always high)
+  reg r_is_status;
+  always @(posedge clk) if (r_fire) r_is_status <= (hs == H_READ);
+
+  // Each check sets a sticky flag when it is violated and the flags are asserted in
+  // every cycle: the .sby file may then skip the solver calls of the first cycles (no
+  // job can end before them) and a violation in any earlier cycle is still seen.
+  reg v_take, v_long_rdy, v_long, v_code, v_count, v_noout, v_idle;
+  reg hs_was_stream = 1'b0;
+  always @(posedge clk) hs_was_stream <= (hs == H_STREAM);
+  reg rst_q = 1'b1;
+  always @(posedge clk) rst_q <= rst;
+  wire chk = f_past && !rst && !rst_q;
+  always @(posedge clk) begin
+    if (rst) begin
+      {v_take, v_long_rdy, v_long, v_code, v_count, v_noout, v_idle} <= 7'd0;
+    end else if (chk) begin
+      if ((hs == H_STREAM) && hs_was_stream && !(s_tready && busy)) v_take <= 1'b1;
+      if ((hs == H_WAIT) && s_tready) v_long_rdy <= 1'b1;
+      if ((hs == H_READ) && !(irq && !busy && !s_tready)) v_long <= 1'b1;
+      if (rvalid && r_is_status && (hs != H_CFG) &&
+          !((rdata[15:8] == 8'd5) && (rdata[1:0] == 2'b10) && rdata[2])) v_code <= 1'b1;
+      if (rvalid && !r_is_status && (hs == H_DONE) && (rdata != {23'd0, len})) v_count <= 1'b1;
+      if (m_tvalid) v_noout <= 1'b1;
+      if (!busy && s_tready) v_idle <= 1'b1;
+    end
+  end
+  always @* begin
+    a_take: assert (!v_take);
+    a_long_rdy: assert (!v_long_rdy);
+    a_long: assert (!v_long);
+    a_code: assert (!v_code);
+    a_count: assert (!v_count);
+    a_noout: assert (!v_noout);
+    a_idle: assert (!v_idle);
+  end
+endmodule
