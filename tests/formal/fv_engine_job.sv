@@ -5,7 +5,9 @@
 // 13 N + 6 K + 18 + 9 input words, EXPECT_OUT = 6 n N + 18 n (n - 1) + 21 n = 99 result
 // words. A host model programs it over AXI4-Lite, starts it and streams exactly the
 // expected words (4 a beat, tkeep on the kept words of the partial last beat, tlast on
-// it), with free tvalid gaps and free data; m_axis_tready is free. Checked at the ports:
+// it), with free tvalid gaps and free data; m_axis_tready is free. Reset in the first
+// cycle only; engine_job.sby cuts the FP datapath (data RAMs, lane array: free values;
+// the tile buffer's descriptor RAM stays). Checked at the ports:
 //   a_beats    never more than NB = ceil(99 / OUT_WORDS) output beats
 //   a_last     tlast exactly on beat NB - 1 (the last), on no other
 //   a_keep     tkeep all ones on every beat but the last; on the last the low
@@ -79,6 +81,9 @@ module fv_engine_job #(
   reg f_past = 1'b0;
   always @(posedge clk) f_past <= 1'b1;
   initial assume (rst);
+  // one reset at the start, none after it (resets in the middle of a job: the
+  // simulation's reset_mid_job); a free reset in every cycle makes a deep BMC intractable
+  always @* if (f_past) assume (!rst);
 
   // host: 5 register writes (N_FEAT, N_STATE, PADD_MODE, DV_COLS, CTRL = START), the
   // stream, then (after DONE) the OUT_COUNT read
@@ -183,15 +188,15 @@ module fv_engine_job #(
     end
   end
   always @* begin
-    a_beats: assert (!v_beats);
-    a_last: assert (!v_last);
-    a_keep: assert (!v_keep);
-    a_after: assert (!v_after);
-    a_hold: assert (!v_hold);
-    a_done: assert (!v_done);
-    a_done_now: assert (!v_done_now);
-    a_noerr: assert (!v_noerr);
-    a_count: assert (!v_count);
-    a_bound: assert (!v_bound);
+    if (f_past) a_beats: assert (!v_beats);
+    if (f_past) a_last: assert (!v_last);
+    if (f_past) a_keep: assert (!v_keep);
+    if (f_past) a_after: assert (!v_after);
+    if (f_past) a_hold: assert (!v_hold);
+    if (f_past) a_done: assert (!v_done);
+    if (f_past) a_done_now: assert (!v_done_now);
+    if (f_past) a_noerr: assert (!v_noerr);
+    if (f_past) a_count: assert (!v_count);
+    if (f_past) a_bound: assert (!v_bound);
   end
 endmodule

@@ -8,6 +8,8 @@
 // (the kept words first) and tlast on it; tvalid gaps and the data are free, m_axis_tready
 // is free. Both kinds of long input are reached: the beat holding word 202 holds more
 // words (L = 203, 204), or the expected words end with a beat that has no tlast.
+// Reset in the first cycle only. engine_long.sby cuts the FP datapath (data RAMs, lane
+// array: free values), which the control and port properties do not depend on.
 // Checked at the ports:
 //   a_take      while the host streams, s_axis_tready is high (the surplus words are
 //               consumed and discarded: never a hang)
@@ -67,6 +69,9 @@ module fv_engine_long #(
   reg f_past = 1'b0;
   always @(posedge clk) f_past <= 1'b1;
   initial assume (rst);
+  // one reset at the start, none after it (resets in the middle of a job: the
+  // simulation's reset_mid_job); a free reset in every cycle makes a deep BMC intractable
+  always @* if (f_past) assume (!rst);
 
   // host: 5 register writes (N_FEAT, N_STATE, PADD_MODE, DV_COLS, CTRL = START), the
   // stream, then the STATUS and IN_COUNT reads
@@ -147,12 +152,12 @@ module fv_engine_long #(
     end
   end
   always @* begin
-    a_take: assert (!v_take);
-    a_long_rdy: assert (!v_long_rdy);
-    a_long: assert (!v_long);
-    a_code: assert (!v_code);
-    a_count: assert (!v_count);
-    a_noout: assert (!v_noout);
-    a_idle: assert (!v_idle);
+    if (f_past) a_take: assert (!v_take);
+    if (f_past) a_long_rdy: assert (!v_long_rdy);
+    if (f_past) a_long: assert (!v_long);
+    if (f_past) a_code: assert (!v_code);
+    if (f_past) a_count: assert (!v_count);
+    if (f_past) a_noout: assert (!v_noout);
+    if (f_past) a_idle: assert (!v_idle);
   end
 endmodule

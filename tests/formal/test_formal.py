@@ -17,7 +17,13 @@ CI part (run two at a time): skid and regs proofs, the gearbox BMC at OUT_WORDS 
 (depth 16), the tile buffer BMC at LANES 1 (depth 10), the engine-level short-input BMC
 (engine 2.0 at IN_WORDS 1: 1..8 words, depth 24), and all mutations. Slow: the gearbox
 at OUT_WORDS 2 (depth 10) and 4 (depth 12), the tile buffer at LANES 2 (depth 8) and
-LANES 6 / OUT_WORDS 2 (depth 8), the short input of up to 24 words (depth 44).
+LANES 6 / OUT_WORDS 2 (depth 8), the short input of up to 24 words (depth 44), and the
+whole-engine runs with their mutations: the long input (engine_long.sby, depth 70) and a
+whole job at LANES 6 (engine_job.sby: output beats, tlast, tkeep, done after the last
+beat, OUT_COUNT and the completion bound, depth 164). These two cut the FP datapath
+(cutpoint: data RAMs and lanes give free values), reset only in the first cycle, and
+keep their checks in sticky flags so that the solver is called at the last steps only
+(``skip``). CI checks that the job's BOUND is the formula of completion_bound().
 """
 
 from __future__ import annotations
@@ -369,3 +375,46 @@ def test_mutation_caught_deep(sby_env, tmp_path, name):
           f"{res.steps} in {res.seconds:.1f} s")
     assert res.status == "FAIL", f"{m.name} not caught:\n{res.log[-4000:]}"
     assert set(res.failed) & set(m.expect), (m.name, res.failed, m.expect)
+
+
+# -- the completion bound of engine_job.sby ---------------------------------------------------
+
+# (LANES, OUT_WORDS, DV_COLS, FP_MUL / FP_ADD latency of the task's fp_latency.vh) per task
+JOB_TASKS = {"l6": (6, 8, 0x3, 1, 1)}
+JOB_N, JOB_STATE = 1, 13        # the job of fv_engine_job.sv
+BOUND_SLACK = 8                 # cycles: START to the first beat, the last beat's hand-over
+
+
+def completion_bound(lanes: int, out_words: int, dv_cols: int, lm: int, la: int) -> int:
+    """The bound fv_engine_job.sv asserts: a started job's busy cycles, without the
+    cycles its environment stalls, are at most
+
+        start + COMPUTE + ceil(EXPECT_OUT / OUT_WORDS) + BOUND_SLACK
+
+    start and COMPUTE from rtl/README.md's cycle model with the input overlap
+    (``compute_model(..., in_words=4, packed=True)``: the first group's start after the
+    first input beat, and the compute cycles from it), the output beats at most once
+    more (all of the output after the compute)."""
+    from fpga_sim.engine_format import compute_model, out_beats
+    k = bin(dv_cols).count("1")
+    m = compute_model(JOB_N, JOB_STATE, lanes, lm, la, k=k, in_words=4, packed=True)
+    return m["start"] + m["compute"] + out_beats(JOB_STATE, JOB_N, out_words) + BOUND_SLACK
+
+
+@pytest.mark.parametrize("task", list(JOB_TASKS))
+def test_job_bound_is_the_formula(task):
+    """engine_job.sby's chparam for the task sets BOUND, LANES, OUT_WORDS and COLS to the
+    values above, BOUND by the formula; its depth leaves the bound reachable."""
+    text = (HERE / "engine_job.sby").read_text()
+    cp = re.search(rf"^{task}: chparam (.*) fv_engine_job$", text, re.M)
+    assert cp, f"no chparam line for task {task}"
+    got = {k: int(v, 0) for k, v in re.findall(r"-set (\w+) (\w+)", cp.group(1))}
+    lanes, ow, cols, lm, la = JOB_TASKS[task]
+    assert got == {"LANES": lanes, "OUT_WORDS": ow, "COLS": cols,
+                   "BOUND": completion_bound(lanes, ow, cols, lm, la)}, got
+    lat = (HERE / "lat1" / "fp_latency.vh").read_text()
+    assert f"FP_MUL_LATENCY = {lm};" in lat and f"FP_ADD_LATENCY = {la};" in lat
+    depth = int(re.search(rf"^{task}: depth (\d+)$", text, re.M).group(1))
+    # busy from cycle 11 (5 register writes); a job still busy at the last step has
+    # counted more than BOUND cycles
+    assert depth >= 11 + got["BOUND"] + 3, depth

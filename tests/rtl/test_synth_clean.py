@@ -38,6 +38,7 @@ When this test runs beside other work on the machine, take
 from __future__ import annotations
 
 import re
+import resource
 import shutil
 import subprocess
 import time
@@ -75,6 +76,7 @@ class SynthResult:
     problems: list[tuple[str, str]]   # (kind, message)
     rams: list[str]                   # "memory via cell"
     seconds: float
+    cpu_seconds: float                # of the yosys process (the wall time depends on load)
     log: str
 
 
@@ -136,14 +138,17 @@ def run_synth(workdir: Path, files: list[Path], top: str, params: dict[str, int]
     script.write_text("\n".join(lines) + "\n")
     log = workdir / "yosys.log"
     t0 = time.monotonic()
+    c0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     subprocess.run([_yosys(), "-q", "-l", log.name, script.name], cwd=workdir,
                    capture_output=True, text=True, timeout=TIMEOUT_S)
     seconds = time.monotonic() - t0
+    c1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (c1.ru_utime - c0.ru_utime) + (c1.ru_stime - c0.ru_stime)
     text = log.read_text() if log.exists() else ""
     problems, rams = synth_problems(text)
     if "End of script." not in text and not any(k == "error" for k, _ in problems):
         problems.append(("error", "yosys did not finish"))
-    return SynthResult(problems, rams, seconds, text)
+    return SynthResult(problems, rams, seconds, cpu, text)
 
 
 def _engine(tmp_path: Path, params: dict[str, int], full: bool) -> SynthResult:
@@ -152,7 +157,7 @@ def _engine(tmp_path: Path, params: dict[str, int], full: bool) -> SynthResult:
     cfg = ", ".join(f"{k} {v}" for k, v in params.items())
     print(f"synth_ecp5{'' if full else ' -run begin:map_luts'} of cov_engine ({cfg}): "
           f"{len(res.problems)} problems, {len(res.rams)} memories mapped to RAM cells, "
-          f"{res.seconds:.0f} s")
+          f"{res.seconds:.0f} s wall, {res.cpu_seconds:.0f} s CPU")
     return res
 
 
