@@ -26,7 +26,9 @@ module fv_engine_job #(
   parameter integer LANES     = 6,
   parameter integer OUT_WORDS = 4,
   parameter integer COLS      = 3,           // DV_COLS (K = popcount) of the job
-  parameter integer BOUND     = 200
+  parameter integer BOUND     = 200,
+  parameter integer GAPS      = 1            // 1: free input gaps and output stalls;
+                                             // 0: a beat in every cycle, tready high
 ) (
   input wire         clk,
   input wire         rst,
@@ -57,6 +59,7 @@ module fv_engine_job #(
   wire [OUT_WORDS*64-1:0] m_tdata;
   wire [OWB-1:0]          m_tkeep;
   wire        m_tvalid, m_tlast, irq, busy;
+  wire        m_ready = m_ready_free || (GAPS == 0);
 
   cov_engine #(.LANES(LANES), .MAX_N(2), .MAX_STATE(13), .OUT_WORDS(OUT_WORDS),
                .IN_WORDS(4), .OFIFO_WORDS(LANES)) dut (
@@ -72,7 +75,7 @@ module fv_engine_job #(
     .s_axis_tvalid (s_tvalid), .s_axis_tready (s_tready),
     .s_axis_tlast (s_tlast),
     .m_axis_tdata (m_tdata), .m_axis_tkeep (m_tkeep), .m_axis_tvalid (m_tvalid),
-    .m_axis_tready (m_ready_free), .m_axis_tlast (m_tlast),
+    .m_axis_tready (m_ready), .m_axis_tlast (m_tlast),
     .irq (irq), .busy (busy)
   );
 
@@ -105,14 +108,14 @@ module fv_engine_job #(
     wvalid   = awvalid;
     araddr   = 12'h03C;
     arvalid  = (hs == H_READ) && !rst;
-    s_tvalid = (hs == H_STREAM) && tvalid_free && !rst;
+    s_tvalid = (hs == H_STREAM) && (tvalid_free || (GAPS == 0)) && !rst;
     s_tlast  = (left <= 9'd4);
     s_tkeep  = (left >= 9'd4) ? 32'hFFFF_FFFF : (left == 9'd3) ? 32'h00FF_FFFF :
                (left == 9'd2) ? 32'h0000_FFFF : 32'h0000_00FF;
   end
   wire w_fire  = awvalid && awready;
   wire in_fire = s_tvalid && s_tready;
-  wire m_fire  = m_tvalid && m_ready_free;
+  wire m_fire  = m_tvalid && m_ready;
 
   reg [7:0]  beats;       // output beats handed over
   reg        out_done;    // the tlast beat was handed over
@@ -141,7 +144,7 @@ module fv_engine_job #(
       endcase
       if (m_fire) beats <= beats + 8'd1;
       if (m_fire && m_tlast) out_done <= 1'b1;
-      if (busy && !(s_tready && !s_tvalid) && !(m_tvalid && !m_ready_free) && (act != 10'h3FF))
+      if (busy && !(s_tready && !s_tvalid) && !(m_tvalid && !m_ready) && (act != 10'h3FF))
         act <= act + 10'd1;
     end
   end
@@ -160,7 +163,7 @@ module fv_engine_job #(
   wire chk = f_past && !rst && !rst_q;
   always @(posedge clk) begin
     rst_q       <= rst;
-    p_stall     <= m_tvalid && !m_ready_free;
+    p_stall     <= m_tvalid && !m_ready;
     p_fire_last <= m_fire && m_tlast;
     p_data      <= m_tdata;
     p_keep      <= m_tkeep;

@@ -20,7 +20,8 @@
 //   a_noout     no output beat, ever, for the failed job
 //   a_idle      s_axis_tready only while a job runs (busy)
 module fv_engine_long #(
-  parameter integer MAXX = 6           // most surplus words tried
+  parameter integer MAXX = 6,          // most surplus words tried
+  parameter integer GAPS = 1           // 1: free tvalid gaps; 0: a beat in every cycle
 ) (
   input wire         clk,
   input wire         rst,
@@ -93,7 +94,7 @@ module fv_engine_long #(
     wvalid   = awvalid;
     araddr   = (hs == H_READ) ? 12'h004 : 12'h038;
     arvalid  = ((hs == H_READ) || (hs == H_READ2)) && !rst;
-    s_tvalid = (hs == H_STREAM) && tvalid_free && !rst;
+    s_tvalid = (hs == H_STREAM) && (tvalid_free || (GAPS == 0)) && !rst;
     s_tlast  = (left <= 9'd4);
     s_tkeep  = (left >= 9'd4) ? 32'hFFFF_FFFF : (left == 9'd3) ? 32'h00FF_FFFF :
                (left == 9'd2) ? 32'h0000_FFFF : 32'h0000_00FF;

@@ -15,15 +15,18 @@ mutation whose pattern no longer matches the RTL fails the test with that messag
 
 CI part (run two at a time): skid and regs proofs, the gearbox BMC at OUT_WORDS 1
 (depth 16), the tile buffer BMC at LANES 1 (depth 10), the engine-level short-input BMC
-(engine 2.0 at IN_WORDS 1: 1..8 words, depth 24), and all mutations. Slow: the gearbox
-at OUT_WORDS 2 (depth 10) and 4 (depth 12), the tile buffer at LANES 2 (depth 8) and
-LANES 6 / OUT_WORDS 2 (depth 8), the short input of up to 24 words (depth 44), and the
-whole-engine runs with their mutations: the long input (engine_long.sby, depth 70) and a
+(engine 2.0 at IN_WORDS 1: 1..8 words, depth 24), the engine-level long-input BMC
+(IN_WORDS 4, the smallest job plus 1..6 surplus words, a beat every cycle, depth 70),
+and all mutations but the whole job's. Slow: the gearbox at OUT_WORDS 2 (depth 10) and
+4 (depth 12), the tile buffer at LANES 2 (depth 8) and LANES 6 / OUT_WORDS 2 (depth 8),
+the short input of up to 24 words (depth 44), the long input with free gaps, and the
 whole job at LANES 6 (engine_job.sby: output beats, tlast, tkeep, done after the last
-beat, OUT_COUNT and the completion bound, depth 164). These two cut the FP datapath
-(cutpoint: data RAMs and lanes give free values), reset only in the first cycle, and
-keep their checks in sticky flags so that the solver is called at the last steps only
-(``skip``). CI checks that the job's BOUND is the formula of completion_bound().
+beat, OUT_COUNT and the completion bound, depth 164; l6 without input gaps and output
+stalls, l6_stalls with both free) with its mutations. The whole-engine long-input and
+job runs cut the FP datapath (cutpoint: data RAMs and lanes give free values), reset
+only in the first cycle, and keep their checks in sticky flags so that the solver is
+called at the last steps only (``skip``). CI checks that the job's BOUND is the formula
+of completion_bound().
 """
 
 from __future__ import annotations
@@ -68,12 +71,14 @@ CHECKS = {
     "engine_short": ("engine_in.sby", "short"),
     "engine_short24": ("engine_in.sby", "short24"),
     "engine_long": ("engine_long.sby", "long"),
+    "engine_long_gaps": ("engine_long.sby", "long_gaps"),
     "engine_job_l6": ("engine_job.sby", "l6"),
+    "engine_job_l6_stalls": ("engine_job.sby", "l6_stalls"),
 }
-SLOW = {"opack_w2", "opack_w4", "obuf_l2", "obuf_l6", "engine_short24", "engine_long",
-        "engine_job_l6"}
+SLOW = {"opack_w2", "opack_w4", "obuf_l2", "obuf_l6", "engine_short24", "engine_long_gaps",
+        "engine_job_l6", "engine_job_l6_stalls"}
 # mutations run by the slow tests (their property runs are deep whole-engine BMCs)
-SLOW_MUTATIONS = {"engine_long.sby", "engine_job.sby"}
+SLOW_MUTATIONS = {"engine_job.sby"}
 
 MUTATIONS = {
     "skid.sby": (
@@ -380,7 +385,7 @@ def test_mutation_caught_deep(sby_env, tmp_path, name):
 # -- the completion bound of engine_job.sby ---------------------------------------------------
 
 # (LANES, OUT_WORDS, DV_COLS, FP_MUL / FP_ADD latency of the task's fp_latency.vh) per task
-JOB_TASKS = {"l6": (6, 8, 0x3, 1, 1)}
+JOB_TASKS = {"l6": (6, 8, 0x3, 1, 1), "l6_stalls": (6, 8, 0x3, 1, 1)}
 JOB_N, JOB_STATE = 1, 13        # the job of fv_engine_job.sv
 BOUND_SLACK = 8                 # cycles: START to the first beat, the last beat's hand-over
 
@@ -409,6 +414,7 @@ def test_job_bound_is_the_formula(task):
     cp = re.search(rf"^{task}: chparam (.*) fv_engine_job$", text, re.M)
     assert cp, f"no chparam line for task {task}"
     got = {k: int(v, 0) for k, v in re.findall(r"-set (\w+) (\w+)", cp.group(1))}
+    got.pop("GAPS", None)
     lanes, ow, cols, lm, la = JOB_TASKS[task]
     assert got == {"LANES": lanes, "OUT_WORDS": ow, "COLS": cols,
                    "BOUND": completion_bound(lanes, ow, cols, lm, la)}, got
