@@ -15,9 +15,18 @@ mutation whose pattern no longer matches the RTL fails the test with that messag
 
 CI part (run two at a time): skid and regs proofs, the gearbox BMC at OUT_WORDS 1
 (depth 16), the tile buffer BMC at LANES 1 (depth 10), the engine-level short-input BMC
-(engine 2.0 at IN_WORDS 1: 1..8 words, depth 24), and all mutations. Slow: the gearbox
-at OUT_WORDS 2 (depth 10) and 4 (depth 12), the tile buffer at LANES 2 (depth 8) and
-LANES 6 / OUT_WORDS 2 (depth 8), the short input of up to 24 words (depth 44).
+(engine 2.0 at IN_WORDS 1: 1..8 words, depth 24), the engine-level long-input BMC
+(IN_WORDS 4, the smallest job plus 1..6 surplus words, a beat every cycle, depth 70),
+and all mutations but the whole job's. Slow: the gearbox at OUT_WORDS 2 (depth 10) and
+4 (depth 12), the tile buffer at LANES 2 (depth 8) and LANES 6 / OUT_WORDS 2 (depth 8),
+the short input of up to 24 words (depth 44), the long input with free gaps, and the
+whole job at LANES 6 (engine_job.sby: output beats, tlast, tkeep, done after the last
+beat, OUT_COUNT and the completion bound, depth 164; l6 without input gaps and output
+stalls, l6_stalls with both free) with its mutations. The whole-engine long-input and
+job runs cut the FP datapath (cutpoint: data RAMs and lanes give free values), reset
+only in the first cycle, and keep their checks in sticky flags so that the solver is
+called at the last steps only (``skip``). CI checks that the job's BOUND is the formula
+of completion_bound().
 """
 
 from __future__ import annotations
@@ -61,8 +70,15 @@ CHECKS = {
     "obuf_l6": ("obuf.sby", "l6"),
     "engine_short": ("engine_in.sby", "short"),
     "engine_short24": ("engine_in.sby", "short24"),
+    "engine_long": ("engine_long.sby", "long"),
+    "engine_long_gaps": ("engine_long.sby", "long_gaps"),
+    "engine_job_l6": ("engine_job.sby", "l6"),
+    "engine_job_l6_stalls": ("engine_job.sby", "l6_stalls"),
 }
-SLOW = {"opack_w2", "opack_w4", "obuf_l2", "obuf_l6", "engine_short24"}
+SLOW = {"opack_w2", "opack_w4", "obuf_l2", "obuf_l6", "engine_short24", "engine_long_gaps",
+        "engine_job_l6", "engine_job_l6_stalls"}
+# mutations run by the slow tests (their property runs are deep whole-engine BMCs)
+SLOW_MUTATIONS = {"engine_job.sby"}
 
 MUTATIONS = {
     "skid.sby": (
@@ -183,6 +199,48 @@ MUTATIONS = {
                  r"else if \(fire && s_axis_tlast\) tready_q <= 1'b0;", "", "short",
                  ("a_idle", "a_short", "a_short_rdy")),
     ),
+    "engine_long.sby": (
+        # a long input is not recognised: the expected words without tlast pass as a job
+        Mutation("engine_long_ignored", "cov_engine.v",
+                 r"wire in_err_long  = in_wr && !in_err_short && "
+                 r"\(bt_in_extra \|\| \(bt_in_complete && !bt_in_last\)\);",
+                 "wire in_err_long = 1'b0;", "long",
+                 ("a_code", "a_noout", "a_long", "a_count")),
+        # surplus words in the beat that holds the last expected word are not seen
+        Mutation("engine_long_extra", "cov_engine_in.v",
+                 r"\(to_end && \(\{17'd0, bnw_q\} > rem_q\)\);", "1'b0;", "long",
+                 ("a_code", "a_noout", "a_long", "a_count")),
+        # the discard state never ends: the engine hangs after a long input
+        Mutation("engine_long_hang", "cov_engine.v",
+                 r"S_DISCARD: if \(bt_in && bt_in_last\) begin",
+                 "S_DISCARD: if (1'b0) begin", "long", ("a_long", "a_code")),
+        # a long input reports the wrong code
+        Mutation("engine_long_code", "cov_engine.v",
+                 r"err_q   <= E_LONG;\n(\s*)state_q <= S_DISCARD;",
+                 r"err_q   <= E_SHORT;\n\1state_q <= S_DISCARD;", "long", ("a_code",)),
+        # the discarded words are not counted in IN_COUNT
+        Mutation("engine_long_count", "cov_engine.v",
+                 r"if \(bt_in && \(\(state_q == S_INPUT\) \|\| \(state_q == S_DISCARD\)\)\)",
+                 "if (bt_in && (state_q == S_INPUT))", "long", ("a_count",)),
+    ),
+    "engine_job.sby": (
+        # DONE when the scheduler has issued everything, before the last beat has left
+        Mutation("engine_job_done_early", "cov_engine.v",
+                 r"if \(out_last\) begin", "if (sched_done) begin", "l6",
+                 ("a_done", "a_done_now", "a_after")),
+        # the job's last tile is not flagged: no tlast, the job never ends
+        Mutation("engine_job_no_last", "cov_engine.v",
+                 r"\.wr_last_i \(p_jlastpd\)", ".wr_last_i (1'b0)", "l6",
+                 ("a_last", "a_bound", "a_beats")),
+        # lane 0's results are not written: results lost
+        Mutation("engine_job_lose_lane", "cov_engine.v",
+                 r"\.wr_mask_i \(p_maskpd\)", ".wr_mask_i ({p_maskpd[LANES-1:1], 1'b0})", "l6",
+                 ("a_last", "a_keep", "a_count", "a_beats", "a_bound")),
+        # no compute during the input (the overlap lost): the job takes longer than its bound
+        Mutation("engine_job_slow", "cov_engine.v",
+                 r"wire sched_go = \(state_q == S_RUN\) \|\|",
+                 "wire sched_go = (state_q == S_RUN) || 1'b0 &&", "l6", ("a_bound",)),
+    ),
 }
 
 
@@ -260,8 +318,9 @@ def _check_ids(slow: bool) -> list[str]:
     return [name for name in CHECKS if (name in SLOW) == slow]
 
 
-def _mutation_ids() -> list[str]:
-    return [m.name for ms in MUTATIONS.values() for m in ms]
+def _mutation_ids(slow: bool = False) -> list[str]:
+    return [m.name for sby, ms in MUTATIONS.items() for m in ms
+            if (sby in SLOW_MUTATIONS) == slow]
 
 
 def _mutation(name: str) -> tuple[str, Mutation]:
@@ -308,3 +367,60 @@ def test_mutation_caught(ci_runs, name):
           f"{res.steps} in {res.seconds:.1f} s")
     assert res.status == "FAIL", f"{m.name} not caught:\n{res.log[-4000:]}"
     assert set(res.failed) & set(m.expect), (m.name, res.failed, m.expect)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", _mutation_ids(slow=True))
+def test_mutation_caught_deep(sby_env, tmp_path, name):
+    sby, m = _mutation(name)
+    res = run_sby(sby_env, tmp_path, sby, m.task, m)
+    if res.status == "MUTATION_STALE":
+        pytest.fail(res.log)
+    print(f"{m.name}: {res.status}, failed {sorted(set(res.failed))} at step "
+          f"{res.steps} in {res.seconds:.1f} s")
+    assert res.status == "FAIL", f"{m.name} not caught:\n{res.log[-4000:]}"
+    assert set(res.failed) & set(m.expect), (m.name, res.failed, m.expect)
+
+
+# -- the completion bound of engine_job.sby ---------------------------------------------------
+
+# (LANES, OUT_WORDS, DV_COLS, FP_MUL / FP_ADD latency of the task's fp_latency.vh) per task
+JOB_TASKS = {"l6": (6, 8, 0x3, 1, 1), "l6_stalls": (6, 8, 0x3, 1, 1)}
+JOB_N, JOB_STATE = 1, 13        # the job of fv_engine_job.sv
+BOUND_SLACK = 8                 # cycles: START to the first beat, the last beat's hand-over
+
+
+def completion_bound(lanes: int, out_words: int, dv_cols: int, lm: int, la: int) -> int:
+    """The bound fv_engine_job.sv asserts: a started job's busy cycles, without the
+    cycles its environment stalls, are at most
+
+        start + COMPUTE + ceil(EXPECT_OUT / OUT_WORDS) + BOUND_SLACK
+
+    start and COMPUTE from rtl/README.md's cycle model with the input overlap
+    (``compute_model(..., in_words=4, packed=True)``: the first group's start after the
+    first input beat, and the compute cycles from it), the output beats at most once
+    more (all of the output after the compute)."""
+    from fpga_sim.engine_format import compute_model, out_beats
+    k = bin(dv_cols).count("1")
+    m = compute_model(JOB_N, JOB_STATE, lanes, lm, la, k=k, in_words=4, packed=True)
+    return m["start"] + m["compute"] + out_beats(JOB_STATE, JOB_N, out_words) + BOUND_SLACK
+
+
+@pytest.mark.parametrize("task", list(JOB_TASKS))
+def test_job_bound_is_the_formula(task):
+    """engine_job.sby's chparam for the task sets BOUND, LANES, OUT_WORDS and COLS to the
+    values above, BOUND by the formula; its depth leaves the bound reachable."""
+    text = (HERE / "engine_job.sby").read_text()
+    cp = re.search(rf"^{task}: chparam (.*) fv_engine_job$", text, re.M)
+    assert cp, f"no chparam line for task {task}"
+    got = {k: int(v, 0) for k, v in re.findall(r"-set (\w+) (\w+)", cp.group(1))}
+    got.pop("GAPS", None)
+    lanes, ow, cols, lm, la = JOB_TASKS[task]
+    assert got == {"LANES": lanes, "OUT_WORDS": ow, "COLS": cols,
+                   "BOUND": completion_bound(lanes, ow, cols, lm, la)}, got
+    lat = (HERE / "lat1" / "fp_latency.vh").read_text()
+    assert f"FP_MUL_LATENCY = {lm};" in lat and f"FP_ADD_LATENCY = {la};" in lat
+    depth = int(re.search(rf"^{task}: depth (\d+)$", text, re.M).group(1))
+    # busy from cycle 11 (5 register writes); a job still busy at the last step has
+    # counted more than BOUND cycles
+    assert depth >= 11 + got["BOUND"] + 3, depth
