@@ -31,12 +31,14 @@ module fp_add_io #(
     end
   end
 
+  // Plain registers, no enables: the unit behind them ignores its inputs
+  // without in_valid and holds y while idle. (Valid-gated, they were two
+  // data-dependent branches per cycle in the simulation model, the same for
+  // every fp_add revision the simulation-speed benchmark compares.)
   always @(posedge clk) begin
-    if (in_valid) begin
-      a_q <= a;
-      b_q <= b;
-    end
-    if (uv) y <= uy;
+    a_q <= a;
+    b_q <= b;
+    y   <= uy;
   end
 
   fp_add #(

@@ -70,12 +70,17 @@ module fp_lzc #(
 
   generate
     if (SPLIT > 0) begin : g_cnt_reg
-      reg [SPLIT-1:0] hi_q;
+      // The top count bits, gathered into one word and registered with one
+      // assignment (bit-by-bit assignments would be read-modify-writes of the
+      // register in the Verilator model).
+      wire [SPLIT-1:0] hi_d;
+      reg  [SPLIT-1:0] hi_q;
       genvar j;
       for (j = 0; j < SPLIT; j = j + 1) begin : g_hi
-        always @(posedge clk) begin
-          if (en_i) hi_q[j] <= g_step[KB+j].upper_zero;
-        end
+        assign hi_d[j] = g_step[KB+j].upper_zero;
+      end
+      always @(posedge clk) begin
+        if (en_i) hi_q <= hi_d;
       end
       for (j = 0; j < KB; j = j + 1) begin : g_lo
         assign cnt_o[j] = g_step[j].upper_zero;

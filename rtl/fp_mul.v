@@ -26,10 +26,25 @@
 //   S10 round: round to nearest even, pack, overflow to infinity, special-case
 //      select. y is driven straight from this register.
 //
-// No signal is wider than 64 bits, so Verilator evaluates native words. Data
-// registers load only when their stage holds a valid operation (valid-gated
-// enables); only the valid bits are reset. If fp_latency.vh asks for more than
-// ten cycles the extra cycles are delay registers on the output (fp_delay,
+// No signal is wider than 64 bits, so Verilator evaluates native words.
+//
+// Enables: S1 loads only with in_valid; S2..S10 load together while any
+// operation is in flight (busy_q), and all of them hold while the pipeline is
+// empty. Every stage is a function of the stage before it only, and S1 holds
+// the last valid operation, so a bubble behind an operation reloads the stages
+// it passes with the values they already hold: the registers switch exactly as
+// with one valid enable per stage, y keeps its last result while idle, but the
+// simulation model (Verilator) has one data-dependent branch per cycle
+// (in_valid) instead of ten (one per stage: at random input duty each is a
+// coin flip for the host's branch predictor, which cost more than the skipped
+// stages saved). The only
+// difference: after a reset drops operations in flight, their remains may pass
+// through y (with out_valid low) when the next operation enters.
+//
+// Data-dependent selects (special result, exponent, shift) are AND/OR masks,
+// the same multiplexers in hardware and no host branch in the model. Only the
+// valid bits and busy_q are reset. If fp_latency.vh asks for more than ten
+// cycles the extra cycles are delay registers on the output (fp_delay,
 // retiming material); fewer is an elaboration error.
 module fp_mul #(
   parameter integer EXP_W  = 11,
@@ -81,13 +96,20 @@ module fp_mul #(
   localparam [E_W-1:0] E_TWO   = {{(E_W - 2){1'b0}}, 2'b10};
   localparam [E_W-1:0] E_XW    = X_W[E_W-1:0];
 
-  localparam [W-1:0] QNAN = {1'b0, {EXP_W{1'b1}}, 1'b1, {(FRAC_W - 1){1'b0}}};
-
   // Valid pipeline: v_q[k] is high when stage S(k+1) holds an operation.
   reg [DEPTH-1:0] v_q;
   always @(posedge clk) begin
     if (rst) v_q <= {DEPTH{1'b0}};
     else     v_q <= {v_q[DEPTH-2:0], in_valid};
+  end
+
+  // busy_q = |v_q[DEPTH-2:0] (some stage S1..S9 holds an operation: S2..S10
+  // load), registered from the inputs of those valid bits so that the enable
+  // of ~1,700 flip-flops starts at a flip-flop.
+  reg busy_q;
+  always @(posedge clk) begin
+    if (rst) busy_q <= 1'b0;
+    else     busy_q <= in_valid | (|v_q[DEPTH-3:0]);
   end
 
   // Fields that ride along unchanged from S1 to S9: sign, special case
@@ -97,14 +119,14 @@ module fp_mul #(
   reg [3:0] side1_q, side2_q, side3_q, side4_q, side5_q, side6_q, side7_q, side8_q, side9_q;
 
   always @(posedge clk) begin
-    if (v_q[0]) side2_q <= side1_q;
-    if (v_q[1]) side3_q <= side2_q;
-    if (v_q[2]) side4_q <= side3_q;
-    if (v_q[3]) side5_q <= side4_q;
-    if (v_q[4]) side6_q <= side5_q;
-    if (v_q[5]) side7_q <= side6_q;
-    if (v_q[6]) side8_q <= side7_q;
-    if (v_q[7]) side9_q <= side8_q;
+    if (busy_q) side2_q <= side1_q;
+    if (busy_q) side3_q <= side2_q;
+    if (busy_q) side4_q <= side3_q;
+    if (busy_q) side5_q <= side4_q;
+    if (busy_q) side6_q <= side5_q;
+    if (busy_q) side7_q <= side6_q;
+    if (busy_q) side8_q <= side7_q;
+    if (busy_q) side9_q <= side8_q;
   end
 
   // ---------------------------------------------------------------------------
@@ -177,11 +199,11 @@ module fp_mul #(
   reg [E_W-1:0]   e0_2_q;
 
   always @(posedge clk) begin
-    if (v_q[0]) begin
+    if (busy_q) begin
       ma2_q  <= ma1_q;
       mb2_q  <= mb1_q;
-      lza2_q <= asub1_q ? lza_d : {LZ_W{1'b0}};
-      lzb2_q <= bsub1_q ? lzb_d : {LZ_W{1'b0}};
+      lza2_q <= lza_d & {LZ_W{asub1_q}};
+      lzb2_q <= lzb_d & {LZ_W{bsub1_q}};
       e0_2_q <= e0_1_q;
     end
   end
@@ -201,7 +223,7 @@ module fp_mul #(
   reg [E_W-1:0] etop2_q;
 
   always @(posedge clk) begin
-    if (v_q[1]) begin
+    if (busy_q) begin
       {a2_q, a1_q, a0_q} <= ta[TW-1:0];
       {b2_q, b1_q, b0_q} <= tb[TW-1:0];
       etop2_q            <= etop_d;
@@ -225,7 +247,7 @@ module fp_mul #(
   reg [EX_W-1:0] ex4_q, ex5_q, ex6_q, ex7_q, ex8_q;
 
   always @(posedge clk) begin
-    if (v_q[2]) begin
+    if (busy_q) begin
       p00_q   <= {{T{1'b0}}, a0_q} * {{T{1'b0}}, b0_q};
       p01_q   <= {{T{1'b0}}, a0_q} * {{T{1'b0}}, b1_q};
       p02_q   <= {{T{1'b0}}, a0_q} * {{T{1'b0}}, b2_q};
@@ -246,7 +268,7 @@ module fp_mul #(
   reg [2*T:0]   c1_4_q, c2a_4_q, c3_4_q;
 
   always @(posedge clk) begin
-    if (v_q[3]) begin
+    if (busy_q) begin
       c0_4_q   <= p00_q;
       c1_4_q   <= {1'b0, p01_q} + {1'b0, p10_q};
       c2a_4_q  <= {1'b0, p02_q} + {1'b0, p20_q};
@@ -265,7 +287,7 @@ module fp_mul #(
   reg [3*T:0]   h1_5_q;
 
   always @(posedge clk) begin
-    if (v_q[4]) begin
+    if (busy_q) begin
       c2_5_q   <= {1'b0, c2a_4_q} + {2'b00, p11_4_q};
       l1_5_q   <= {{(T + 2){1'b0}}, c0_4_q} + {1'b0, c1_4_q, {T{1'b0}}};
       h1_5_q   <= {{T{1'b0}}, c3_4_q} + {1'b0, c4_4_q, {T{1'b0}}};
@@ -281,7 +303,7 @@ module fp_mul #(
   reg [3*T+1:0] hm6_q;
 
   always @(posedge clk) begin
-    if (v_q[5]) begin
+    if (busy_q) begin
       qlo6_q   <= {1'b0, l1_5_q} + {3'b000, c2_5_q[T-1:0], {(2 * T){1'b0}}};
       hm6_q    <= {1'b0, h1_5_q} + {{(2 * T){1'b0}}, c2_5_q[2*T+1:T]};
       ex7_q    <= ex6_q;
@@ -310,7 +332,7 @@ module fp_mul #(
   reg           stlo7_q;
 
   always @(posedge clk) begin
-    if (v_q[6]) begin
+    if (busy_q) begin
       h7_q     <= h_d;
       stm7_q   <= smask7[H_W-1:0];
       stlo7_q  <= stlo_d;
@@ -331,7 +353,8 @@ module fp_mul #(
   wire [SH_W-1:0]  rsh7   = ex8_q[SH_W-1:0];
   wire             htop = h7_q[H_W-1];
   wire [X_W-1:0]   xw   = {h7_q, 1'b0};
-  wire [SH_W-1:0]  sh   = sub7 ? rsh7 : {{(SH_W - 1){1'b0}}, htop};
+  // (rsh7 is 0 for a normal result, see S4)
+  wire [SH_W-1:0]  sh   = rsh7 | {{(SH_W - 1){1'b0}}, htop & ~sub7};
   wire [X_W-1:0]   xs   = xw >> sh;
   // Sticky: the bits below xs[1] are X's bits 0 .. sh, i.e. H's bits below sh:
   // H[0] for a normal result with htop set (sh = 1), the masked bits for a
@@ -340,7 +363,8 @@ module fp_mul #(
   wire             st_d = stlo7_q | (htop & h7_q[0]) | |(h7_q & stm7_q);
   wire [MAN_W-1:0] m_d  = xs[H_W-1:2];
   wire             g_d  = xs[1];
-  wire [E_W-1:0]   er_d = sub7 ? E_ONE : (htop ? etop7 : etop7 - E_ONE);
+  wire [E_W-1:0]   er_d = ((etop7 - {{(E_W - 1){1'b0}}, ~htop}) & {E_W{~sub7}}) |
+                          {{(E_W - 1){1'b0}}, sub7};
   wire unused_xs = xs[X_W-1] | xs[0];
 
   reg [MAN_W-1:0] m8_q;
@@ -348,7 +372,7 @@ module fp_mul #(
   reg [E_W-1:0]   er8_q;
 
   always @(posedge clk) begin
-    if (v_q[7]) begin
+    if (busy_q) begin
       m8_q  <= m_d;
       g8_q  <= g_d;
       st8_q <= st_d;
@@ -373,12 +397,15 @@ module fp_mul #(
     .y_o   (y_fin)
   );
 
+  // Special result: the canonical quiet NaN (sign 0, exponent ones, fraction
+  // MSB), else infinity or zero with the product's sign.
   wire [3:0]   sd9       = side9_q;
-  wire [W-1:0] special_y = sd9[1] ? QNAN : {sd9[3], {EXP_W{sd9[0]}}, {FRAC_W{1'b0}}};
+  wire [W-1:0] special_y = {sd9[3] & ~sd9[1], {EXP_W{sd9[0] | sd9[1]}}, sd9[1],
+                            {(FRAC_W - 1){1'b0}}};
 
   reg [W-1:0] y9_q;
   always @(posedge clk) begin
-    if (v_q[8]) y9_q <= sd9[2] ? special_y : y_fin;
+    if (busy_q) y9_q <= (y_fin & {W{~sd9[2]}}) | (special_y & {W{sd9[2]}});
   end
 
   // ---------------------------------------------------------------------------
