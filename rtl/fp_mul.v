@@ -41,9 +41,9 @@
 // difference: after a reset drops operations in flight, their remains may pass
 // through y (with out_valid low) when the next operation enters.
 //
-// Data-dependent selects (special result, exponent, shift) are AND/OR masks,
-// the same multiplexers in hardware and no host branch in the model. Only the
-// valid bits and busy_q are reset. If fp_latency.vh asks for more than ten
+// Only the valid bits and busy_q are reset. (Data selects stay ?: here:
+// written as AND/OR masks they saved the model nothing measurable and cost
+// ~460 LUT4 on ECP5.) If fp_latency.vh asks for more than ten
 // cycles the extra cycles are delay registers on the output (fp_delay,
 // retiming material); fewer is an elaboration error.
 module fp_mul #(
@@ -202,8 +202,8 @@ module fp_mul #(
     if (busy_q) begin
       ma2_q  <= ma1_q;
       mb2_q  <= mb1_q;
-      lza2_q <= lza_d & {LZ_W{asub1_q}};
-      lzb2_q <= lzb_d & {LZ_W{bsub1_q}};
+      lza2_q <= asub1_q ? lza_d : {LZ_W{1'b0}};
+      lzb2_q <= bsub1_q ? lzb_d : {LZ_W{1'b0}};
       e0_2_q <= e0_1_q;
     end
   end
@@ -354,7 +354,7 @@ module fp_mul #(
   wire             htop = h7_q[H_W-1];
   wire [X_W-1:0]   xw   = {h7_q, 1'b0};
   // (rsh7 is 0 for a normal result, see S4)
-  wire [SH_W-1:0]  sh   = rsh7 | {{(SH_W - 1){1'b0}}, htop & ~sub7};
+  wire [SH_W-1:0]  sh   = sub7 ? rsh7 : {{(SH_W - 1){1'b0}}, htop};
   wire [X_W-1:0]   xs   = xw >> sh;
   // Sticky: the bits below xs[1] are X's bits 0 .. sh, i.e. H's bits below sh:
   // H[0] for a normal result with htop set (sh = 1), the masked bits for a
@@ -363,8 +363,7 @@ module fp_mul #(
   wire             st_d = stlo7_q | (htop & h7_q[0]) | |(h7_q & stm7_q);
   wire [MAN_W-1:0] m_d  = xs[H_W-1:2];
   wire             g_d  = xs[1];
-  wire [E_W-1:0]   er_d = ((etop7 - {{(E_W - 1){1'b0}}, ~htop}) & {E_W{~sub7}}) |
-                          {{(E_W - 1){1'b0}}, sub7};
+  wire [E_W-1:0]   er_d = sub7 ? E_ONE : (htop ? etop7 : etop7 - E_ONE);
   wire unused_xs = xs[X_W-1] | xs[0];
 
   reg [MAN_W-1:0] m8_q;
@@ -405,7 +404,7 @@ module fp_mul #(
 
   reg [W-1:0] y9_q;
   always @(posedge clk) begin
-    if (busy_q) y9_q <= (y_fin & {W{~sd9[2]}}) | (special_y & {W{sd9[2]}});
+    if (busy_q) y9_q <= sd9[2] ? special_y : y_fin;
   end
 
   // ---------------------------------------------------------------------------

@@ -44,8 +44,7 @@ module fp_round #(
                                 {{(EXP_W - 1){1'b0}}, m_i} +
                                 {{(EXP_W + FRAC_W - 1){1'b0}}, rup};
 
-  // overflow select as an AND/OR mask (no host branch in the Verilator model)
-  assign y_o = {sign_i, (mag & {(EXP_W + FRAC_W){~ovf}}) | {{EXP_W{ovf}}, {FRAC_W{1'b0}}}};
+  assign y_o = ovf ? {sign_i, {EXP_W{1'b1}}, {FRAC_W{1'b0}}} : {sign_i, mag};
 
 endmodule
 `default_nettype wire
