@@ -209,11 +209,16 @@ def _run(cmd: list[str], log: Path, timeout: float) -> float:
     return time.monotonic() - t0
 
 
-def _nextpnr_run(wd: Path, freq: float, timeout: float, seed: int = 1) -> dict:
+def _nextpnr_run(wd: Path, freq: float, timeout: float, seed: int = 1,
+                 detailed: bool = False) -> dict:
     report = wd / "pnr_report.json"
     cmd = [_nextpnr(), "--um5g-85k", "--package", "CABGA381", "--out-of-context",
            "--json", str(wd / "netlist.json"), "--freq", str(freq), "--timing-allow-fail",
            "--seed", str(seed), "--threads", "1", "--report", str(report)]
+    if detailed:
+        # every routed net's per-sink delay in the report (the log names only the worst
+        # path): for finding the other near-critical paths
+        cmd.append("--detailed-timing-report")
     secs = _run(cmd, wd / "nextpnr.log", timeout)
     rep = json.loads(report.read_text())
     fmax = {}
@@ -246,7 +251,7 @@ def _nextpnr_run(wd: Path, freq: float, timeout: float, seed: int = 1) -> dict:
 
 
 def run_target(t: Target, freq: float = 125.0, timeout: float = 6 * 3600,
-               seed: int = 1) -> dict:
+               seed: int = 1, detailed: bool = False) -> dict:
     wd = WORK / t.name
     wd.mkdir(parents=True, exist_ok=True)
     (wd / "synth.ys").write_text(_script(t, wd))
@@ -257,8 +262,9 @@ def run_target(t: Target, freq: float = 125.0, timeout: float = 6 * 3600,
            "rtl": rtl_version(t), "tools": tool_versions(),
            "synth_seconds": round(secs, 1), "cells": cells, "summary": summarize_cells(cells)}
     if t.flow == "ecp5":
-        res.update(_nextpnr_run(wd, freq, timeout, seed))
-    opts = f" --freq {freq:g}" + (f" --seed {seed}" if seed != 1 else "")
+        res.update(_nextpnr_run(wd, freq, timeout, seed, detailed))
+    opts = (f" --freq {freq:g}" + (f" --seed {seed}" if seed != 1 else "")
+            + (" --detailed-timing" if detailed else ""))
     res["command"] = (f"python bench/synth.py --only {t.name}"
                       + (opts if t.flow == "ecp5" else ""))
     return res
@@ -299,6 +305,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--list", action="store_true")
     ap.add_argument("--freq", type=float, default=125.0, help="nextpnr target MHz")
     ap.add_argument("--seed", type=int, default=1, help="nextpnr placer seed")
+    ap.add_argument("--detailed-timing", action="store_true",
+                    help="nextpnr --detailed-timing-report (per-net delays in "
+                         "build/synth/<name>/pnr_report.json)")
     ap.add_argument("--out", type=Path, default=OUT_JSON)
     args = ap.parse_args(argv)
     if args.list:
@@ -319,7 +328,7 @@ def main(argv: list[str] | None = None) -> int:
     for t in chosen:
         print(f"[synth] {t.name}: {t.note}", flush=True)
         try:
-            res = run_target(t, args.freq, seed=args.seed)
+            res = run_target(t, args.freq, seed=args.seed, detailed=args.detailed_timing)
         except (RuntimeError, subprocess.TimeoutExpired) as exc:
             failed += 1
             res = {"name": t.name, "error": str(exc)[-2000:]}

@@ -179,19 +179,21 @@ module cov_engine #(
 
   // EXPECT_IN / EXPECT_OUT for the register file only (the datapath counts its
   // input by position and its output by tiles): four register stages behind the
-  // configuration registers, at most one product or two additions per stage.
+  // configuration registers, at most one product or two additions per stage; the
+  // products are 16 x 16 (n N, n (n - 1)) and 16 x 7 bits, one MULT18X18D each.
   //   EXPECT_IN  = 13 N + (9 shared) + n (D + 18 + (9 per feature)), D = 78 dv words
   //                per record, or 6 K when the stream is packed (DV_COLS bit 15)
   //   EXPECT_OUT = n (6 N) + 18 n (n - 1) + 21 n
   // cfg_dvw_q (D, one cycle behind DV_COLS) is also what START latches for the input
   // side (the START that uses it is writes later)
   reg  [6:0]  cfg_dvw_q;                                               // stage 1
-  reg  [31:0] ex_n_q, ex_nm1_q, ex_6s_q, ex_13s_q;                     // stage 1
-  reg  [31:0] ex_nns_q, ex_nn_q, ex_21n_q, ex_n2_q, ex_13p_q;          // stage 2
+  reg  [15:0] ex_n_q, ex_nm1_q, ex_s_q;                                // stage 1
+  reg  [31:0] ex_13s_q;                                                // stage 1
+  reg  [31:0] ex_ns_q, ex_nn_q, ex_21n_q, ex_13p_q;                    // stage 2
+  reg  [15:0] ex_n2_q;                                                 // stage 2
   reg  [6:0]  ex_rec_q;                                                // stage 2
   reg  [31:0] ex_nns3_q, ex_nn18_q, ex_21n3_q, ex_in3_q, ex_13p3_q;    // stage 3
   reg  [31:0] expect_in, expect_out;                                   // stage 4
-  wire [31:0] cfg_n32 = {16'd0, cfg_n};
   wire [31:0] cfg_s32 = {16'd0, cfg_state};
   integer pc;
   reg  [3:0]  pop_c;
@@ -201,20 +203,20 @@ module cov_engine #(
   end
   always @(posedge clk) begin
     cfg_dvw_q <= cfg_dv_pack ? {1'b0, pop_c, 2'b00} + {2'b00, pop_c, 1'b0} : 7'd78;
-    ex_n_q    <= cfg_n32;
-    ex_nm1_q  <= cfg_n32 - 32'd1;
-    ex_6s_q   <= {cfg_s32[29:0], 2'b00} + {cfg_s32[30:0], 1'b0};
+    ex_n_q    <= cfg_n;
+    ex_nm1_q  <= cfg_n - 16'd1;        // (n = 0 is refused by START)
+    ex_s_q    <= cfg_state;
     ex_13s_q  <= {cfg_s32[28:0], 3'b000} + {cfg_s32[29:0], 2'b00} + cfg_s32;
-    ex_nns_q  <= ex_n_q * ex_6s_q;                                    // 6 n N
-    ex_nn_q   <= ex_n_q * ex_nm1_q;                                   // n (n - 1)
-    ex_21n_q  <= {ex_n_q[27:0], 4'd0} + {ex_n_q[29:0], 2'b00} + ex_n_q;
+    ex_ns_q   <= {16'd0, ex_n_q} * {16'd0, ex_s_q};                   // n N
+    ex_nn_q   <= {16'd0, ex_n_q} * {16'd0, ex_nm1_q};                 // n (n - 1)
+    ex_21n_q  <= {12'd0, ex_n_q, 4'd0} + {14'd0, ex_n_q, 2'b00} + {16'd0, ex_n_q};
     ex_n2_q   <= ex_n_q;
     ex_rec_q  <= cfg_dvw_q + 7'd18 + (cfg_pf ? 7'd9 : 7'd0);          // words per record
     ex_13p_q  <= ex_13s_q + (cfg_pf ? 32'd0 : 32'd9);                 // 13 N + shared Padd
-    ex_nns3_q <= ex_nns_q;
+    ex_nns3_q <= {ex_ns_q[29:0], 2'b00} + {ex_ns_q[30:0], 1'b0};      // 6 n N
     ex_nn18_q <= {ex_nn_q[27:0], 4'd0} + {ex_nn_q[30:0], 1'b0};
     ex_21n3_q <= ex_21n_q;
-    ex_in3_q  <= ex_n2_q * {25'd0, ex_rec_q};                         // n records
+    ex_in3_q  <= {16'd0, ex_n2_q} * {25'd0, ex_rec_q};                // n records
     ex_13p3_q <= ex_13p_q;
     expect_in  <= ex_13p3_q + ex_in3_q;
     expect_out <= ex_nns3_q + ex_nn18_q + ex_21n3_q;
@@ -290,8 +292,10 @@ module cov_engine #(
   // (scheduler, op pipeline and result path flushed), nothing was sent
   wire in_err_short = in_wr && bt_in_last && !bt_in_complete;
   wire in_err_long  = in_wr && !in_err_short && (bt_in_extra || (bt_in_complete && !bt_in_last));
-  wire in_err_nz    = in_wr && !in_err_short && !in_err_long && bt_in_complete &&
-                      (cols_nz_q || bt_in_nz);
+  // (the beat that completes the input holds no dv word: every stream ends with a
+  // dd / Padd_k section of 9 or more words, or with Pv, so a skipped-column word is
+  // in cols_nz_q by then and the per-word check stays out of the abort fan-out)
+  wire in_err_nz    = in_wr && !in_err_short && !in_err_long && bt_in_complete && cols_nz_q;
   wire in_ok        = in_wr && !in_err_short && !in_err_long && !in_err_nz && bt_in_complete;
   wire in_abort     = in_err_short || in_err_long || in_err_nz;
 
@@ -452,13 +456,21 @@ module cov_engine #(
                ((nxt_k != {KW{1'b0}}) || wm_pv_done || (wm_pv_cols >= nxt_cole));
   wire sched_go = (state_q == S_RUN) ||
                   ((state_q == S_INPUT) && (nxt_phase == PH_L) && wm_ok);
-  wire flush = core_rst || in_abort;   // drop everything computed for the job
+  // Drop everything computed for the job: on a core reset, and the cycle after an
+  // input error (registered: the flush fans out to the scheduler, the op pipeline
+  // and the result path). In that cycle nothing can start (sched_go needs S_INPUT /
+  // S_RUN, which the error left), and the MULS count is masked, so the extra cycle
+  // is not visible.
+  reg  abort_q;
+  always @(posedge clk) abort_q <= in_abort && !core_rst;
+  wire flush = core_rst || abort_q;
 
   cov_engine_sched #(
     .ROWS(R), .COLS(C), .G(G), .OPD(OPD),
     .KW(KW), .CTW(CTW), .FW(FW), .SW(SW), .TW(TW), .DW(DW), .BW(BW), .PW(PV_PW)
   ) u_sched (
-    .clk (clk), .rst (flush),
+    // (a START in the flush cycle restarts it; a core reset wins over a START)
+    .clk (clk), .rst (core_rst || (abort_q && !job_start)),
     .start_i (job_start), .nlast_i (nlast_q), .state_i (nst_q), .kcols_i (kcols_q),
     .go_i (sched_go),
     .nxt_phase_o (nxt_phase), .nxt_k_o (nxt_k), .nxt_cole_o (nxt_cole),
@@ -547,7 +559,7 @@ module cov_engine #(
     for (mcc = 0; mcc < C; mcc = mcc + 1) begin
       mc_c = 3'd0;
       for (mr = 0; mr < R; mr = mr + 1)
-        mc_c = mc_c + {2'd0, p_validis && !p_bypis && p_maskis[mcc*R + mr]};
+        mc_c = mc_c + {2'd0, p_validis && !p_bypis && !abort_q && p_maskis[mcc*R + mr]};
       mc_col_d[mcc*3 +: 3] = mc_c;
     end
   end
@@ -795,7 +807,7 @@ module cov_engine #(
 
   assign bt_ready = sk_ready && !out_hold;
 
-  wire unused_ok = ^{ex_nn_q[31], p_ct3, p_rt3, p_rtbp, p_word3};
+  wire unused_ok = ^{ex_nn_q[31], ex_ns_q[31], p_ct3, p_rt3, p_rtbp, p_word3};
 
   wire m_fire = m_axis_tvalid && m_axis_tready;
   assign out_last = m_fire && m_axis_tlast;

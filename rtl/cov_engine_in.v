@@ -152,10 +152,13 @@ module cov_engine_in #(
   // PV (r, c), period 13.
   reg [2:0]    sec_q;
   reg [19:0]   rem_q;
+  reg          rem_hi_q;   // rem_q >= 8 (rem_q[19:3] != 0), kept with rem_q: the beat
+                           // compares below look at rem_q[2:0] only
   reg [3:0]    lo_q;
   reg [15:0]   hi_q;
   reg [KW-1:0] k_q;
   reg [DV_A:0] dvb_q;      // 13 k
+  reg [DV_A:0] dvb13_q;    // 13 (k + 1)
   reg [DD_A:0] ddb_q;      // 3 k
   reg [19:0]   pvcnt_q;    // Pv words so far
   reg [19:0]   pvlen_q;    // 13 N
@@ -163,7 +166,25 @@ module cov_engine_in #(
   reg          pv_done_q;
   reg [15:0]   pvc_q;
 
-  wire last_k = ({1'b0, k_q} + 1'b1 == {1'b0, n_i});
+  // Job parameters latched at start_i (the top passes the configuration at START,
+  // its job registers later): nothing behind the START decode sits in the decode.
+  reg        pf_q, packed_q;
+  reg [6:0]  dvw_q;
+  always @(posedge clk) begin
+    if (start_i) begin
+      pf_q     <= pf_i;
+      packed_q <= packed_i;
+      dvw_q    <= dv_words_i;
+    end
+  end
+  // k_q + 1 == n and k_q == 0, registered one cycle behind k_q: they are read only in
+  // a dd / Padd_k / Pv section (choosing the section after it), and k_q changes only
+  // on entering a dv section, which lasts two beats or more (>= 6 words, W <= 4).
+  reg last_k, k_zero;
+  always @(posedge clk) begin
+    last_k <= ({1'b0, k_q} + 1'b1 == {1'b0, n_i});
+    k_zero <= (k_q == {KW{1'b0}});
+  end
 
   // the section after the current one
   reg [2:0]  nsec;
@@ -176,11 +197,11 @@ module cov_engine_in #(
       SEC_PAS: nsec = SEC_DV;
       SEC_DV:  nsec = SEC_DD;
       SEC_DD, SEC_PAF: begin
-        if ((sec_q == SEC_DD) && pf_i) begin
+        if ((sec_q == SEC_DD) && pf_q) begin
           nsec = SEC_PAF;
         end else begin
           rec_end = 1'b1;
-          if (k_q == {KW{1'b0}}) nsec = SEC_PV;
+          if (k_zero) nsec = SEC_PV;
           else if (last_k) nsec = SEC_END;
           else begin
             nsec = SEC_DV;
@@ -230,7 +251,7 @@ module cov_engine_in #(
 
   wire [3:0]  lp_cur  = lo_period(sec_q);
   wire [3:0]  lp_nxt  = lo_period(nsec);
-  wire        split   = ({17'd0, bnw_q} >= rem_q);  // the beat reaches the section end
+  wire        split   = !rem_hi_q && (bnw_q >= rem_q[2:0]);  // the beat reaches the section end
   wire [2:0]  over    = bnw_q - rem_q[2:0];         // words into the next section
   wire        to_end  = (nsec == SEC_END);
   assign beat_o          = bv_q;
@@ -238,7 +259,7 @@ module cov_engine_in #(
   assign beat_words_o    = bnw_q;
   assign beat_complete_o = (sec_q == SEC_END) || (to_end && split);
   assign beat_extra_o    = ((sec_q == SEC_END) && (bnw_q != 3'd0)) ||
-                           (to_end && ({17'd0, bnw_q} > rem_q));
+                           (to_end && !rem_hi_q && (bnw_q > rem_q[2:0]));
 
   // ---------------------------------------------------------------------------
   // per-word decode
@@ -255,7 +276,7 @@ module cov_engine_in #(
   integer wi;
   always @* begin
     for (wi = 0; wi < W; wi = wi + 1) begin
-      w_first[wi] = ({17'd0, wi[2:0]} < rem_q);
+      w_first[wi] = rem_hi_q || (wi[2:0] < rem_q[2:0]);
       wofs = wi[2:0] - rem_q[2:0];
       if (w_first[wi]) begin
         adv = advance(lo_q, hi_q, wi[2:0], lp_cur);
@@ -270,7 +291,7 @@ module cov_engine_in #(
       w_hi[wi*16 +: 16] = adv[19:4];
       w_ok[wi] = (wi[2:0] < bnw_q) && (w_sec[wi*3 +: 3] != SEC_END);
       // (a packed stream holds no word of a skipped column)
-      w_nz[wi] = w_ok[wi] && (w_sec[wi*3 +: 3] == SEC_DV) && !packed_i && !dv_cols_i[adv[7:4]] &&
+      w_nz[wi] = w_ok[wi] && (w_sec[wi*3 +: 3] == SEC_DV) && !packed_q && !dv_cols_i[adv[7:4]] &&
                  (bdata_q[wi*64 +: 63] != 63'd0);
     end
   end
@@ -282,11 +303,15 @@ module cov_engine_in #(
   wire [19:0] adv_cur = advance(lo_q, hi_q, bnw_q, lp_cur);
   wire [19:0] adv_nxt = advance(4'd0, 16'd0, over, lp_nxt);
   wire        upd     = bv_q && write_i;
+  wire [19:0] rem_nx  = split ? sec_len(nsec, pvlen_q, dvw_q) - {17'd0, over}
+                              : rem_q - {17'd0, bnw_q};
   always @(posedge clk) begin
     if (rst || start_i) begin
       // shared Padd first, or record 0 (pf_i: the job's PADD_MODE at start_i)
       sec_q     <= pf_i ? SEC_DV : SEC_PAS;
       rem_q     <= pf_i ? {13'd0, dv_words_i} : 20'd9;
+      rem_hi_q  <= pf_i ? (dv_words_i[6:3] != 4'd0) : 1'b1;
+      dvb13_q   <= 'd13;
       lo_q      <= 4'd0;
       hi_q      <= 16'd0;
       k_q       <= {KW{1'b0}};
@@ -297,8 +322,9 @@ module cov_engine_in #(
       pv_done_q <= 1'b0;
       pvc_q     <= 16'd0;
     end else if (upd) begin
+      rem_q    <= rem_nx;
+      rem_hi_q <= (rem_nx[19:3] != 17'd0);
       if (!split) begin
-        rem_q <= rem_q - {17'd0, bnw_q};
         lo_q  <= adv_cur[3:0];
         hi_q  <= adv_cur[19:4];
         if (sec_q == SEC_PV) begin
@@ -307,12 +333,12 @@ module cov_engine_in #(
         end
       end else begin
         sec_q <= nsec;
-        rem_q <= sec_len(nsec, pvlen_q, dv_words_i) - {17'd0, over};
         lo_q  <= adv_nxt[3:0];
         hi_q  <= adv_nxt[19:4];
         if (nk_inc) begin
           k_q   <= k_q + 1'b1;
-          dvb_q <= dvb_q + 'd13;
+          dvb_q   <= dvb13_q;
+          dvb13_q <= dvb13_q + 'd13;
           ddb_q <= ddb_q + 'd3;
         end
         if (rec_end) feat_q <= feat_q + 1'b1;
@@ -368,7 +394,7 @@ module cov_engine_in #(
       hi_w = w_hi[wj*16 +: 16];
       p_w  = w_pv[wj*20 +: 20];
       // feature base of the word: the next section's feature if it is dv of k + 1
-      a_dv = ((!w_first[wj] && nk_inc) ? dvb_q + 'd13 : dvb_q) + {{(DV_A - 3){1'b0}}, hi_w[3:0]};
+      a_dv = ((!w_first[wj] && nk_inc) ? dvb13_q : dvb_q) + {{(DV_A - 3){1'b0}}, hi_w[3:0]};
       a_dd = ddb_q + {{(DD_A - 1){1'b0}}, hi_w[1:0]};
       g_pa = ((s_w == SEC_PAF) ? ddb_q : {(DD_A + 1){1'b0}}) + {{(DD_A - 1){1'b0}}, hi_w[1:0]};
       if (w_ok[wj]) begin

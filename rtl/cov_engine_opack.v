@@ -70,16 +70,24 @@ module cov_engine_opack #(
     end
   endgenerate
 
+  // Chunk word m goes to slot base + m. base is cnt_q (no beat taken), cnt_q - W (a
+  // full beat taken) or 0 (the last, partial beat taken), so the slot compares are
+  // decoded from cnt_q against constants (no adder in front of the 64-bit selects).
+  wire pop_full = pop && full_bt;
+  wire pop_part = pop && !full_bt;
+  wire [31:0] cnt32 = {{(32 - BCW){1'b0}}, cnt_q};
   integer i, m;
   reg [63:0]     nxt;
   reg [B*64-1:0] buf_d;
+  reg            hit;
   always @* begin
     for (i = 0; i < B; i = i + 1) begin
       nxt = buf_q[i*64 +: 64];
       if (pop) nxt = (i + W < B) ? buf_q[((i + W) % B)*64 +: 64] : 64'd0;
       for (m = 0; m < W; m = m + 1) begin
-        if (push && (m < in_n_i) && ({{(32 - BCW){1'b0}}, base} + m == i))
-          nxt = in_data_i[m*64 +: 64];
+        hit = pop_part ? (m == i) :
+              pop_full ? (cnt32 == i + W - m) : ((i >= m) && (cnt32 == i - m));
+        if (push && (m < in_n_i) && hit) nxt = in_data_i[m*64 +: 64];
       end
       buf_d[i*64 +: 64] = nxt;
     end

@@ -132,7 +132,11 @@ module cov_engine_sched #(
   localparam integer PVB_I = 13 * COLS;
   localparam [PW-1:0] PVB_STEP = PVB_I[PW-1:0];
   wire last_rt = (grt_q == RT_N[2:0] - 3'd1);
-  wire last_ct = (gph_q == PH_L) ? (gcole_q >= state_i) :
+  // L: the tile reaches column N (gcole >= N), registered when gcole is stepped
+  // (lct_q), so no 16-bit compare sits in front of the counter updates
+  reg  lct_q;
+  wire [16:0] gcole_nx = {1'b0, gcole_q} + {1'b0, COLS16};
+  wire last_ct = (gph_q == PH_L) ? lct_q :
                  (gph_q == PH_T) ? (gct_q == CT_T[CTW-1:0] - 1'b1)
                                  : (gct_q == CT_6[CTW-1:0] - 1'b1);
   wire last_j  = (gph_q != PH_F) || (gj_q == gk_q);
@@ -191,14 +195,13 @@ module cov_engine_sched #(
   wire          g_keep = (gct_q < SW[CTW-1:0]);
   wire g_out  = (gph_q == PH_L) || (gph_q == PH_F);   // the tile's results are sent
 
-  // next group buffer (entry g of a G-entry vector at [g*width +: width])
-  reg [G*BW-1:0]    nrb1_v, nrb2_v, nwa_v;
-  reg [G-1:0]       nkeep_v;
-  reg [G*CTW-1:0]   nct_v;
-  reg [G*PW-1:0]    npvb_v;
-  reg [G*3-1:0]     nrt_v;
-  reg [G*LANES-1:0] nmsk_v;
-  reg [G-1:0]       ndg_v, nlst_v;
+  // Group buffers: two banks of G tile entries (ping-pong). The generator fills the
+  // next group into bank !cur_q while the current group executes from bank cur_q; a
+  // group start flips cur_q, so it copies nothing (its fan-out stays small).
+  // An entry: {rb1, rb2, wa, keep, ct, pvb, rt, mask, diag, jlast}.
+  localparam integer EW = 3 * BW + 1 + CTW + PW + 3 + LANES + 2;
+  reg [G*EW-1:0]    bank0_q, bank1_q;
+  reg               cur_q;
   reg [GW:0]        ncnt_q;
   reg [1:0]         nph_q;
   reg               nany_diag_q;
@@ -209,13 +212,6 @@ module cov_engine_sched #(
   reg  [15:0]       ncel_q;        // column end of its last tile
 
   // current group
-  reg [G*BW-1:0]    crb1_v, crb2_v, cwa_v;
-  reg [G-1:0]       ckeep_v;
-  reg [G*CTW-1:0]   cct_v;
-  reg [G*PW-1:0]    cpvb_v;
-  reg [G*3-1:0]     crt_v;
-  reg [G*LANES-1:0] cmsk_v;
-  reg [G-1:0]       cdg_v, clst_v;
   reg [GW:0]        ccnt_q;
   reg [1:0]         cph_q;
   reg [3:0]         clast_q;      // the group's last step (steps - 1)
@@ -261,6 +257,7 @@ module cov_engine_sched #(
       gpvb_q       <= {PW{1'b0}};
       gcol_q       <= 16'd0;
       gcole_q      <= COLS16;
+      lct_q        <= 1'b0;      // COLS <= 6 < 13 <= N
       grt_q        <= 3'd0;
       need_drain_q <= 1'b0;
       ncnt_q       <= {(GW + 1){1'b0}};
@@ -277,6 +274,7 @@ module cov_engine_sched #(
       clast_q      <= 4'd12;
       fits_q       <= 1'b0;
       age_q        <= AGE_MAX;
+      cur_q        <= 1'b0;
     end else begin
       // ---- generator
       if (gen_step) begin
@@ -305,7 +303,8 @@ module cov_engine_sched #(
             gct_q   <= gct_q + {{(CTW - 1){1'b0}}, 1'b1};
             gpvb_q  <= gpvb_q + PVB_STEP;
             gcol_q  <= gcole_q;
-            gcole_q <= gcole_q + COLS16;
+            gcole_q <= gcole_nx[15:0];
+            lct_q   <= (gcole_nx >= {1'b0, state_i});
             // diagonal block: start at the first row tile holding an i >= l lane
             grt_q <= g_diag ? rt_first : 3'd0;
           end else begin
@@ -313,6 +312,7 @@ module cov_engine_sched #(
             gpvb_q  <= {PW{1'b0}};
             gcol_q  <= 16'd0;
             gcole_q <= COLS16;
+            lct_q   <= 1'b0;
             if (!last_j) begin
               gj_q   <= gj_q + {{(KW - 1){1'b0}}, 1'b1};
               gj13_q <= gj13_q + B13;
@@ -353,6 +353,7 @@ module cov_engine_sched #(
         eg_q     <= {GW{1'b0}};
         nready_q <= 1'b0;
         ncnt_q   <= {(GW + 1){1'b0}};
+        cur_q    <= !cur_q;
       end else if (end_group) begin
         run_q <= 1'b0;
       end else if (run_q) begin
@@ -370,33 +371,27 @@ module cov_engine_sched #(
     end
   end
 
-  // group buffers (no reset: entries are written before they are used)
+  // Bank entries have no reset: they are written before they are used. The next
+  // group's entry wi is written through a decoded enable per entry (constant
+  // part-selects: a variable one with a width that is not a power of two costs a
+  // multiplier and a shifter). The current bank rotates by one entry each cycle the
+  // group executes, so the op's tile is always entry 0 (no read mux on the op
+  // path): eg_q runs 0 .. G-1 per step and G rotations restore the order. (A group
+  // starts only when none runs or at end_group, when the bank no longer rotates.)
+  wire [EW-1:0] g_entry = {g_rb1, g_rb2, g_wa, g_keep, gct_q, gpvb_q, grt_q, gmask, g_diag,
+                           (gph_q == PH_F) && ph_end};
+  wire cur_rot = run_q && !end_group;
+  wire bwr     = gen_write && !(rst || start_i);
+  integer we;
   always @(posedge clk) begin
-    if (gen_write && !(rst || start_i)) begin
-      nrb1_v[wi*BW +: BW]        <= g_rb1;
-      nrb2_v[wi*BW +: BW]        <= g_rb2;
-      nwa_v[wi*BW +: BW]         <= g_wa;
-      nkeep_v[wi]                <= g_keep;
-      nct_v[wi*CTW +: CTW]       <= gct_q;
-      npvb_v[wi*PW +: PW]        <= gpvb_q;
-      nrt_v[wi*3 +: 3]           <= grt_q;
-      nmsk_v[wi*LANES +: LANES]  <= gmask;
-      ndg_v[wi]                  <= g_diag;
-      nlst_v[wi]                 <= (gph_q == PH_F) && ph_end;
+    for (we = 0; we < G; we = we + 1) begin
+      if (bwr && cur_q && (wi == we[GW-1:0])) bank0_q[we*EW +: EW] <= g_entry;
+      if (bwr && !cur_q && (wi == we[GW-1:0])) bank1_q[we*EW +: EW] <= g_entry;
     end
-    if (load && !(rst || start_i)) begin
-      crb1_v  <= nrb1_v;
-      crb2_v  <= nrb2_v;
-      cwa_v   <= nwa_v;
-      ckeep_v <= nkeep_v;
-      cct_v  <= nct_v;
-      cpvb_v <= npvb_v;
-      crt_v  <= nrt_v;
-      cmsk_v <= nmsk_v;
-      cdg_v  <= ndg_v;
-      clst_v <= nlst_v;
-    end
+    if (cur_rot && !cur_q) bank0_q <= {bank0_q[EW-1:0], bank0_q[G*EW-1:EW]};
+    if (cur_rot && cur_q)  bank1_q <= {bank1_q[EW-1:0], bank1_q[G*EW-1:EW]};
   end
+  wire [EW-1:0] c_entry = cur_q ? bank1_q[EW-1:0] : bank0_q[EW-1:0];
 
   // stage-0 op
   assign op_valid_o  = op_valid;
@@ -405,16 +400,8 @@ module cov_engine_sched #(
   assign op_first_o  = (es_q == 4'd0);
   assign op_last_o   = (es_q == clast_q);
   assign op_byp_o    = (cph_q == PH_F) && (es_q == kcols_i);
-  assign op_diag_o   = cdg_v[eg_q];
-  assign op_rb1_o    = crb1_v[eg_q*BW +: BW];
-  assign op_rb2_o    = crb2_v[eg_q*BW +: BW];
-  assign op_wa_o     = cwa_v[eg_q*BW +: BW];
-  assign op_keep_o   = ckeep_v[eg_q];
-  assign op_ct_o     = cct_v[eg_q*CTW +: CTW];
-  assign op_pvb_o    = cpvb_v[eg_q*PW +: PW];
-  assign op_rt_o     = crt_v[eg_q*3 +: 3];
-  assign op_mask_o   = cmsk_v[eg_q*LANES +: LANES];
-  assign op_jlast_o  = clst_v[eg_q];
+  assign {op_rb1_o, op_rb2_o, op_wa_o, op_keep_o, op_ct_o, op_pvb_o, op_rt_o, op_mask_o,
+          op_diag_o, op_jlast_o} = c_entry;
   assign grp_start_o = load;
   assign nxt_phase_o = nph_q;
   assign nxt_k_o     = nkl_q;
