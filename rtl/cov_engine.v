@@ -469,8 +469,9 @@ module cov_engine #(
     .ROWS(R), .COLS(C), .G(G), .OPD(OPD),
     .KW(KW), .CTW(CTW), .FW(FW), .SW(SW), .TW(TW), .DW(DW), .BW(BW), .PW(PV_PW)
   ) u_sched (
-    // (a START in the flush cycle restarts it; a core reset wins over a START)
-    .clk (clk), .rst (core_rst || (abort_q && !job_start)),
+    // (a START in the flush cycle starts it; a core reset with a START leaves it
+    // running into the first group's gate, which S_IDLE keeps shut, until the next START)
+    .clk (clk), .rst (flush),
     .start_i (job_start), .nlast_i (nlast_q), .state_i (nst_q), .kcols_i (kcols_q),
     .go_i (sched_go),
     .nxt_phase_o (nxt_phase), .nxt_k_o (nxt_k), .nxt_cole_o (nxt_cole),

@@ -264,35 +264,64 @@ module cov_engine_in #(
   // ---------------------------------------------------------------------------
   // per-word decode
   // ---------------------------------------------------------------------------
+  // Every field of a word is computed twice from registers, as if the word were in
+  // the current section (_c) and as if it were in the next one (_n), addresses
+  // included; whether it is (w_first: rem_q against the word's index) selects at the
+  // end, so the rem_q compare is not in front of the address adders.
   reg [W-1:0]      w_ok;                  // word w is an expected word of the job
   reg [W*3-1:0]    w_sec;
   reg [W*4-1:0]    w_lo;
-  reg [W*16-1:0]   w_hi;
   reg [W*20-1:0]   w_pv;                  // Pv offset
+  reg [W*DV_A-1:0] w_adv;                 // dv / dd buffer address, Padd row g
+  reg [W*DD_A-1:0] w_add;
+  reg [W*(DD_A+1)-1:0] w_gpa;
   reg [W-1:0]      w_nz;
   reg [W-1:0]      w_first;               // word w is in the current section
-  reg [19:0]       adv;
+  /* verilator lint_off UNUSEDSIGNAL */
+  reg [19:0]       adv_c, adv_n;          // (lo, hi) in either case (upper hi bits slack)
+  reg [DV_A:0]     adv_c_a, adv_n_a;
+  reg [DD_A:0]     add_c_a, add_n_a, gpa_c, gpa_n;
+  /* verilator lint_on UNUSEDSIGNAL */
   reg [2:0]        wofs;
+  reg              nz_c, nz_n;
   integer wi;
   always @* begin
     for (wi = 0; wi < W; wi = wi + 1) begin
       w_first[wi] = rem_hi_q || (wi[2:0] < rem_q[2:0]);
       wofs = wi[2:0] - rem_q[2:0];
+      adv_c = advance(lo_q, hi_q, wi[2:0], lp_cur);
+      adv_n = advance(4'd0, 16'd0, wofs, lp_nxt);
+      // feature base: the next section's feature if it is dv of k + 1
+      adv_c_a = dvb_q + {{(DV_A - 3){1'b0}}, adv_c[7:4]};
+      adv_n_a = (nk_inc ? dvb13_q : dvb_q) + {{(DV_A - 3){1'b0}}, adv_n[7:4]};
+      add_c_a = ddb_q + {{(DD_A - 1){1'b0}}, adv_c[5:4]};
+      add_n_a = ddb_q + {{(DD_A - 1){1'b0}}, adv_n[5:4]};
+      gpa_c   = ((sec_q == SEC_PAF) ? ddb_q : {(DD_A + 1){1'b0}}) +
+                {{(DD_A - 1){1'b0}}, adv_c[5:4]};
+      gpa_n   = ((nsec == SEC_PAF) ? ddb_q : {(DD_A + 1){1'b0}}) +
+                {{(DD_A - 1){1'b0}}, adv_n[5:4]};
+      // a skipped dv column (a packed stream holds none)
+      nz_c = (sec_q == SEC_DV) && !dv_cols_i[adv_c[7:4]];
+      nz_n = (nsec == SEC_DV) && !dv_cols_i[adv_n[7:4]];
       if (w_first[wi]) begin
-        adv = advance(lo_q, hi_q, wi[2:0], lp_cur);
-        w_sec[wi*3 +: 3] = sec_q;
-        w_pv[wi*20 +: 20] = pvcnt_q + {17'd0, wi[2:0]};
+        w_sec[wi*3 +: 3]            = sec_q;
+        w_lo[wi*4 +: 4]             = adv_c[3:0];
+        w_pv[wi*20 +: 20]           = pvcnt_q + {17'd0, wi[2:0]};
+        w_adv[wi*DV_A +: DV_A]      = adv_c_a[DV_A-1:0];
+        w_add[wi*DD_A +: DD_A]      = add_c_a[DD_A-1:0];
+        w_gpa[wi*(DD_A+1) +: DD_A+1] = gpa_c;
+        w_nz[wi]                    = nz_c;
       end else begin
-        adv = advance(4'd0, 16'd0, wofs, lp_nxt);
-        w_sec[wi*3 +: 3] = nsec;
-        w_pv[wi*20 +: 20] = {17'd0, wofs};
+        w_sec[wi*3 +: 3]            = nsec;
+        w_lo[wi*4 +: 4]             = adv_n[3:0];
+        w_pv[wi*20 +: 20]           = {17'd0, wofs};
+        w_adv[wi*DV_A +: DV_A]      = adv_n_a[DV_A-1:0];
+        w_add[wi*DD_A +: DD_A]      = add_n_a[DD_A-1:0];
+        w_gpa[wi*(DD_A+1) +: DD_A+1] = gpa_n;
+        w_nz[wi]                    = nz_n;
       end
-      w_lo[wi*4 +: 4]   = adv[3:0];
-      w_hi[wi*16 +: 16] = adv[19:4];
       w_ok[wi] = (wi[2:0] < bnw_q) && (w_sec[wi*3 +: 3] != SEC_END);
-      // (a packed stream holds no word of a skipped column)
-      w_nz[wi] = w_ok[wi] && (w_sec[wi*3 +: 3] == SEC_DV) && !packed_q && !dv_cols_i[adv[7:4]] &&
-                 (bdata_q[wi*64 +: 63] != 63'd0);
+      w_nz[wi] = w_nz[wi] && w_ok[wi] && !packed_q && (bdata_q[wi*64 +: 63] != 63'd0);
     end
   end
   assign beat_nz_o = |w_nz;
@@ -373,13 +402,13 @@ module cov_engine_in #(
   reg [PVM*PV_A-1:0] pv_wa;
   reg [PVM*64-1:0] pv_wd;
   /* verilator lint_off UNUSEDSIGNAL */
-  reg [DV_A:0]     a_dv;                  // temporaries: the upper bits are slack
-  reg [DD_A:0]     a_dd, g_pa;
-  reg [19:0]       p_w;
-  reg [3:0]        lo_w;
-  reg [15:0]       hi_w;
+  reg [19:0]       p_w;                   // (upper bits slack)
+  reg [DD_A:0]     g_pa;
   /* verilator lint_on UNUSEDSIGNAL */
+  reg [3:0]        lo_w;
   reg [2:0]        s_w;
+  reg [DV_A-1:0]   a_dv;
+  reg [DD_A-1:0]   a_dd;
   integer wj, bk;
   always @* begin
     bk = 0;  // assigned on every path: Yosys would keep a latch for it otherwise
@@ -391,22 +420,20 @@ module cov_engine_in #(
     for (wj = 0; wj < W; wj = wj + 1) begin
       s_w  = w_sec[wj*3 +: 3];
       lo_w = w_lo[wj*4 +: 4];
-      hi_w = w_hi[wj*16 +: 16];
       p_w  = w_pv[wj*20 +: 20];
-      // feature base of the word: the next section's feature if it is dv of k + 1
-      a_dv = ((!w_first[wj] && nk_inc) ? dvb13_q : dvb_q) + {{(DV_A - 3){1'b0}}, hi_w[3:0]};
-      a_dd = ddb_q + {{(DD_A - 1){1'b0}}, hi_w[1:0]};
-      g_pa = ((s_w == SEC_PAF) ? ddb_q : {(DD_A + 1){1'b0}}) + {{(DD_A - 1){1'b0}}, hi_w[1:0]};
+      a_dv = w_adv[wj*DV_A +: DV_A];
+      a_dd = w_add[wj*DD_A +: DD_A];
+      g_pa = w_gpa[wj*(DD_A+1) +: DD_A+1];
       if (w_ok[wj]) begin
         for (bk = 0; bk < 6; bk = bk + 1) begin
           if ((s_w == SEC_DV) && (lo_w == bk[3:0])) begin
             dv_we[bk] = 1'b1;
-            dv_wa[bk*DV_A +: DV_A] = a_dv[DV_A-1:0];
+            dv_wa[bk*DV_A +: DV_A] = a_dv;
             dv_wd[bk*64 +: 64] = bdata_q[wj*64 +: 64];
           end
           if ((s_w == SEC_DD) && (lo_w == bk[3:0])) begin
             dd_we[bk] = 1'b1;
-            dd_wa[bk*DD_A +: DD_A] = a_dd[DD_A-1:0];
+            dd_wa[bk*DD_A +: DD_A] = a_dd;
             dd_wd[bk*64 +: 64] = bdata_q[wj*64 +: 64];
           end
           if (((s_w == SEC_PAS) || (s_w == SEC_PAF)) && ({lo_w[2:0], g_pa[0]} == bk[3:0])) begin

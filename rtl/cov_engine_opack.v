@@ -48,15 +48,23 @@ module cov_engine_opack #(
   localparam integer   W2   = 2 * W;
   localparam [BCW-1:0] W2_B = W2[BCW-1:0];
 
-  wire          full_bt = (cnt_q >= W_B);
-  wire          last_bt = fin_q && (cnt_q != {BCW{1'b0}}) && (cnt_q <= W_B);
+  // cnt_q / fin_q decodes, registered with them (from their next values), so the
+  // handshakes and the 64-bit word selects start at flip-flops:
+  //   full_q  cnt >= W                 (a full beat is held)
+  //   last_q  fin && 0 < cnt <= W      (the job's last, partial or full, beat)
+  //   rdy_q   cnt < 2W && !fin         (in_ready_o)
+  //   oh_q    one-hot cnt
+  reg           full_q, last_q, rdy_q;
+  reg [B:0]     oh_q;
+  wire          full_bt = full_q;
+  wire          last_bt = last_q;
   wire          bvalid  = full_bt || last_bt;
   wire [BCW-1:0] nw     = full_bt ? W_B : cnt_q;
   wire          pop     = bvalid && beat_ready_i;
   wire          push    = in_valid_i && in_ready_o;
   wire [BCW-1:0] base   = pop ? (cnt_q - nw) : cnt_q;   // first free word after the beat
 
-  assign in_ready_o   = (cnt_q < W2_B) && !fin_q;
+  assign in_ready_o   = rdy_q;
   assign beat_valid_o = bvalid;
   assign beat_last_o  = last_bt;
   assign beat_n_o     = nw[CW-1:0];
@@ -71,37 +79,53 @@ module cov_engine_opack #(
   endgenerate
 
   // Chunk word m goes to slot base + m. base is cnt_q (no beat taken), cnt_q - W (a
-  // full beat taken) or 0 (the last, partial beat taken), so the slot compares are
-  // decoded from cnt_q against constants (no adder in front of the 64-bit selects).
+  // full beat taken) or 0 (the last, partial beat taken), so slot i takes word m
+  // when cnt_q is i - m, i + W - m, or when i == m: one bit of the one-hot count
+  // (ohx: oh_q with W zeros below and 2W above, so every index is in range). At
+  // most one word goes to a slot (an AND-OR select).
   wire pop_full = pop && full_bt;
   wire pop_part = pop && !full_bt;
-  wire [31:0] cnt32 = {{(32 - BCW){1'b0}}, cnt_q};
+  wire [6*W-1:0] ohx = {{(2 * W){1'b0}}, oh_q, {W{1'b0}}};
   integer i, m;
-  reg [63:0]     nxt;
+  reg [63:0]     nxt, win;
   reg [B*64-1:0] buf_d;
-  reg            hit;
+  reg            hit, take;
   always @* begin
     for (i = 0; i < B; i = i + 1) begin
+      take = 1'b0;
+      win  = 64'd0;
+      for (m = 0; m < W; m = m + 1) begin
+        hit = pop_part ? (m == i) : pop_full ? ohx[i - m + 2 * W] : ohx[i - m + W];
+        if (push && (m < in_n_i) && hit) begin
+          take = 1'b1;
+          win  = win | in_data_i[m*64 +: 64];
+        end
+      end
       nxt = buf_q[i*64 +: 64];
       if (pop) nxt = (i + W < B) ? buf_q[((i + W) % B)*64 +: 64] : 64'd0;
-      for (m = 0; m < W; m = m + 1) begin
-        hit = pop_part ? (m == i) :
-              pop_full ? (cnt32 == i + W - m) : ((i >= m) && (cnt32 == i - m));
-        if (push && (m < in_n_i) && hit) nxt = in_data_i[m*64 +: 64];
-      end
-      buf_d[i*64 +: 64] = nxt;
+      buf_d[i*64 +: 64] = take ? win : nxt;
     end
   end
   always @(posedge clk) buf_q <= buf_d;
 
+  wire [BCW-1:0] cnt_d = base + (push ? {{(BCW - CW){1'b0}}, in_n_i} : {BCW{1'b0}});
+  wire           fin_d = (push && in_last_i) || (fin_q && !(pop && last_bt));
+  integer j;
   always @(posedge clk) begin
     if (rst) begin
-      cnt_q <= {BCW{1'b0}};
-      fin_q <= 1'b0;
+      cnt_q  <= {BCW{1'b0}};
+      fin_q  <= 1'b0;
+      full_q <= 1'b0;
+      last_q <= 1'b0;
+      rdy_q  <= 1'b1;
+      oh_q   <= {{B{1'b0}}, 1'b1};
     end else begin
-      cnt_q <= base + (push ? {{(BCW - CW){1'b0}}, in_n_i} : {BCW{1'b0}});
-      if (push && in_last_i) fin_q <= 1'b1;
-      else if (pop && last_bt) fin_q <= 1'b0;
+      cnt_q  <= cnt_d;
+      fin_q  <= fin_d;
+      full_q <= (cnt_d >= W_B);
+      last_q <= fin_d && (cnt_d != {BCW{1'b0}}) && (cnt_d <= W_B);
+      rdy_q  <= (cnt_d < W2_B) && !fin_d;
+      for (j = 0; j <= B; j = j + 1) oh_q[j] <= (cnt_d == j[BCW-1:0]);
     end
   end
 

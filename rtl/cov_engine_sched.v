@@ -244,7 +244,7 @@ module cov_engine_sched #(
   always @(posedge clk) begin
     if (rst || start_i) begin
       gph_q        <= PH_L;
-      gdone_q      <= rst;
+      gdone_q      <= !start_i;  // a START wins over a reset in the same cycle
       gk_q         <= {KW{1'b0}};
       gj_q         <= {KW{1'b0}};
       gk13_q       <= {BW{1'b0}};
@@ -380,8 +380,9 @@ module cov_engine_sched #(
   // starts only when none runs or at end_group, when the bank no longer rotates.)
   wire [EW-1:0] g_entry = {g_rb1, g_rb2, g_wa, g_keep, gct_q, gpvb_q, grt_q, gmask, g_diag,
                            (gph_q == PH_F) && ph_end};
+  // (a write in a reset cycle is harmless: the entries are rewritten before use)
   wire cur_rot = run_q && !end_group;
-  wire bwr     = gen_write && !(rst || start_i);
+  wire bwr     = gen_write;
   integer we;
   always @(posedge clk) begin
     for (we = 0; we < G; we = we + 1) begin
