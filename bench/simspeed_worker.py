@@ -10,13 +10,16 @@ model, bench/simspeed_idle.py, when ``--idle-cycles`` is given), then for every 
 ``<path of a .npz job>`` on stdin one JSON line with the job's figures and a hash of the
 covariance. Uses only the
 Coprocessor API every revision since the harness has (``compute`` and the result's
-``sim_cycles`` / ``sim_cpu_s`` / ``sim_wall_s`` / ``total_cycles``).
+``sim_cycles`` / ``sim_cpu_s`` / ``sim_wall_s`` / ``total_cycles``), plus
+``skip_zero_columns=False`` where the Coprocessor has it: both sides run the same dense
+job (an engine before 2.0 cannot take the packed DV_COLS stream the default asks for).
 """
 
 from __future__ import annotations
 
 import argparse
 import hashlib
+import inspect
 import json
 import os
 import subprocess
@@ -38,8 +41,12 @@ def main() -> int:
     from fpga_sim.validation import Limits
 
     limits = Limits(max_n=args.max_n, max_state=args.max_state)
+    extra = {}
+    if "skip_zero_columns" in inspect.signature(Coprocessor).parameters:
+        # the same dense job on both sides: an engine before 2.0 has no DV_COLS packing
+        extra["skip_zero_columns"] = False
     with Coprocessor(lanes=args.lanes, limits=limits, out_words=args.out_words,
-                     timeout_s=600.0, log=lambda m: print(m, file=sys.stderr)) as cop:
+                     timeout_s=600.0, log=lambda m: print(m, file=sys.stderr), **extra) as cop:
         ready = {"ready": True, "fpga_sim": fpga_sim.__file__}
         if args.idle_cycles:
             ready["idle_ns"] = idle_ns(cop.model, args.idle_cycles)

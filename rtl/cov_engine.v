@@ -645,6 +645,18 @@ module cov_engine #(
     .dv_rd_o (dv_rd), .dd_rd_o (dd_rd), .pa_rd_o (pa_rd), .pv_rd_o (pv_rd)
   );
 
+  // Kept-result read enables: a RAM's read register and output register advance only
+  // while an op that reads it is at stage 1 (RAM read) or 2 (output register), so
+  // the S / T / D banks hold between their uses (no switching on silicon, no
+  // evaluation in Verilator). S is read by F ops, T by D ops (both routed at
+  // stage 3), D by diagonal tiles (read at DRS + 1, output register at DRS + 2).
+  wire s_re = (p_valid_sr[0] && (p_phase_sr[1:0] == PH_F)) ||
+              (p_valid_sr[1] && (p_phase_sr[3:2] == PH_F));
+  wire t_re = (p_valid_sr[0] && (p_phase_sr[1:0] == PH_D)) ||
+              (p_valid_sr[1] && (p_phase_sr[3:2] == PH_D));
+  wire d_re = (p_valid_sr[DRS] && p_diag_sr[DRS]) ||
+              (p_valid_sr[DRS+1] && p_diag_sr[DRS+1]);
+
   genvar b, w;
   generate
     for (b = 0; b < 6; b = b + 1) begin : g_row
@@ -658,19 +670,19 @@ module cov_engine #(
         .clk (clk),
         .we_i (res_last && (p_phasepd == PH_L) && row_hit && s_keep),
         .waddr_i (s_wa), .wdata_i (row_res),
-        .re_i (1'b1), .raddr_i (s_ra), .rdata_o (s_rd[b*C*64 +: C*64])
+        .re_i (s_re), .raddr_i (s_ra), .rdata_o (s_rd[b*C*64 +: C*64])
       );
       cov_engine_ram #(.WIDTH(C*64), .DEPTH(T_D), .AW(T_A), .OUT_REG(1)) u_t (
         .clk (clk),
         .we_i (res_last && (p_phasepd == PH_T) && row_hit),
         .waddr_i (t_wa), .wdata_i (row_res),
-        .re_i (1'b1), .raddr_i (t_ra), .rdata_o (t_rd[b*C*64 +: C*64])
+        .re_i (t_re), .raddr_i (t_ra), .rdata_o (t_rd[b*C*64 +: C*64])
       );
       cov_engine_ram #(.WIDTH(C*64), .DEPTH(D_D), .AW(D_A), .OUT_REG(1)) u_d (
         .clk (clk),
         .we_i (res_last && (p_phasepd == PH_D) && row_hit),
         .waddr_i (d_wa), .wdata_i (row_res),
-        .re_i (1'b1), .raddr_i (d_ra), .rdata_o (d_rd[b*C*64 +: C*64])
+        .re_i (d_re), .raddr_i (d_ra), .rdata_o (d_rd[b*C*64 +: C*64])
       );
     end
   endgenerate

@@ -18,8 +18,16 @@
 // a chain's terms are never reordered. res_o is the adder output (the finished
 // chain value G cycles after its last product was loaded).
 //
-// The first / bypass / mask delay lines are kept per lane, so no control
-// register drives more than one lane's 64-bit selects.
+// Control delay lines: valid and the lane mask, first and bypass travel the first
+// LM - 1 stages as one shared register each (a LANES-bit vector for the mask); the
+// last stage is a register per lane, so no control register drives more than one
+// lane's 64-bit selects and enables.
+//
+// Valid-gated enables: x_q / y_q load only for a lane whose mask bit is set at the
+// adder input stage (an idle or masked-off lane keeps its registers: no switching
+// on silicon, no evaluation in Verilator); fp_add then sees the held operands with
+// in_valid low. A masked-off lane's res_o is don't-care (every consumer selects by
+// the same tile mask).
 module cov_engine_lanes #(
   parameter integer ROWS = 6,
   parameter integer COLS = 6
@@ -54,21 +62,46 @@ module cov_engine_lanes #(
     end
   endgenerate
 
+  // shared stages 1 .. LM - 1 (stage s at bit s - 1, the mask at [(s-1)*LANES +: LANES])
+  localparam integer SH = (LM > 1) ? LM - 1 : 1;
+  reg [SH-1:0]       first_sh, byp_sh;
+  reg [SH*LANES-1:0] mask_sh;
+  wire [LANES-1:0]   m_in = valid_i ? mask_i : {LANES{1'b0}};
+  // what the per-lane last stage loads: stage LM - 1 (or the issue stage, LM = 1)
+  wire               first_pre = (LM > 1) ? first_sh[SH-1] : first_i;
+  wire               byp_pre   = (LM > 1) ? byp_sh[SH-1] : byp_i;
+  wire [LANES-1:0]   mask_pre  = (LM > 1) ? mask_sh[(SH-1)*LANES +: LANES] : m_in;
+  generate
+    if (LM > 2) begin : g_sh
+      always @(posedge clk) begin
+        if (rst) mask_sh <= {(SH * LANES){1'b0}};
+        else     mask_sh <= {mask_sh[(SH-1)*LANES-1:0], m_in};
+        first_sh <= {first_sh[SH-2:0], first_i};
+        byp_sh   <= {byp_sh[SH-2:0], byp_i};
+      end
+    end else begin : g_sh1
+      // LM = 2: one shared stage; LM = 1: none (the registers are unused)
+      always @(posedge clk) begin
+        if (rst) mask_sh <= {LANES{1'b0}};
+        else     mask_sh <= m_in;
+        first_sh <= first_i;
+        byp_sh   <= byp_i;
+      end
+    end
+  endgenerate
+
   genvar l;
   generate
     for (l = 0; l < LANES; l = l + 1) begin : g_lane
-      // control delayed to the adder input stage, per lane
-      reg [LM-1:0] mask_d, first_d, byp_d;
-      wire mul_v = valid_i && mask_i[l] && !byp_i;
+      // the adder-input stage control of this lane
+      reg  mask_q, first_q, byp_q;
       always @(posedge clk) begin
-        if (rst) begin
-          mask_d <= {LM{1'b0}};
-        end else begin
-          mask_d <= (LM > 1) ? {mask_d[LM-2:0], valid_i && mask_i[l]} : {LM{valid_i && mask_i[l]}};
-        end
-        first_d <= (LM > 1) ? {first_d[LM-2:0], first_i} : {LM{first_i}};
-        byp_d   <= (LM > 1) ? {byp_d[LM-2:0], byp_i} : {LM{byp_i}};
+        if (rst) mask_q <= 1'b0;
+        else     mask_q <= mask_pre[l];
+        first_q <= first_pre;
+        byp_q   <= byp_pre;
       end
+      wire mul_v = valid_i && mask_i[l] && !byp_i;
 
       wire [63:0] prod;
       wire [63:0] sum;
@@ -85,16 +118,17 @@ module cov_engine_lanes #(
         .y         (prod)
       );
 
-      // adder input registers (the accumulation loop's extra cycle, see above);
-      // +0.0 as a synchronous clear of x_q
+      // adder input registers (the accumulation loop's extra cycle, see above),
+      // loaded only when the lane has a term; +0.0 as a synchronous clear of x_q
       reg [63:0] x_q, y_q;
       reg        add_v_q;
       always @(posedge clk) begin
         if (rst) add_v_q <= 1'b0;
-        else     add_v_q <= mask_d[LM-1];
-        if (first_d[LM-1]) x_q <= 64'd0;
-        else               x_q <= sum;
-        y_q <= byp_d[LM-1] ? byp_data_i[l*64 +: 64] : prod;
+        else     add_v_q <= mask_q;
+        if (mask_q) begin
+          x_q <= first_q ? 64'd0 : sum;
+          y_q <= byp_q ? byp_data_i[l*64 +: 64] : prod;
+        end
       end
 
       fp_add #(.EXP_W(11), .FRAC_W(52)) u_add (

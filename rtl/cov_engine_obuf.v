@@ -176,40 +176,55 @@ module cov_engine_obuf #(
   );
 
   // ---------------------------------------------------------------------------
-  // chunk select: word m of chunk c is the lane at position c*W + m = {c, m}
+  // chunk select: word m of chunk c is the lane at position c*W + m = {c, m},
+  // an AND-OR over the lanes (at most one lane matches). A function called where
+  // the output register loads, so the select is evaluated (in Verilator) and
+  // toggles (on silicon) only in the cycles a chunk is taken.
   // ---------------------------------------------------------------------------
-  reg [W*64-1:0] chunk;
-  reg [31:0]     want;
-  integer m, k;
-  always @* begin
-    chunk = {(W * 64){1'b0}};
-    for (m = 0; m < W; m = m + 1) begin
-      want = ({{(32 - XW){1'b0}}, cidx_q} << LW) | m;
+  function [63:0] pick;
+    input [LANES-1:0]    msk;
+    input [LANES*PW-1:0] pos;
+    input [LANES*64-1:0] words;
+    input [31:0]         want;
+    integer k;
+    begin
+      pick = 64'd0;
       for (k = 0; k < LANES; k = k + 1) begin
-        if (d_msk[k] && ({{(32 - PW){1'b0}}, d_pos[k*PW +: PW]} == want))
-          chunk[m*64 +: 64] = chunk[m*64 +: 64] | rwords[k*64 +: 64];
+        if (msk[k] && ({{(32 - PW){1'b0}}, pos[k*PW +: PW]} == want))
+          pick = pick | words[k*64 +: 64];
       end
     end
-  end
+  endfunction
 
-  // output register stage (cuts RAM read -> select -> gearbox into two cycles)
+  // output register stage (cuts RAM read -> select -> gearbox into two cycles);
+  // the data registers load only when a chunk is taken
   reg                o_valid_q, o_last_q;
   reg [CW-1:0]       o_n_q;
-  reg [W*64-1:0]     o_data_q;
+  wire [31:0]        cbase = {{(32 - XW){1'b0}}, cidx_q} << LW;
   assign o_ready = !o_valid_q || ch_ready_i;
   always @(posedge clk) begin
     if (rst) o_valid_q <= 1'b0;
     else if (o_ready) o_valid_q <= cv_q;
-    if (o_ready) begin
+    if (ch_fire) begin
       o_n_q    <= c_n;
       o_last_q <= c_last;
-      o_data_q <= chunk;
     end
   end
+  wire [W*64-1:0] o_data;
+  genvar gm;
+  generate
+    for (gm = 0; gm < W; gm = gm + 1) begin : g_word
+      reg [63:0] o_word_q;
+      always @(posedge clk) begin
+        if (ch_fire) o_word_q <= pick(d_msk, d_pos, rwords, cbase | gm);
+      end
+      assign o_data[gm*64 +: 64] = o_word_q;
+    end
+  endgenerate
   assign ch_valid_o = o_valid_q;
   assign ch_n_o     = o_n_q;
   assign ch_last_o  = o_last_q;
-  assign ch_data_o  = o_data_q;
+  assign ch_data_o  = o_data;
 
 endmodule
 `default_nettype wire

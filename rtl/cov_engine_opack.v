@@ -40,7 +40,7 @@ module cov_engine_opack #(
     end
   endgenerate
 
-  reg [B*64-1:0] buf_q;     // word i in bits [64i +: 64]
+  wire [B*64-1:0] buf_q;    // word i in bits [64i +: 64] (the registers of g_word)
   reg [BCW-1:0] cnt_q;      // words held
   reg           fin_q;      // the job's last chunk has been taken
 
@@ -70,21 +70,45 @@ module cov_engine_opack #(
     end
   endgenerate
 
-  integer i, m;
-  reg [63:0]     nxt;
-  reg [B*64-1:0] buf_d;
-  always @* begin
-    for (i = 0; i < B; i = i + 1) begin
-      nxt = buf_q[i*64 +: 64];
-      if (pop) nxt = (i + W < B) ? buf_q[((i + W) % B)*64 +: 64] : 64'd0;
+  // Word register i: after a beat it takes word i + W (zero past the end); a chunk
+  // pushed at position base fills words base .. base + in_n_i - 1 (word i takes
+  // chunk word i - base). Its enable is a beat or a chunk word landing on it, so the
+  // registers hold (no evaluation in Verilator, no switching on silicon) in the
+  // cycles nothing moves.
+  function [63:0] word_in;
+    input [OUT_WORDS*64-1:0] data;
+    input [BCW-1:0]          rel;      // i - base
+    integer m;
+    begin
+      word_in = 64'd0;
       for (m = 0; m < W; m = m + 1) begin
-        if (push && (m < in_n_i) && ({{(32 - BCW){1'b0}}, base} + m == i))
-          nxt = in_data_i[m*64 +: 64];
+        if (rel == m[BCW-1:0]) word_in = data[m*64 +: 64];
       end
-      buf_d[i*64 +: 64] = nxt;
     end
-  end
-  always @(posedge clk) buf_q <= buf_d;
+  endfunction
+
+  genvar i;
+  generate
+    for (i = 0; i < B; i = i + 1) begin : g_word
+      reg  [63:0]    w_q;
+      /* verilator lint_off UNUSEDSIGNAL */
+      wire [31:0]    rel32 = i - {{(32 - BCW){1'b0}}, base};   // (mod 2^32; low bits used)
+      /* verilator lint_on UNUSEDSIGNAL */
+      wire           fill  = push && ({{(32 - BCW){1'b0}}, base} <= i) &&
+                             (rel32 < {{(32 - CW){1'b0}}, in_n_i});
+      wire [63:0]    shifted;
+      if (i + W < B) begin : g_sh
+        assign shifted = buf_q[(i + W)*64 +: 64];
+      end else begin : g_end
+        assign shifted = 64'd0;
+      end
+      always @(posedge clk) begin
+        if (fill)     w_q <= word_in(in_data_i, rel32[BCW-1:0]);
+        else if (pop) w_q <= shifted;
+      end
+      assign buf_q[i*64 +: 64] = w_q;
+    end
+  endgenerate
 
   always @(posedge clk) begin
     if (rst) begin

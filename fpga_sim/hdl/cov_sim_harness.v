@@ -7,11 +7,14 @@
 //
 // * Clock: generated here (Verilator --timing), CLK_PERIOD_PS per cycle. Nothing
 //   outside the model takes part in a clock edge. Each cycle is one time step: clk rises,
-//   and falls again after a zero delay (#0: the inactive region, after every process the
-//   rising edge woke has run, before their non-blocking updates), so the simulator's loop
-//   runs once per cycle instead of twice. Only rising edges clock the design; clk is back
-//   at 0 whenever the step ends, so nothing outside can (or needs to) wait on its edges:
-//   clk_period_ps tells the driver the period.
+//   and falls again in the same step's NBA region (a non-blocking assignment, together with
+//   the design's own register updates), so the simulator's loop runs once per cycle instead
+//   of twice. Only rising edges clock the design; clk is back at 0 whenever the step ends,
+//   so nothing outside can (or needs to) wait on its edges: clk_period_ps tells the driver
+//   the period. No #0 delay: a static #0 makes Verilator (5.04x, IEEE inactive-region
+//   scheduling) evaluate every process of the design in its 'act' section, every register
+//   through a delayed-assignment copy, which cost about half of the engine's simulation
+//   time per cycle (bench/README.md, simulation speed).
 // * Registers: the driver posts one access at a time (axil_*); a small AXI4-Lite master
 //   here performs it on the engine's s_axil port (the driver sequence of rtl/README.md is
 //   the driver's: it decides every access) and answers with a toggle, so an access costs
@@ -84,11 +87,12 @@ module cov_sim_harness #(
     reg clk;
     initial begin
         clk = 1'b0;
-        forever begin
-            #(CLK_PERIOD_PS) clk = 1'b1;
-            #0 clk = 1'b0;
-        end
+        forever #(CLK_PERIOD_PS) clk = 1'b1;
     end
+    // the fall: a non-blocking assignment of the rising edge itself (NBA region)
+    /* verilator lint_off MULTIDRIVEN */
+    always @(posedge clk) clk <= 1'b0;
+    /* verilator lint_on MULTIDRIVEN */
     assign clk_period_ps = CLK_PERIOD_PS;
 
     // ----------------------------------------------------------------- engine
