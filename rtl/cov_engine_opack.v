@@ -90,12 +90,10 @@ module cov_engine_opack #(
   genvar i;
   generate
     for (i = 0; i < B; i = i + 1) begin : g_word
+      localparam [BCW-1:0] I_B = i;
       reg  [63:0]    w_q;
-      /* verilator lint_off UNUSEDSIGNAL */
-      wire [31:0]    rel32 = i - {{(32 - BCW){1'b0}}, base};   // (mod 2^32; low bits used)
-      /* verilator lint_on UNUSEDSIGNAL */
-      wire           fill  = push && ({{(32 - BCW){1'b0}}, base} <= i) &&
-                             (rel32 < {{(32 - CW){1'b0}}, in_n_i});
+      wire [BCW-1:0] rel  = I_B - base;          // chunk word landing here (if base <= i)
+      wire           fill = push && (base <= I_B) && (rel < {{(BCW - CW){1'b0}}, in_n_i});
       wire [63:0]    shifted;
       if (i + W < B) begin : g_sh
         assign shifted = buf_q[(i + W)*64 +: 64];
@@ -103,7 +101,7 @@ module cov_engine_opack #(
         assign shifted = 64'd0;
       end
       always @(posedge clk) begin
-        if (fill)     w_q <= word_in(in_data_i, rel32[BCW-1:0]);
+        if (fill)     w_q <= word_in(in_data_i, rel);
         else if (pop) w_q <= shifted;
       end
       assign buf_q[i*64 +: 64] = w_q;
