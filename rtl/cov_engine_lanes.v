@@ -25,8 +25,9 @@
 //
 // Valid-gated enables: x_q / y_q load only for a lane whose mask bit is set at the
 // adder input stage (an idle or masked-off lane keeps its registers: no switching
-// on silicon, no evaluation in Verilator); fp_add then sees the held operands with
-// in_valid low. A masked-off lane's res_o is don't-care (every consumer selects by
+// on silicon, no evaluation in Verilator; x_q's +0.0 clear alone also acts on a
+// masked-off lane, as a plain synchronous reset); fp_add then sees the held
+// operands with in_valid low. A masked-off lane's res_o is don't-care (every consumer selects by
 // the same tile mask).
 module cov_engine_lanes #(
   parameter integer ROWS = 6,
@@ -125,10 +126,11 @@ module cov_engine_lanes #(
       always @(posedge clk) begin
         if (rst) add_v_q <= 1'b0;
         else     add_v_q <= mask_q;
-        if (mask_q) begin
-          x_q <= first_q ? 64'd0 : sum;
-          y_q <= byp_q ? byp_data_i[l*64 +: 64] : prod;
-        end
+        // (the clear does not wait for the enable: it maps onto the flip-flops'
+        // synchronous reset, which has priority over their clock enable)
+        if (first_q)     x_q <= 64'd0;
+        else if (mask_q) x_q <= sum;
+        if (mask_q) y_q <= byp_q ? byp_data_i[l*64 +: 64] : prod;
       end
 
       fp_add #(.EXP_W(11), .FRAC_W(52)) u_add (
