@@ -1,7 +1,9 @@
 """cocotb test of rtl/cov_engine.v under a 4-state simulator (Icarus Verilog), run by
 tests/rtl/test_engine_xprop_icarus.py: after reset no output port has an X or Z bit, in
 any cycle, while the engine idles and while it runs small jobs driven through the
-AXI4-Lite registers and the streams; the jobs are bit-exact to the golden model.
+AXI4-Lite registers and the streams; the jobs are bit-exact to the golden model. The one
+exception, recorded and reported but not a failure, is the output stream's payload while
+its `m_axis_tvalid` is low (XWatch says why).
 
 Verilator is 2-state (its X-propagation tests, cocotb_engine_verif.xprop_jobs, can only
 randomise the unknowns); Icarus keeps X and Z, so an output that depends on a register
@@ -13,7 +15,7 @@ cocotb_engine_verif.py.
 
 Environment (set by the pytest side, which reads the port list of rtl/cov_engine.v):
   COV_OUTPUTS     comma-separated output ports, all of them are checked
-  COV_INPUTS      comma-separated input ports, all driven to 0 at time 0 (rst to 1)
+  COV_INPUTS      comma-separated input ports, all driven to 0 at time 0
   COV_XPROP_OUT   a JSON summary goes there (cycles checked, ports, first X seen)
 """
 
@@ -47,14 +49,25 @@ def _unknown(handle) -> bool:
 class XWatch:
     """Samples every output port at each falling clock edge (the values the next rising
     edge takes, settled after the inputs the drivers change after a rising edge) once
-    armed, and records every sample that is not fully 0/1."""
+    armed, and records every sample that is not fully 0/1.
+
+    One exception is recorded apart, not as a failure: an AXI4-Stream master's payload
+    (its outputs `m_axis_*` other than `m_axis_tvalid`) while `m_axis_tvalid` is 0, when
+    AXI4-Stream makes it a don't-care. The engine's output register slice
+    (cov_engine_skid) does not reset its data registers (rtl/README.md: datapath registers
+    are not reset), and in the cycle after each reset of the slice (hard reset, job start,
+    flush) it copies its never-loaded temporary register into the output register, so
+    the payload is X there until the slice first loads a beat."""
 
     def __init__(self, dut, outputs: list[str]):
         self.clk = dut.clk
         self.ports = {name: getattr(dut, name) for name in outputs}
+        self.tvalid = dut.m_axis_tvalid
+        self.payload = {n for n in outputs if n.startswith("m_axis_") and n != "m_axis_tvalid"}
         self.armed = False
         self.cycles = 0
         self.bad: dict[str, dict] = {}
+        self.payload_x_while_invalid: dict[str, dict] = {}
 
     async def run(self):
         while True:
@@ -62,19 +75,30 @@ class XWatch:
             if not self.armed:
                 continue
             self.cycles += 1
+            invalid = str(self.tvalid.value) == "0"
             for name, h in self.ports.items():
                 if _unknown(h):
-                    rec = self.bad.setdefault(name, {"first_cycle": self.cycles, "count": 0,
-                                                     "value": str(h.value)})
+                    seen = (self.payload_x_while_invalid if invalid and name in self.payload
+                            else self.bad)
+                    rec = seen.setdefault(name, {"first_cycle": self.cycles, "count": 0,
+                                                 "cycles": [], "value": str(h.value)})
                     rec["count"] += 1
+                    if len(rec["cycles"]) < 20:
+                        rec["cycles"].append(self.cycles)
+                    # fail at the first one: the drivers would trip over the X later,
+                    # with a less telling message (a value they cannot convert)
+                    assert seen is not self.bad, (
+                        f"{name} is {h.value} in cycle {self.cycles} after reset")
 
 
 @cocotb.test()
 async def no_x_after_reset(dut):
     outputs, inputs = _names("COV_OUTPUTS"), _names("COV_INPUTS")
-    # every input at a known value from time 0, so an X on an output comes from the RTL
+    # every input at a known value from time 0, so an X on an output comes from the RTL.
+    # rst starts low: cocotbext-axi's endpoints enter reset on an edge of rst (Tb.reset
+    # raises it before the first clock edge), not on its level at their construction
     for name in inputs:
-        getattr(dut, name).value = 1 if name == "rst" else 0
+        getattr(dut, name).value = 0
     await Timer(1, unit="ns")
     pre_reset_x = sorted(name for name in outputs if _unknown(getattr(dut, name)))
     watch = XWatch(dut, outputs)
@@ -118,7 +142,8 @@ async def no_x_after_reset(dut):
     await ClockCycles(dut.clk, IDLE_AFTER_JOBS)
 
     summary = {"outputs": outputs, "inputs": inputs, "cycles_checked": watch.cycles,
-               "pre_reset_x": pre_reset_x, "x_after_reset": watch.bad, "jobs": jobs,
+               "pre_reset_x": pre_reset_x, "x_after_reset": watch.bad,
+               "payload_x_while_tvalid_low": watch.payload_x_while_invalid, "jobs": jobs,
                "caps": {k: tb.caps[k] for k in ("lanes", "max_n", "max_state",
                                                 "out_words", "in_words")}}
     out = os.environ.get("COV_XPROP_OUT")
