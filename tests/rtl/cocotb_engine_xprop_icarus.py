@@ -1,7 +1,9 @@
 """cocotb test of rtl/cov_engine.v under a 4-state simulator (Icarus Verilog), run by
 tests/rtl/test_engine_xprop_icarus.py: after reset no output port has an X or Z bit, in
 any cycle, while the engine idles and while it runs small jobs driven through the
-AXI4-Lite registers and the streams; the jobs are bit-exact to the golden model. The one
+AXI4-Lite registers and the streams (with input gaps and output back-pressure, special
+values, a short input, a SOFT_RESET during the output); the jobs are bit-exact to the
+golden model. The one
 exception, recorded and reported but not a failure, is the output stream's payload while
 its `m_axis_tvalid` is low (XWatch says why).
 
@@ -29,9 +31,14 @@ import cocotb
 import numpy as np
 from cocotb.triggers import ClockCycles, FallingEdge, RisingEdge, Timer
 from cocotb_cov_engine import Tb, make_job
-from cocotb_engine_verif import run_special, special_jobs
+from cocotb_engine_verif import Handshakes, expect_idle, flush_streams, run_special, special_jobs
+from cocotbext.axi import AxiStreamFrame
 
 from fpga_sim import engine_format as reg
+from fpga_sim.engine_format import CTRL_CLEAR as CLEAR
+from fpga_sim.engine_format import CTRL_SOFT_RESET as SOFT_RESET
+from fpga_sim.engine_format import CTRL_START as START
+from fpga_sim.engine_format import E_SHORT, input_words
 
 IDLE_AFTER_RESET = 200   # cycles the engine sits idle after reset before the first access
 IDLE_AFTER_JOBS = 100    # and after the last job
@@ -139,6 +146,36 @@ async def no_x_after_reset(dut):
     label, P, dv, dd, padd = special_jobs(rng, m, n)[-1]   # a mix of NaN / inf / subnormals
     got, _, _ = await run_special(tb, label, P, dv, dd, padd)
     jobs.append({"special": label, "words": int(got.size)})
+
+    # an input error: a short input (5 words missing) ends the job with INPUT_SHORT
+    P, dv, dd, padd = make_job(rng, m, n, False)
+    words = input_words(P, dv, dd, padd)
+    await tb.program(n, P.shape[0], False)
+    await tb.wr(reg.CTRL, START)
+    await tb.src.send(AxiStreamFrame(words[:-5].astype("<f8").tobytes()))
+    await tb.wait_done(1000)
+    assert await tb.status() == (0, 1, E_SHORT)
+    await tb.wr(reg.CTRL, CLEAR)
+    jobs.append({"error": "short input", "words_sent": int(words.size - 5)})
+
+    # SOFT_RESET with the output half sent under back-pressure, then a bit-exact job
+    hs = Handshakes(dut)
+    P, dv, dd, padd = make_job(rng, m, n, True)
+    await tb.program(n, P.shape[0], True)
+    await tb.wr(reg.CTRL, START)
+    tb.sink.set_pause_generator(pauses(0.7))
+    tb.src.send_nowait(AxiStreamFrame(input_words(P, dv, dd, padd).astype("<f8").tobytes()))
+    while hs.out < 10:
+        await RisingEdge(dut.clk)
+    await tb.wr(reg.CTRL, SOFT_RESET)
+    flush_streams(tb)
+    tb.no_pauses()
+    await expect_idle(tb)
+    jobs.append({"soft_reset": "during output", "beats_out": hs.out})
+    P, dv, dd, padd = make_job(rng, m, n, False)
+    got, _ = await tb.run_job(P, dv, dd, padd)
+    jobs.append({"m": m, "n": n, "per_feature": False, "words": int(got.size),
+                 "after": "soft reset"})
     await ClockCycles(dut.clk, IDLE_AFTER_JOBS)
 
     summary = {"outputs": outputs, "inputs": inputs, "cycles_checked": watch.cycles,
