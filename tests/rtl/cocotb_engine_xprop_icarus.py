@@ -63,8 +63,10 @@ class XWatch:
     AXI4-Stream makes it a don't-care. The engine's output register slice
     (cov_engine_skid) does not reset its data registers (rtl/README.md: datapath registers
     are not reset), and in the cycle after each reset of the slice (hard reset, job start,
-    flush) it copies its never-loaded temporary register into the output register, so
-    the payload is X there until the slice first loads a beat."""
+    flush: `s_ready_q` low, `m_ready_i` high) it copies its temporary register into the
+    output register; the temporary register is X until the first stalled beat, so each
+    such cycle before that stall has an X payload (here cycle 1 and the first job's
+    start)."""
 
     def __init__(self, dut, outputs: list[str]):
         self.clk = dut.clk

@@ -3,8 +3,9 @@ issue 17 item 3: one small configuration under Icarus Verilog through cocotb, no
 on any output port after reset, jobs bit-exact.
 
 Finding (recorded, not a failure): `m_axis_tdata`, `m_axis_tkeep` and `m_axis_tlast`
-are X in the cycle after each reset of the output register slice (hard reset, job start)
-while `m_axis_tvalid` is low, where AXI4-Stream makes them don't-cares. Cause: in
+are X in the cycle after a reset of the output register slice (the hard reset, a job
+start) until the slice's first stalled beat, while `m_axis_tvalid` is low, where
+AXI4-Stream makes them don't-cares (here cycles 1 and 273 after reset). Cause: in
 cov_engine_skid neither data register is reset (the datapath convention of
 rtl/README.md), and in the cycle after a reset (`s_ready_q` low, `m_ready_i` high,
 `tmp_out`) the output register takes the temporary register, which holds X until the
