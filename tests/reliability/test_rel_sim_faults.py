@@ -56,13 +56,19 @@ def _good(client, seed: int) -> None:
 
 def _fault_during_request(node, client, sig, seed: int):
     """Send a long request, deliver ``sig`` to the simulator while it computes it;
-    returns (response, simulator pid). Retries (3x) if the job finished first."""
-    for attempt in range(3):
+    returns (response, simulator pid). Retries (5x) if the job finished first: the
+    biggest job of the small configuration takes only some tens of ms to simulate, so
+    the signal is sent after one clock tick of the simulator's CPU time."""
+    for attempt in range(5):
+        if not simulator_pids(node.pid):
+            # a SIGKILL that came after the job: the node starts a new simulator on
+            # the next request
+            _good(client, seed + 50 + attempt)
         (sim,) = simulator_pids(node.pid)
         job = random_job(np.random.default_rng(seed + attempt), *BIG)
         future = client.call_async(fill_request(ComputeCovariance.Request(), *job))
         client.executor.spin_once(timeout_sec=0.01)
-        busy = wait_busy(sim, ticks=3, timeout_s=60)
+        busy = wait_busy(sim, ticks=1, timeout_s=60)
         os.kill(sim, sig)
         client.executor.spin_until_future_complete(future, timeout_sec=120)
         assert future.done(), "no answer within 120 s"
