@@ -143,13 +143,13 @@ MUTATIONS = {
                  ("a_hold", "a_data", "a_count_n", "a_last", "a_after")),
         # tlast on a full beat before the last word
         Mutation("opack_last", "cov_engine_opack.v",
-                 r"wire\s+last_bt\s*=\s*fin_q && \(cnt_q != \{BCW\{1'b0\}\}\) && \(cnt_q <= W_B\);",
-                 "wire last_bt = fin_q && (cnt_q != {BCW{1'b0}});", "w1",
+                 r"last_q <= fin_d && \(cnt_d != \{BCW\{1'b0\}\}\) && \(cnt_d <= W_B\);",
+                 "last_q <= fin_d && (cnt_d != {BCW{1'b0}});", "w1",
                  ("a_last", "a_keep_n", "a_after")),
         # the input accepted with a full buffer: words overwritten (overflow)
         Mutation("opack_overflow", "cov_engine_opack.v",
-                 r"assign in_ready_o\s*=\s*\(cnt_q < W2_B\) && !fin_q;",
-                 "assign in_ready_o = (cnt_q <= W2_B) && !fin_q;", "w1",
+                 r"rdy_q\s*<= \(cnt_d < W2_B\) && !fin_d;",
+                 "rdy_q <= (cnt_d <= W2_B) && !fin_d;", "w1",
                  ("a_count", "a_data", "a_count_n")),
         # a partial beat sent before the job's end (packing not dense)
         Mutation("opack_partial", "cov_engine_opack.v",
@@ -208,7 +208,7 @@ MUTATIONS = {
                  ("a_code", "a_noout", "a_long", "a_count")),
         # surplus words in the beat that holds the last expected word are not seen
         Mutation("engine_long_extra", "cov_engine_in.v",
-                 r"\(to_end && \(\{17'd0, bnw_q\} > rem_q\)\);", "1'b0;", "long",
+                 r"\(to_end && !rem_hi_q && \(bnw_q > rem_q\[2:0\]\)\);", "1'b0;", "long",
                  ("a_code", "a_noout", "a_long", "a_count")),
         # the discard state never ends: the engine hangs after a long input
         Mutation("engine_long_hang", "cov_engine.v",
