@@ -312,7 +312,9 @@ def _restart_round(start_node, ros_context, sig, label: str) -> dict:
     first = start_node("golden", namespace=f"restarted_{label}", publish_timing=False)
     client = connect(first, ros_context, f"dds_restart_client_{label}")
     try:
-        request, golden = _job_request(11, m=20, n=8)  # N = 133
+        # N = 613, n = 8 (a full SLAM map): big enough that the golden node has not
+        # answered all 20 when the signal comes (at N = 133 it had, on a quiet machine)
+        request, golden = _job_request(11, m=100, n=8)
         _call_with_retry(client, request)
         futures = [client.call_async(request) for _ in range(20)]
         while not any(f.done() for f in futures):
@@ -337,9 +339,9 @@ def _restart_round(start_node, ros_context, sig, label: str) -> dict:
         time.sleep(0.5)
         records = read_timings(second.timing_log)
         # Fast DDS may hand the new node requests the old one had not taken (stale ones,
-        # N = 133 here): they are computed, and their answers dropped by the client,
+        # N = 613 here): they are computed, and their answers dropped by the client,
         # which forgot those calls
-        stale = sum(t.state_dim_in == 133 for t in records)
+        stale = sum(t.state_dim_in == 613 for t in records)
         assert len(records) - stale <= attempts, (len(records), stale, attempts)
         assert second.stop(signal.SIGINT) == 0, second.output()
     finally:
@@ -364,5 +366,5 @@ def test_node_restarted_under_pending_calls(start_node, ros_context, sig, rounds
                         f"{r['ended_s']:.1f} s, new node served on attempt {r['attempts']} "
                         f"(and computed {r['stale']} stale requests of the old one)"
                         for r in results)
-    report(f"DDS fault: node {sig.name} under 20 pending calls (N = 133), then restarted "
+    report(f"DDS fault: node {sig.name} under 20 pending calls (N = 613), then restarted "
            f"({rounds} round(s)): {summary} (bound {PENDING_BOUND_S:g} s, no hang)")
