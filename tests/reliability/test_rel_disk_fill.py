@@ -36,6 +36,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from cov_accel_msgs.msg import AccelTiming
+from disk_fill_worker import timing
 from mcap_check import doctor_problems
 from node_harness import bits_equal, connect, descendants, node_command
 from rel_helpers import report
@@ -84,20 +85,13 @@ def _in_tmpfs(mount: Path, command: list[str], size: int = TMPFS_BYTES) -> list[
             str(mount), *command]
 
 
-def _timing(i: int) -> AccelTiming:
-    t = AccelTiming()
-    t.header.stamp.sec, t.header.stamp.nanosec = 1_700_000_000 + i, 0
-    t.request_id, t.backend, t.success = i, "golden", True
-    return t
-
-
 def _record_bytes(tmp_path: Path) -> int:
     """What one record adds to a log (its chunk and message index)."""
     path = tmp_path / "size_probe.mcap"
     with TimingLog(path) as log:
-        log.write(_timing(1))
+        log.write(timing(1))
         one = path.stat().st_size
-        log.write(_timing(2))
+        log.write(timing(2))
         return path.stat().st_size - one
 
 
@@ -191,7 +185,7 @@ def test_partial_chunk_does_not_hide_later_records(tmp_path):
     with TimingLog(path) as log:
         for i in range(1, 11):
             offsets.append(path.stat().st_size)
-            log.write(_timing(i))
+            log.write(timing(i))
         offsets.append(path.stat().st_size)
     data = path.read_bytes()
     damaged = tmp_path / "damaged.mcap"
