@@ -28,6 +28,13 @@ SERVICE = "/cov_accel/compute_covariance"
 # silently (a burst of 1,000 raw calls got 133 answers). Leaves room for a second client.
 MAX_IN_FLIGHT = 64
 
+# The client sees the service ready once *it* has matched the service's request reader
+# and response writer; the service may not yet have matched the client's response
+# reader. rmw_fastrtps then waits 100 ms for it and drops the answer ("failed to send
+# response (timeout)") - on a loaded machine the first call after discovery can hang.
+# Spinning this long after the service first shows up lets discovery finish both ways.
+DISCOVERY_SETTLE_S = 0.5
+
 
 class ServiceTimeout(TimeoutError):
     pass
@@ -46,17 +53,37 @@ class CovAccelClient:
         self.timeout_s = timeout_s
         self.description = f"service {service}"
         self._in_flight: list = []
+        self._settled = False
 
     def wait_for_service(self, timeout_s: float = 30.0) -> bool:
-        return self.client.wait_for_service(timeout_sec=timeout_s)
+        fresh = self._fresh()
+        if not self.client.wait_for_service(timeout_sec=timeout_s):
+            return False
+        if fresh:
+            self._settle()
+        return True
 
     def wait(self, timeout_s: float) -> bool:
         """``wait_for_service`` in half-second steps (a signal can end it between them)."""
+        fresh = self._fresh()
         deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline:
             if self.client.wait_for_service(timeout_sec=0.5):
+                if fresh:
+                    self._settle()
                 return True
         return False
+
+    def _fresh(self) -> bool:
+        """True when the service is new to this client: never settled, or gone since."""
+        return not self._settled or not self.client.service_is_ready()
+
+    def _settle(self) -> None:
+        """Give the service time to match our response reader (DISCOVERY_SETTLE_S)."""
+        deadline = time.monotonic() + DISCOVERY_SETTLE_S
+        while (left := deadline - time.monotonic()) > 0:
+            self.executor.spin_once(timeout_sec=left)
+        self._settled = True
 
     def call_async(self, request):
         """Send ``request``; returns its future. With ``MAX_IN_FLIGHT`` unanswered
