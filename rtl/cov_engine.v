@@ -258,6 +258,7 @@ module cov_engine #(
   reg  [15:0]   nst_q;
   reg           pf_q;
   reg           comp_q;
+  reg           comp_inc_q;   // COMPUTE counts this cycle (comp_q || grp_start, registered)
   reg  [12:0]   dv_cols_q;    // dv columns that take part in the L and F chains
   reg           pack_q;       // the stream carries only those columns (packed dv_k)
   reg  [6:0]    dvw_q;        // dv words per record: 78, or 6 K packed
@@ -285,7 +286,8 @@ module cov_engine #(
   wire grp_start;
 
   // the input side (cov_engine_in) hands over one registered beat a cycle
-  wire       bt_in, bt_in_last, bt_in_complete, bt_in_extra, bt_in_nz;
+  wire       bt_in, bt_in_last, bt_in_complete, bt_in_extra;
+  wire       in_nz;        // registered: the previous beat held a non-zero skipped-column word
   wire [2:0] bt_in_words;
   wire       in_wr = bt_in && (state_q == S_INPUT);
   // input errors end the job at once; the L groups already computing are dropped
@@ -293,8 +295,9 @@ module cov_engine #(
   wire in_err_short = in_wr && bt_in_last && !bt_in_complete;
   wire in_err_long  = in_wr && !in_err_short && (bt_in_extra || (bt_in_complete && !bt_in_last));
   // (the beat that completes the input holds no dv word: every stream ends with a
-  // dd / Padd_k section of 9 or more words, or with Pv, so a skipped-column word is
-  // in cols_nz_q by then and the per-word check stays out of the abort fan-out)
+  // dd / Padd_k section of 9 or more words, or with Pv, i.e. three beats or more after
+  // the last dv word, so a skipped-column word is in cols_nz_q by then (in_nz comes
+  // a cycle after its beat) and the per-word check stays out of the abort fan-out)
   wire in_err_nz    = in_wr && !in_err_short && !in_err_long && bt_in_complete && cols_nz_q;
   wire in_ok        = in_wr && !in_err_short && !in_err_long && !in_err_nz && bt_in_complete;
   wire in_abort     = in_err_short || in_err_long || in_err_nz;
@@ -312,6 +315,7 @@ module cov_engine #(
       compute_q  <= 64'd0;
       in_count_q <= 32'd0;
       comp_q     <= 1'b0;
+      comp_inc_q <= 1'b0;
       n_q        <= {KW{1'b0}};
       nlast_q    <= {KW{1'b0}};
       nst_q      <= 16'd13;
@@ -322,8 +326,12 @@ module cov_engine #(
       cols_nz_q  <= 1'b0;
     end else begin
       if (busy_q) cycles_q <= cycles_q + 64'd1;
-      // COMPUTE runs from the first group start (possibly during the input)
-      if (comp_q || grp_start) compute_q <= compute_q + 64'd1;
+      // COMPUTE runs from the first group start (possibly during the input); counted
+      // a cycle late (comp_inc_q) so the scheduler's group start stays out of the
+      // 64-bit adder: the count is complete a cycle after comp_q falls, long before
+      // DONE (the last result beat is many cycles after the scheduler's end)
+      comp_inc_q <= comp_q || grp_start;
+      if (comp_inc_q) compute_q <= compute_q + 64'd1;
       if (grp_start) comp_q <= 1'b1;
       if (ctrl_clear && !ctrl_start) begin
         done_q <= 1'b0;
@@ -356,7 +364,7 @@ module cov_engine #(
         in_count_q <= in_count_q + {29'd0, bt_in_words};
       case (state_q)
         S_INPUT: begin
-          if (in_wr && bt_in_nz) cols_nz_q <= 1'b1;
+          if (in_nz) cols_nz_q <= 1'b1;
           if (in_abort) comp_q <= 1'b0;
           if (in_err_short || in_err_nz || (in_err_long && bt_in_last)) begin
             err_q   <= in_err_short ? E_SHORT : in_err_nz ? E_COLS_NZ : E_LONG;
@@ -651,8 +659,8 @@ module cov_engine #(
     .s_axis_tvalid (s_axis_tvalid), .s_axis_tready (s_axis_tready),
     .s_axis_tlast (s_axis_tlast),
     .beat_o (bt_in), .beat_last_o (bt_in_last), .beat_words_o (bt_in_words),
-    .beat_complete_o (bt_in_complete), .beat_extra_o (bt_in_extra), .beat_nz_o (bt_in_nz),
-    .write_i (state_q == S_INPUT),
+    .beat_complete_o (bt_in_complete), .beat_extra_o (bt_in_extra),
+    .write_i (state_q == S_INPUT), .nz_o (in_nz),
     .feat_o (wm_feat), .pv_cols_o (wm_pv_cols), .pv_done_o (wm_pv_done),
     .dv_ra_i (dv_ra), .dd_ra_i (dd_ra), .pa_row_i (pa_ra), .pv_p0_i (pv_p032[PV_PW-1:0]),
     .dv_rd_o (dv_rd), .dd_rd_o (dd_rd), .pa_rd_o (pa_rd), .pv_rd_o (pv_rd)

@@ -3,9 +3,15 @@
 //
 // Takes IN_WORDS 64-bit words a beat (s_axis, word w in bits [64w+63:64w], tkeep
 // one byte lane per byte; the kept words of a beat come first) into a registered
-// beat stage, and writes every word of the beat in the following cycle into the
-// operand buffers. Each buffer is banked so that the words of one beat always go
-// to different RAMs (one write port each): no word waits for another.
+// beat stage, decodes every word's buffer, bank and address in the following cycle
+// into a registered write stage, and writes the words from there into the operand
+// buffers one cycle later. Each buffer is banked so that the words of one beat
+// always go to different RAMs (one write port each): no word waits for another.
+// (The write lands a cycle after the watermarks show it; a read is issued at the
+// earliest in the cycle after a watermark moves and reaches the RAM a cycle later,
+// through cov_engine's registered read address: after the write. So the input
+// buffers never see a read of a word in the cycle it is written, and are built
+// without read/write collision logic, NO_RW_CHECK.)
 //
 // Stream order (rtl/README.md, Input stream):
 //   [Padd, 9 words, row-major]                     shared mode only
@@ -62,8 +68,9 @@ module cov_engine_in #(
   output wire [2:0]             beat_words_o,
   output wire                   beat_complete_o, // all expected words are in after it
   output wire                   beat_extra_o,    // it holds words beyond the expected
-  output wire                   beat_nz_o,       // a skipped dv column word is not +-0
   input  wire                   write_i,         // write its words (input phase)
+  // registered, the cycle after the beat: a skipped dv column word of it was not +-0
+  output wire                   nz_o,
 
   // watermarks (registered)
   output wire [KW:0]            feat_o,          // complete feature records
@@ -118,14 +125,19 @@ module cov_engine_in #(
   reg              bv_q, blast_q;
   reg [W*64-1:0]   bdata_q;
   reg [WCW-1:0]    bnw_q;
+  reg [W-1:0]      bnz_q;       // word w is not +-0.0 (compared before the beat register)
   wire fire = s_axis_tvalid && tready_q;
   assign s_axis_tready = tready_q;
 
   reg [WCW-1:0] keep_cnt;
+  reg [W-1:0]   word_nz;
   integer kw;
   always @* begin
     keep_cnt = {WCW{1'b0}};
-    for (kw = 0; kw < W; kw = kw + 1) keep_cnt = keep_cnt + {{(WCW - 1){1'b0}}, s_axis_tkeep[8*kw]};
+    for (kw = 0; kw < W; kw = kw + 1) begin
+      keep_cnt = keep_cnt + {{(WCW - 1){1'b0}}, s_axis_tkeep[8*kw]};
+      word_nz[kw] = (s_axis_tdata[kw*64 +: 63] != 63'd0);
+    end
   end
 
   always @(posedge clk) begin
@@ -141,6 +153,7 @@ module cov_engine_in #(
     if (fire) begin
       bdata_q <= s_axis_tdata;
       bnw_q   <= keep_cnt;
+      bnz_q   <= word_nz;
       blast_q <= s_axis_tlast;
     end
   end
@@ -249,7 +262,8 @@ module cov_engine_in #(
     end
   endfunction
 
-  wire [3:0]  lp_cur  = lo_period(sec_q);
+  reg  [3:0]  lp_q;        // lo_period(sec_q), registered with sec_q
+  wire [3:0]  lp_cur  = lp_q;
   wire [3:0]  lp_nxt  = lo_period(nsec);
   wire        split   = !rem_hi_q && (bnw_q >= rem_q[2:0]);  // the beat reaches the section end
   wire [2:0]  over    = bnw_q - rem_q[2:0];         // words into the next section
@@ -321,10 +335,9 @@ module cov_engine_in #(
         w_nz[wi]                    = nz_n;
       end
       w_ok[wi] = (wi[2:0] < bnw_q) && (w_sec[wi*3 +: 3] != SEC_END);
-      w_nz[wi] = w_nz[wi] && w_ok[wi] && !packed_q && (bdata_q[wi*64 +: 63] != 63'd0);
+      w_nz[wi] = w_nz[wi] && w_ok[wi] && !packed_q && bnz_q[wi];
     end
   end
-  assign beat_nz_o = |w_nz;
 
   // ---------------------------------------------------------------------------
   // position update
@@ -338,6 +351,7 @@ module cov_engine_in #(
     if (rst || start_i) begin
       // shared Padd first, or record 0 (pf_i: the job's PADD_MODE at start_i)
       sec_q     <= pf_i ? SEC_DV : SEC_PAS;
+      lp_q      <= pf_i ? lo_period(SEC_DV) : lo_period(SEC_PAS);
       rem_q     <= pf_i ? {13'd0, dv_words_i} : 20'd9;
       rem_hi_q  <= pf_i ? (dv_words_i[6:3] != 4'd0) : 1'b1;
       dvb13_q   <= 'd13;
@@ -362,6 +376,7 @@ module cov_engine_in #(
         end
       end else begin
         sec_q <= nsec;
+        lp_q  <= lp_nxt;
         lo_q  <= adv_nxt[3:0];
         hi_q  <= adv_nxt[19:4];
         if (nk_inc) begin
@@ -389,7 +404,39 @@ module cov_engine_in #(
   assign pv_done_o = pv_done_q;
 
   // ---------------------------------------------------------------------------
-  // buffer writes: every RAM takes the (at most one) word of the beat aimed at it
+  // write stage: the decoded words of the beat, registered (the decode above ends
+  // here; the bank selects below are one compare from these registers)
+  // ---------------------------------------------------------------------------
+  reg [W-1:0]          q_ok;              // word w is written (an expected word, upd)
+  reg [W*3-1:0]        q_sec;
+  reg [W*4-1:0]        q_lo;
+  reg [W*20-1:0]       q_pv;
+  reg [W*DV_A-1:0]     q_adv;
+  reg [W*DD_A-1:0]     q_add;
+  reg [W*(DD_A+1)-1:0] q_gpa;
+  reg [W*64-1:0]       q_data;
+  reg                  nz_q;
+  always @(posedge clk) begin
+    if (rst) begin
+      q_ok <= {W{1'b0}};
+      nz_q <= 1'b0;
+    end else begin
+      q_ok <= w_ok & {W{upd}};
+      nz_q <= upd && (|w_nz);
+    end
+    q_sec  <= w_sec;
+    q_lo   <= w_lo;
+    q_pv   <= w_pv;
+    q_adv  <= w_adv;
+    q_add  <= w_add;
+    q_gpa  <= w_gpa;
+    q_data <= bdata_q;
+  end
+  assign nz_o = nz_q;
+
+  // ---------------------------------------------------------------------------
+  // buffer writes: every RAM takes the (at most one) word of the write stage
+  // aimed at it
   // ---------------------------------------------------------------------------
   reg [5:0]        dv_we, dd_we;
   reg [6*DV_A-1:0] dv_wa;
@@ -413,46 +460,46 @@ module cov_engine_in #(
   always @* begin
     bk = 0;  // assigned on every path: Yosys would keep a latch for it otherwise
     dv_we = 6'd0; dd_we = 6'd0; pa_we = 6'd0; pv_we = {PVM{1'b0}};
-    dv_wa = {(6 * DV_A){1'b0}}; dd_wa = {(6 * DD_A){1'b0}}; pa_wa = {(6 * PA_A){1'b0}};
-    pv_wa = {(PVM * PV_A){1'b0}};
-    dv_wd = {(6 * 64){1'b0}}; dd_wd = {(6 * 64){1'b0}}; pa_wd = {(6 * 64){1'b0}};
-    pv_wd = {(PVM * 64){1'b0}};
+    // address and data default to word 0's (a RAM whose enable is low ignores them;
+    // no zeroing mux in front of the block RAM ports)
+    dv_wa = {6{q_adv[DV_A-1:0]}}; dd_wa = {6{q_add[DD_A-1:0]}};
+    pa_wa = {6{q_gpa[PA_A:1]}};
+    pv_wa = {PVM{(PVM == 1) ? q_pv[PV_A-1:0] : q_pv[LPM +: PV_A]}};
+    dv_wd = {6{q_data[63:0]}}; dd_wd = {6{q_data[63:0]}}; pa_wd = {6{q_data[63:0]}};
+    pv_wd = {PVM{q_data[63:0]}};
     for (wj = 0; wj < W; wj = wj + 1) begin
-      s_w  = w_sec[wj*3 +: 3];
-      lo_w = w_lo[wj*4 +: 4];
-      p_w  = w_pv[wj*20 +: 20];
-      a_dv = w_adv[wj*DV_A +: DV_A];
-      a_dd = w_add[wj*DD_A +: DD_A];
-      g_pa = w_gpa[wj*(DD_A+1) +: DD_A+1];
-      if (w_ok[wj]) begin
+      s_w  = q_sec[wj*3 +: 3];
+      lo_w = q_lo[wj*4 +: 4];
+      p_w  = q_pv[wj*20 +: 20];
+      a_dv = q_adv[wj*DV_A +: DV_A];
+      a_dd = q_add[wj*DD_A +: DD_A];
+      g_pa = q_gpa[wj*(DD_A+1) +: DD_A+1];
+      if (q_ok[wj]) begin
         for (bk = 0; bk < 6; bk = bk + 1) begin
           if ((s_w == SEC_DV) && (lo_w == bk[3:0])) begin
             dv_we[bk] = 1'b1;
             dv_wa[bk*DV_A +: DV_A] = a_dv;
-            dv_wd[bk*64 +: 64] = bdata_q[wj*64 +: 64];
+            dv_wd[bk*64 +: 64] = q_data[wj*64 +: 64];
           end
           if ((s_w == SEC_DD) && (lo_w == bk[3:0])) begin
             dd_we[bk] = 1'b1;
             dd_wa[bk*DD_A +: DD_A] = a_dd;
-            dd_wd[bk*64 +: 64] = bdata_q[wj*64 +: 64];
+            dd_wd[bk*64 +: 64] = q_data[wj*64 +: 64];
           end
           if (((s_w == SEC_PAS) || (s_w == SEC_PAF)) && ({lo_w[2:0], g_pa[0]} == bk[3:0])) begin
             pa_we[bk] = 1'b1;
             pa_wa[bk*PA_A +: PA_A] = g_pa[PA_A:1];
-            pa_wd[bk*64 +: 64] = bdata_q[wj*64 +: 64];
+            pa_wd[bk*64 +: 64] = q_data[wj*64 +: 64];
           end
         end
         for (bk = 0; bk < PVM; bk = bk + 1) begin
           if ((s_w == SEC_PV) && ((p_w[LPM-1:0] == bk[LPM-1:0]) || (PVM == 1))) begin
             pv_we[bk] = 1'b1;
             pv_wa[bk*PV_A +: PV_A] = (PVM == 1) ? p_w[PV_A-1:0] : p_w[LPM +: PV_A];
-            pv_wd[bk*64 +: 64] = bdata_q[wj*64 +: 64];
+            pv_wd[bk*64 +: 64] = q_data[wj*64 +: 64];
           end
         end
       end
-    end
-    if (!upd) begin
-      dv_we = 6'd0; dd_we = 6'd0; pa_we = 6'd0; pv_we = {PVM{1'b0}};
     end
   end
 
@@ -494,18 +541,18 @@ module cov_engine_in #(
   genvar b;
   generate
     for (b = 0; b < 6; b = b + 1) begin : g_row
-      cov_engine_ram #(.WIDTH(64), .DEPTH(DV_D), .AW(DV_A), .OUT_REG(1)) u_dv (
+      cov_engine_ram #(.WIDTH(64), .DEPTH(DV_D), .AW(DV_A), .OUT_REG(1), .NO_RW_CHECK(1)) u_dv (
         .clk (clk), .we_i (dv_we[b]), .waddr_i (dv_wa[b*DV_A +: DV_A]),
         .wdata_i (dv_wd[b*64 +: 64]),
         .re_i (1'b1), .raddr_i (dv_ra_i), .rdata_o (dv_rd_o[b*64 +: 64])
       );
-      cov_engine_ram #(.WIDTH(64), .DEPTH(DD_D), .AW(DD_A), .OUT_REG(1)) u_dd (
+      cov_engine_ram #(.WIDTH(64), .DEPTH(DD_D), .AW(DD_A), .OUT_REG(1), .NO_RW_CHECK(1)) u_dd (
         .clk (clk), .we_i (dd_we[b]), .waddr_i (dd_wa[b*DD_A +: DD_A]),
         .wdata_i (dd_wd[b*64 +: 64]),
         .re_i (1'b1), .raddr_i (dd_ra_i), .rdata_o (dd_rd_o[b*64 +: 64])
       );
       // Padd bank b: column b / 2, row parity b % 2
-      cov_engine_ram #(.WIDTH(64), .DEPTH(PA_D), .AW(PA_A), .OUT_REG(1)) u_pa (
+      cov_engine_ram #(.WIDTH(64), .DEPTH(PA_D), .AW(PA_A), .OUT_REG(1), .NO_RW_CHECK(1)) u_pa (
         .clk (clk), .we_i (pa_we[b]), .waddr_i (pa_wa[b*PA_A +: PA_A]),
         .wdata_i (pa_wd[b*64 +: 64]),
         .re_i (1'b1), .raddr_i (pa_row_i[PA_A:1]), .rdata_o (pa_bank[b*64 +: 64])
@@ -515,7 +562,7 @@ module cov_engine_in #(
       assign pa_rd_o[b*64 +: 64] = par3_q ? pa_bank[(2*b + 1)*64 +: 64] : pa_bank[2*b*64 +: 64];
     end
     for (b = 0; b < PVM; b = b + 1) begin : g_pv
-      cov_engine_ram #(.WIDTH(64), .DEPTH(PV_D), .AW(PV_A), .OUT_REG(1)) u_ram (
+      cov_engine_ram #(.WIDTH(64), .DEPTH(PV_D), .AW(PV_A), .OUT_REG(1), .NO_RW_CHECK(1)) u_ram (
         .clk (clk), .we_i (pv_we[b]), .waddr_i (pv_wa[b*PV_A +: PV_A]),
         .wdata_i (pv_wd[b*64 +: 64]),
         .re_i (1'b1), .raddr_i (pv_ra_q[b*PV_A +: PV_A]), .rdata_o (pv_bank[b*64 +: 64])
