@@ -8,7 +8,8 @@
 // cycle t are on y in cycle t + FP_MUL_LATENCY. Ten pipeline registers:
 //
 //   S1 unpack: operand classes, special-case result, exponent sum; top half
-//      of the leading-zero counts of both significands (subnormal inputs).
+//      of the leading-zero counts of both significands (hidden bit included:
+//      0 for a normal operand).
 //   S2 leading-zero counts: bottom half.
 //   S3 normalise the significands (left shift by their leading zeros) and cut
 //      them into three tiles of T bits each (T = 18 for binary64: the 18x18
@@ -46,9 +47,12 @@
 // difference: after a reset drops operations in flight, their remains may pass
 // through y (with out_valid low) when the next operation enters.
 //
-// Only the valid bits and busy_q are reset. (Data selects stay ?: here:
-// written as AND/OR masks they saved the model nothing measurable and cost
-// ~460 LUT4 on ECP5.) If fp_latency.vh asks for more than ten
+// Only the valid bits and busy_q are reset. Data selects are ?: except the
+// three whose condition is data (operand class, product's top bit), which the
+// host compiler turned into mispredicted branches: the S9 exponent and the
+// S10 special select are AND/OR, the normal operands' zero count comes from
+// the hidden bit. (All selects as AND/OR masks cost ~460 LUT4 on ECP5 in
+// 8bdfb5a.) If fp_latency.vh asks for more than ten
 // cycles the extra cycles are delay registers on the output (fp_delay,
 // retiming material); fewer is an elaboration error.
 module fp_mul #(
@@ -172,17 +176,17 @@ module fp_mul #(
   // other logic.
   localparam integer LZ_SPLIT = (LZ_W - 1) / 2;
   wire [LZ_W-1:0] lza_d, lzb_d;
-  // They count the fraction with a zero hidden bit (one more than the fraction's
-  // own leading zeros); a normal operand's count is forced to 0 in S2, which
-  // keeps the exponent zero-detect out of the counter's path.
+  // They count the significand with its hidden bit, so a normal operand's
+  // count is 0 by itself. (Before, they counted the fraction and S2 forced a
+  // normal operand's count to 0: that select was a branch in the C++ model,
+  // mispredicted whenever an operand was subnormal or zero.)
   fp_lzc #(.WIDTH(MAN_W), .SPLIT(LZ_SPLIT)) u_lzc_a (
-    .clk(clk), .en_i(in_valid), .in_i({1'b0, fa}), .cnt_o(lza_d));
+    .clk(clk), .en_i(in_valid), .in_i(ma), .cnt_o(lza_d));
   fp_lzc #(.WIDTH(MAN_W), .SPLIT(LZ_SPLIT)) u_lzc_b (
-    .clk(clk), .en_i(in_valid), .in_i({1'b0, fb}), .cnt_o(lzb_d));
+    .clk(clk), .en_i(in_valid), .in_i(mb), .cnt_o(lzb_d));
 
   reg [MAN_W-1:0] ma1_q, mb1_q;
   reg [E_W-1:0]   e0_1_q;
-  reg             asub1_q, bsub1_q;
 
   always @(posedge clk) begin
     if (in_valid) begin
@@ -190,14 +194,12 @@ module fp_mul #(
       ma1_q          <= ma;
       mb1_q          <= mb;
       e0_1_q         <= e0_d;
-      asub1_q        <= a_x0;
-      bsub1_q        <= b_x0;
     end
   end
 
 
   // ---------------------------------------------------------------------------
-  // S2: leading-zero counts complete
+  // S2: leading-zero counts complete (0 for a normal operand)
   // ---------------------------------------------------------------------------
   reg [MAN_W-1:0] ma2_q, mb2_q;
   reg [LZ_W-1:0]  lza2_q, lzb2_q;
@@ -207,8 +209,8 @@ module fp_mul #(
     if (busy_q) begin
       ma2_q  <= ma1_q;
       mb2_q  <= mb1_q;
-      lza2_q <= asub1_q ? lza_d : {LZ_W{1'b0}};
-      lzb2_q <= bsub1_q ? lzb_d : {LZ_W{1'b0}};
+      lza2_q <= lza_d;
+      lzb2_q <= lzb_d;
       e0_2_q <= e0_1_q;
     end
   end
@@ -386,7 +388,15 @@ module fp_mul #(
   wire             st_d = stlo7_q | (htop & h7_q[0]) | |(h7_q & stm7_q);
   wire [MAN_W-1:0] m_d  = xs[H_W-1:2];
   wire             g_d  = xs[1];
-  wire [E_W-1:0]   er_d = sub7 ? E_ONE : (htop ? etop7 : etop7 - E_ONE);
+  // er = etop - 1 + htop, or 1 for a subnormal result or a special case
+  // (whose result S10 selects instead: er = 1 keeps fp_round's overflow
+  // select from firing on it): a decrement by ~htop and an AND/OR. (Written
+  // as ?:, the C++ compiler branched on htop, a coin flip per operation for
+  // the host's branch predictor, and S10's overflow test on the special
+  // cases' unused exponent.)
+  wire             er1  = sub7 | side8_q[2];
+  wire [E_W-1:0]   er_n = etop7 - {{(E_W - 1){1'b0}}, ~htop};
+  wire [E_W-1:0]   er_d = (er_n & {E_W{~er1}}) | {{(E_W - 1){1'b0}}, er1};
   wire unused_xs = xs[X_W-1] | xs[0];
 
   reg [MAN_W-1:0] m8_q;
@@ -427,7 +437,10 @@ module fp_mul #(
 
   reg [W-1:0] y9_q;
   always @(posedge clk) begin
-    if (busy_q) y9_q <= sd9[2] ? special_y : y_fin;
+    // AND-OR select (a 2:1 multiplexer either way): as ?: the C++ compiler
+    // made it a branch on the special case, mispredicted in ~30 % of cycles
+    // with mixed operands
+    if (busy_q) y9_q <= (y_fin & {W{~sd9[2]}}) | (special_y & {W{sd9[2]}});
   end
 
   // ---------------------------------------------------------------------------
