@@ -101,7 +101,6 @@ module fp_mul #(
 
   // Exponent constants, built by concatenation so they are exactly E_W wide.
   localparam [E_W-1:0] BIAS_M1 = {{(E_W - EXP_W + 1){1'b0}}, {(EXP_W - 2){1'b1}}, 1'b0};  // bias - 1
-  localparam [E_W-1:0] E_ONE   = {{(E_W - 1){1'b0}}, 1'b1};
   localparam [E_W-1:0] E_TWO   = {{(E_W - 2){1'b0}}, 2'b10};
   localparam [E_W-1:0] E_XW    = X_W[E_W-1:0];
 
@@ -122,20 +121,17 @@ module fp_mul #(
   end
 
   // Fields that ride along unchanged from S1 to S9: sign, special case
-  // (NaN, infinity or zero result), NaN, infinity.
-  // One packed word per stage.
-  // (plain registers, not an array: Verilator copies these as single words)
-  reg [3:0] side1_q, side2_q, side3_q, side4_q, side5_q, side6_q, side7_q, side8_q, side9_q;
+  // (NaN, infinity or zero result), NaN, infinity. S1's word loads with the
+  // operands; S2..S9's are one flat shift vector (side_q[4k-1:4k-4] = stage
+  // S(k+1)), a single 32-bit word per cycle in the Verilator model instead of
+  // eight copies; the same 32 flip-flops.
+  reg [3:0]  side1_q;
+  reg [31:0] side_q;
+  wire       sp8     = side_q[26];   // S8's special-case bit
+  wire [3:0] side9_q = side_q[31:28];
 
   always @(posedge clk) begin
-    if (busy_q) side2_q <= side1_q;
-    if (busy_q) side3_q <= side2_q;
-    if (busy_q) side4_q <= side3_q;
-    if (busy_q) side5_q <= side4_q;
-    if (busy_q) side6_q <= side5_q;
-    if (busy_q) side7_q <= side6_q;
-    if (busy_q) side8_q <= side7_q;
-    if (busy_q) side9_q <= side8_q;
+    if (busy_q) side_q <= {side_q[27:0], side1_q};
   end
 
   // ---------------------------------------------------------------------------
@@ -242,11 +238,14 @@ module fp_mul #(
   // ---------------------------------------------------------------------------
   // A result exponent below 1 (etop <= 1, see S9) means a right shift of
   // X = {H, 0} by 2 - etop, clamped at X_W (everything into the sticky bit).
-  wire            sub_d  = $signed(etop2_q) <= $signed(E_ONE);
+  // etop <= 1 (signed): negative, 0 or 1. Then 2 - etop is positive and at
+  // most bias + 2 MAN_W - 1 (etop >= 3 - bias - 2 MAN_W), so the clamp
+  // compares unsigned; the shift is masked to 0 for a normal result. (Written with $signed compares and ?:,
+  // the model spent ~20 host instructions on sign extensions here.)
+  wire            sub_d  = etop2_q[E_W-1] | ~|etop2_q[E_W-2:1];
   wire [E_W-1:0]  rsh_e  = E_TWO - etop2_q;
-  wire [SH_W-1:0] rsh_d  = ~sub_d ? {SH_W{1'b0}} :
-                           ($signed(rsh_e) >= $signed(E_XW)) ? E_XW[SH_W-1:0] :
-                           rsh_e[SH_W-1:0];
+  wire [SH_W-1:0] rsh_c  = (rsh_e >= E_XW) ? E_XW[SH_W-1:0] : rsh_e[SH_W-1:0];
+  wire [SH_W-1:0] rsh_d  = rsh_c & {SH_W{sub_d}};
 
   // A DSP48E1 multiplies 25 x 18 signed, i.e. 24 x 17 unsigned: a product of
   // two T = 18 bit tiles would take two. Tiles 0 have T - PAD significant bits
@@ -394,7 +393,7 @@ module fp_mul #(
   // as ?:, the C++ compiler branched on htop, a coin flip per operation for
   // the host's branch predictor, and S10's overflow test on the special
   // cases' unused exponent.)
-  wire             er1  = sub7 | side8_q[2];
+  wire             er1  = sub7 | sp8;
   wire [E_W-1:0]   er_n = etop7 - {{(E_W - 1){1'b0}}, ~htop};
   wire [E_W-1:0]   er_d = (er_n & {E_W{~er1}}) | {{(E_W - 1){1'b0}}, er1};
   wire unused_xs = xs[X_W-1] | xs[0];
