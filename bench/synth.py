@@ -210,11 +210,12 @@ def _run(cmd: list[str], log: Path, timeout: float) -> float:
 
 
 def _nextpnr_run(wd: Path, freq: float, timeout: float, seed: int = 1,
-                 detailed: bool = False) -> dict:
+                 detailed: bool = False, router: str = "router1") -> dict:
     report = wd / "pnr_report.json"
     cmd = [_nextpnr(), "--um5g-85k", "--package", "CABGA381", "--out-of-context",
            "--json", str(wd / "netlist.json"), "--freq", str(freq), "--timing-allow-fail",
-           "--seed", str(seed), "--threads", "1", "--report", str(report)]
+           "--seed", str(seed), "--threads", "1", "--report", str(report),
+           "--router", router]
     if detailed:
         # every routed net's per-sink delay in the report (the log names only the worst
         # path): for finding the other near-critical paths
@@ -247,11 +248,12 @@ def _nextpnr_run(wd: Path, freq: float, timeout: float, seed: int = 1,
                      + nets[max(6, len(nets) - 3):]})
     return {"pnr_seconds": round(secs, 1), "fmax": fmax, "utilization": util,
             "critical_paths": crit,
-            "device": "LFE5UM5G-85F CABGA381 (out of context)", "seed": seed}
+            "device": "LFE5UM5G-85F CABGA381 (out of context)", "seed": seed,
+            "router": router}
 
 
 def run_target(t: Target, freq: float = 125.0, timeout: float = 6 * 3600,
-               seed: int = 1, detailed: bool = False) -> dict:
+               seed: int = 1, detailed: bool = False, router: str = "router1") -> dict:
     wd = WORK / t.name
     wd.mkdir(parents=True, exist_ok=True)
     (wd / "synth.ys").write_text(_script(t, wd))
@@ -262,8 +264,9 @@ def run_target(t: Target, freq: float = 125.0, timeout: float = 6 * 3600,
            "rtl": rtl_version(t), "tools": tool_versions(),
            "synth_seconds": round(secs, 1), "cells": cells, "summary": summarize_cells(cells)}
     if t.flow == "ecp5":
-        res.update(_nextpnr_run(wd, freq, timeout, seed, detailed))
+        res.update(_nextpnr_run(wd, freq, timeout, seed, detailed, router))
     opts = (f" --freq {freq:g}" + (f" --seed {seed}" if seed != 1 else "")
+            + (f" --router {router}" if router != "router1" else "")
             + (" --detailed-timing" if detailed else ""))
     res["command"] = (f"python bench/synth.py --only {t.name}"
                       + (opts if t.flow == "ecp5" else ""))
@@ -305,6 +308,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--list", action="store_true")
     ap.add_argument("--freq", type=float, default=125.0, help="nextpnr target MHz")
     ap.add_argument("--seed", type=int, default=1, help="nextpnr placer seed")
+    # router2 converges much faster than nextpnr's default router1 on congested designs
+    # (the LANES = 6 engine: router1 still had ~800 overused wires after 33 min)
+    ap.add_argument("--router", choices=("router1", "router2"), default="router1",
+                    help="nextpnr routing algorithm")
     ap.add_argument("--detailed-timing", action="store_true",
                     help="nextpnr --detailed-timing-report (per-net delays in "
                          "build/synth/<name>/pnr_report.json)")
@@ -328,7 +335,8 @@ def main(argv: list[str] | None = None) -> int:
     for t in chosen:
         print(f"[synth] {t.name}: {t.note}", flush=True)
         try:
-            res = run_target(t, args.freq, seed=args.seed, detailed=args.detailed_timing)
+            res = run_target(t, args.freq, seed=args.seed, detailed=args.detailed_timing,
+                             router=args.router)
         except (RuntimeError, subprocess.TimeoutExpired) as exc:
             failed += 1
             res = {"name": t.name, "error": str(exc)[-2000:]}
