@@ -87,18 +87,39 @@ class MonoSlam:
         r, q, v, w = xv[0:3], xv[3:7], xv[7:10] + V, xv[10:13] + W
         return np.concatenate([r + v * dt, quat_mult(q, quat_from_rotvec(w * dt)), v, w])
 
-    def predict(self) -> None:
-        xv = self.x[:CAMERA_STATE]
+    def motion_jacobians(self, xv: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(x_v, F, G) of the motion model at camera state x_v: F = dfv/dx_v, G = dfv/d(V, W).
+        A function of x_v alone: ``run_slam`` computes it while a request is out."""
+        xv = np.array(xv, dtype=np.float64)
         F = numeric_jacobian(self._fv, xv)
         G = numeric_jacobian(lambda imp: self._fv(xv, imp), np.zeros(6))
+        return xv, F, G
+
+    def predict(self, jacobians=None) -> None:
+        """P_vv <- F P_vv F' + G Q G', P_vy <- F P_vy, x_v <- fv(x_v). ``jacobians``: a
+        ``motion_jacobians`` result computed ahead (used only if it is of this x_v).
+
+        Leaves the old P as it was (a new array; the prior may be the service's answer,
+        still being checked): the symmetrised copy is made first and the camera rows
+        written into it, bit for bit what updating P in place and symmetrising it gives
+        ((b + b) * 0.5 == b for the mirrored P_vy)."""
+        xv = self.x[:CAMERA_STATE]
+        if jacobians is None or not np.array_equal(jacobians[0], xv):
+            jacobians = self.motion_jacobians(xv)
+        _, F, G = jacobians
         dt = self.cfg.dt
         Q = np.diag([(self.cfg.sigma_a * dt) ** 2] * 3 + [(self.cfg.sigma_alpha * dt) ** 2] * 3)
         P = self.P
-        P[:CAMERA_STATE, :CAMERA_STATE] = F @ P[:CAMERA_STATE, :CAMERA_STATE] @ F.T + G @ Q @ G.T
-        P[:CAMERA_STATE, CAMERA_STATE:] = F @ P[:CAMERA_STATE, CAMERA_STATE:]
-        P[CAMERA_STATE:, :CAMERA_STATE] = P[:CAMERA_STATE, CAMERA_STATE:].T
+        c = CAMERA_STATE
+        P_vv = F @ P[:c, :c] @ F.T + G @ Q @ G.T
+        P_vy = F @ P[:c, c:]
+        out = P + P.T
+        out *= 0.5
+        out[:c, :c] = (P_vv + P_vv.T) * 0.5
+        out[:c, c:] = P_vy
+        out[c:, :c] = P_vy.T
+        self.P = out
         self.x[:CAMERA_STATE] = self._fv(xv)
-        self._symmetrize()
 
     def _h(self, xv, y):
         """Predicted distorted pixels of inverse-depth features from camera states, batched:
@@ -120,15 +141,19 @@ class MonoSlam:
             out[ok] = self.cam.distort(self.cam.project(p_c[ok]))
         return out
 
-    def _h_and_jacobian(self, xv, y):
-        """h and dh/d(x_v, y) (2 x 19) by central differences, all 38 points at once."""
-        base = np.concatenate([xv, y])
+    def _h_and_jacobians(self, xv, ys):
+        """h and dh/d(x_v, y_i) (2 x 19) by central differences for features ys (m, 6),
+        all 38 m points in one batch: (m, 2) values and (m, 2, 19) Jacobians."""
+        m, k = ys.shape[0], CAMERA_STATE + FEATURE_DIM
+        base = np.concatenate([np.broadcast_to(xv, (m, CAMERA_STATE)), ys], axis=1)  # (m, 19)
         steps = 1e-7 * np.maximum(1.0, np.abs(base))
-        pert = np.concatenate([base + np.diag(steps), base - np.diag(steps), base[None]])
-        values = self._h(pert[:, :CAMERA_STATE], pert[:, CAMERA_STATE:])
-        k = base.size
-        jac = (values[:k] - values[k:2 * k]).T / (2 * steps)
-        return values[-1], jac
+        eye = np.eye(k)
+        plus = base[:, None, :] + eye * steps[:, :, None]  # (m, 19, 19): row j moves x_j
+        minus = base[:, None, :] - eye * steps[:, :, None]
+        pert = np.concatenate([plus, minus, base[:, None, :]], axis=1).reshape(-1, k)
+        values = self._h(pert[:, :CAMERA_STATE], pert[:, CAMERA_STATE:]).reshape(m, 2 * k + 1, 2)
+        jac = np.swapaxes(values[:, :k] - values[:, k:2 * k], 1, 2) / (2 * steps[:, None, :])
+        return values[:, -1], jac
 
     def update(self, seen_ids: np.ndarray, seen_uv: np.ndarray) -> int:
         """EKF update with re-observed map features; returns how many were used."""
@@ -142,11 +167,13 @@ class MonoSlam:
         xv = self.x[:CAMERA_STATE]
         R_pix = self.cam.std_pxl ** 2
         used = []  # (state indices, 2 x 19 Jacobian, innovation)
-        for i in candidates:
+        # the measurement model of every candidate in one batch (a call per candidate cost
+        # most of the update); the gating below takes them in the same shuffled order
+        starts = CAMERA_STATE + FEATURE_DIM * np.asarray(candidates)
+        hs, jacs = self._h_and_jacobians(xv, self.x[starts[:, None] + np.arange(6)])
+        for i, s, h, Hs in zip(candidates, starts.tolist(), hs, jacs, strict=True):
             if len(used) >= self.cfg.update_features:
                 break
-            s = CAMERA_STATE + FEATURE_DIM * i
-            h, Hs = self._h_and_jacobian(xv, self.x[s:s + 6])
             if not (np.isfinite(h).all() and np.isfinite(Hs).all()):
                 continue
             if not self.cam.in_image(h[None])[0]:
@@ -181,7 +208,9 @@ class MonoSlam:
         self.P[:, 3:7] = self.P[:, 3:7] @ Jn.T
 
     def _symmetrize(self) -> None:
-        self.P = (self.P + self.P.T) / 2  # exactly symmetric: a + b == b + a
+        P = self.P + self.P.T  # exactly symmetric: a + b == b + a
+        P *= 0.5  # (a + b) * 0.5 == (a + b) / 2, without a second temporary
+        self.P = P
 
     def delete_features(self, count: int) -> int:
         """Delete ``count`` features, least recently seen (then oldest) first."""

@@ -9,11 +9,12 @@ from __future__ import annotations
 
 import contextlib
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
 
-from cov_accel_node.conversions import fill_request, response_matrix
+from cov_accel_node.conversions import as_numpy, fill_request, response_matrix
 from cov_accel_node.slam.ekf import MonoSlam, SlamConfig
 from cov_accel_node.slam.world import World
 from fpga_sim.shapes import CAMERA_STATE
@@ -110,14 +111,93 @@ def percentile(values, q) -> float:
     return float(np.percentile(values, q)) if len(values) else float("nan")
 
 
+@dataclass
+class Check:
+    """One answer's checks: against the client's own J P J' and bit for bit against
+    ``block_augment`` (``golden_same`` None when not compared)."""
+
+    max_abs_error: float
+    max_rel_error: float
+    golden_same: bool | None
+
+
+def request_arrays(request):
+    """(P, dydxv, dydhd, padd) of a ``ComputeCovariance.Request`` as numpy views of the
+    buffers it carries: what was sent, whatever the filter does to its own arrays since."""
+    N, n = int(request.state_dim), int(request.num_features)
+    P = as_numpy(request.p).reshape(N, N)
+    dydxv = as_numpy(request.dydxv).reshape(n, 6, CAMERA_STATE)
+    dydhd = as_numpy(request.dydhd).reshape(n, 6, 3)
+    padd = as_numpy(request.padd)
+    padd = padd.reshape(3, 3) if padd.size == 9 else padd.reshape(n, 3, 3)
+    return P, dydxv, dydhd, padd
+
+
+def check_answer(request, response, golden: bool) -> Check:
+    """Check a successful answer against the request it answers: every element against
+    the client's own J P J' (``own_jpj``) and, with ``golden``, bit for bit against
+    ``fpga_sim.block_augment``. Reads only the request's and the response's buffers."""
+    from fpga_sim import block_augment
+
+    P, dydxv, dydhd, padd = request_arrays(request)
+    answer = response_matrix(response)
+    mine = own_jpj(P, dydxv, dydhd, padd)
+    err = float(np.max(np.abs(answer - mine)))
+    same = None
+    if golden:
+        same = np.array_equal(block_augment(P, dydxv, dydhd, padd).view(np.uint64),
+                              answer.view(np.uint64))
+    return Check(err, err / float(np.max(np.abs(mine))), same)
+
+
+def service_out_of_process(caller) -> bool:
+    """True when the caller's service computes outside this process's CPU work: a ROS
+    service (another process), or a direct caller on the rtl backend (the simulator is a
+    child process). Then the checks of one answer overlap the next request."""
+    backend = getattr(caller, "backend", None)
+    return backend is None or getattr(backend, "name", "") == "rtl"
+
+
+class _Done:
+    """A finished computation with the interface of a ``concurrent.futures.Future``."""
+
+    def __init__(self, value):
+        self._value = value
+
+    def result(self):
+        return self._value
+
+
+class _InlineChecks:
+    """Runs a check at once, in this thread (the service shares this process's CPU)."""
+
+    def submit(self, fn, *args):
+        return _Done(fn(*args))
+
+    def shutdown(self, wait=True):
+        pass
+
+
+def _look_ahead(world: World, slam: MonoSlam, t: float, xv: np.ndarray):
+    """The next frame's observation (of the true pose at ``t``) and the motion model's
+    Jacobians at camera state ``xv`` (a copy: the filter's own state is not read from
+    this thread): neither depends on the answer in flight."""
+    return world.observe(world.pose(t), slam.cam), slam.motion_jacobians(xv)
+
+
 def run_slam(config: SlamConfig, caller, rate_hz: float = 0.0, check_golden: bool = True,
-             progress=None, on_answer=None, on_frame=None) -> dict:
+             progress=None, on_answer=None, on_frame=None,
+             overlap_checks: bool | None = None) -> dict:
     """Run the sequence; returns the summary dict. ``on_answer(frame, request, response)``
     is called after each service answer (used by the bag maker), ``on_frame(frame,
     slam, answer)`` at the end of each frame that completed (``answer`` None when the
-    frame asked nothing; used for the map output)."""
-    from fpga_sim import block_augment
+    frame asked nothing; used for the map output).
 
+    ``overlap_checks`` (None: when ``service_out_of_process``): the checks of frame k's
+    answer run in a worker thread while frame k + 1's request is out (the service in
+    another process uses the other core); the filter adopts an answer before its checks
+    end, and a failed check still fails the run (``ok``), one frame later. Every answer
+    is checked either way; the summary waits for the last check."""
     world = World(config.seed)
     slam = MonoSlam(config, world)
     period = 1.0 / rate_hz if rate_hz and rate_hz > 0 else 0.0
@@ -129,78 +209,116 @@ def run_slam(config: SlamConfig, caller, rate_hz: float = 0.0, check_golden: boo
     latencies = []
     failures = []
     blas = ClientBlas()
-    with blas.own():  # the client's numpy work on one BLAS thread (ClientBlas)
-        next_frame = time.monotonic()
-        for frame in range(config.frames):
-            slam.frame = frame
-            t = frame * config.dt
-            truth = world.pose(t)
-            if frame > 0:
-                slam.predict()
-            seen_ids, seen_uv = world.observe(truth, slam.cam)
-            stats["updates_used"] += slam.update(seen_ids, seen_uv)
-            wanted = config.features_per_frame
-            if frame == 0 and config.first_frame_features:
-                wanted = config.first_frame_features
-            if frame < len(config.schedule):
-                wanted = config.schedule[frame]
-            before = len(slam.features)
-            ids, uv = slam.plan_new_features(seen_ids, seen_uv, wanted)
-            stats["features_deleted"] += before - len(slam.features)
-            stats["frames"] += 1
-            answer = None
-            if len(ids):
-                y, dydxv, dydhd, padd = slam.initialise(uv)
-                P = slam.P
-                request = make_request(P, dydxv, dydhd, padd, frame_id=f"frame {frame}")
-                stats["requests"] += 1
-                try:
-                    with blas.service():
-                        response, latency = caller.call_request(request)
-                except Exception as exc:  # timeout, transport error
-                    stats["failed"] += 1
-                    failures.append(f"frame {frame}: {exc}")
-                    break
-                answer = answer_of(response, latency)
-                if on_answer is not None:
-                    on_answer(frame, request, response)
-                latencies.append(latency)
-                if not answer.success:
-                    stats["failed"] += 1
-                    failures.append(f"frame {frame}: {answer.message}")
-                    break
-                stats["backends"].add(answer.backend)
-                stats["compute_cycles"] += answer.compute_cycles
-                stats["total_cycles"] += answer.total_cycles
-                stats["fpga_time_s"] += answer.fpga_time_s
-                mine = own_jpj(P, dydxv, dydhd, padd)
-                err = float(np.max(np.abs(answer.covariance - mine)))
-                stats["max_abs_error"] = max(stats["max_abs_error"], err)
-                stats["max_rel_error"] = max(stats["max_rel_error"],
-                                             err / float(np.max(np.abs(mine))))
-                if check_golden and answer.backend in BIT_EXACT_BACKENDS:
-                    golden = block_augment(P, dydxv, dydhd, padd)
-                    stats["golden_compared"] += 1
-                    same = np.array_equal(golden.view(np.uint64),
-                                          answer.covariance.view(np.uint64))
-                    stats["golden_mismatches"] += not same
-                slam.adopt(ids, y, answer.covariance)
-                stats["features_initialised"] += len(ids)
-                stats["max_new_features"] = max(stats["max_new_features"], len(ids))
-                stats["max_state_dim"] = max(stats["max_state_dim"], slam.state_dim)
-                if progress:
-                    progress(f"frame {frame:4d}: N {P.shape[0]:4d} + n {len(ids):2d} -> "
-                             f"{slam.state_dim:4d}, {latency * 1e3:8.1f} ms, "
-                             f"|answer - own J P J'| {err:.2e}")
-            if on_frame is not None:
-                on_frame(frame, slam, answer)
-            if period:
-                next_frame += period
-                delay = next_frame - time.monotonic()
-                if delay > 0:
-                    time.sleep(delay)
-                else:
-                    next_frame = time.monotonic()
+    overlap = service_out_of_process(caller) if overlap_checks is None else bool(overlap_checks)
+    stats["checks_overlapped"] = overlap
+    checks = (ThreadPoolExecutor(1, thread_name_prefix="slam-checks") if overlap
+              else _InlineChecks())
+    pending = None  # (future of the Check, progress line of its frame)
+    unchecked = None  # (request, response, golden, progress line): the last answer's checks
+    lookahead = None  # future of the next frame's (observation, motion Jacobians)
+    # the service's own BLAS setting while it computes, when it computes in this process
+    # (golden, conventional direct); an out-of-process service leaves this process's BLAS
+    # to the checks that overlap it
+    service_blas = contextlib.nullcontext if overlap else blas.service
+
+    def submit_checks():
+        nonlocal pending, unchecked
+        if unchecked is not None:
+            request, response, golden, line = unchecked
+            pending = (checks.submit(check_answer, request, response, golden), line)
+            unchecked = None
+
+    def settle():
+        nonlocal pending
+        submit_checks()
+        if pending is None:
+            return
+        future, line = pending
+        pending = None
+        check = future.result()
+        stats["max_abs_error"] = max(stats["max_abs_error"], check.max_abs_error)
+        stats["max_rel_error"] = max(stats["max_rel_error"], check.max_rel_error)
+        if check.golden_same is not None:
+            stats["golden_compared"] += 1
+            stats["golden_mismatches"] += not check.golden_same
+        if progress:
+            progress(f"{line}, |answer - own J P J'| {check.max_abs_error:.2e}")
+
+    try:
+        with blas.own():  # the client's numpy work on one BLAS thread (ClientBlas)
+            next_frame = time.monotonic()
+            for frame in range(config.frames):
+                slam.frame = frame
+                t = frame * config.dt
+                truth = world.pose(t)
+                ahead = lookahead.result() if lookahead is not None else None
+                lookahead = None
+                if frame > 0:
+                    slam.predict(ahead[1] if ahead else None)
+                seen_ids, seen_uv = ahead[0] if ahead else world.observe(truth, slam.cam)
+                stats["updates_used"] += slam.update(seen_ids, seen_uv)
+                wanted = config.features_per_frame
+                if frame == 0 and config.first_frame_features:
+                    wanted = config.first_frame_features
+                if frame < len(config.schedule):
+                    wanted = config.schedule[frame]
+                before = len(slam.features)
+                ids, uv = slam.plan_new_features(seen_ids, seen_uv, wanted)
+                stats["features_deleted"] += before - len(slam.features)
+                stats["frames"] += 1
+                answer = None
+                if len(ids):
+                    y, dydxv, dydhd, padd = slam.initialise(uv)
+                    N = slam.state_dim
+                    request = make_request(slam.P, dydxv, dydhd, padd, frame_id=f"frame {frame}")
+                    stats["requests"] += 1
+                    # while the request is out: the previous answer's checks, and what the
+                    # next frame needs that does not depend on this answer
+                    submit_checks()
+                    if frame + 1 < config.frames:
+                        lookahead = checks.submit(_look_ahead, world, slam,
+                                                  (frame + 1) * config.dt,
+                                                  slam.x[:CAMERA_STATE].copy())
+                    try:
+                        with service_blas():
+                            response, latency = caller.call_request(request)
+                    except Exception as exc:  # timeout, transport error
+                        stats["failed"] += 1
+                        failures.append(f"frame {frame}: {exc}")
+                        break
+                    settle()  # the previous answer's checks, run while this request was out
+                    answer = answer_of(response, latency)
+                    if on_answer is not None:
+                        on_answer(frame, request, response)
+                    latencies.append(latency)
+                    if not answer.success:
+                        stats["failed"] += 1
+                        failures.append(f"frame {frame}: {answer.message}")
+                        break
+                    stats["backends"].add(answer.backend)
+                    stats["compute_cycles"] += answer.compute_cycles
+                    stats["total_cycles"] += answer.total_cycles
+                    stats["fpga_time_s"] += answer.fpga_time_s
+                    golden = check_golden and answer.backend in BIT_EXACT_BACKENDS
+                    unchecked = (request, response, golden,
+                                 f"frame {frame:4d}: N {N:4d} + n {len(ids):2d} -> "
+                                 f"{N + 6 * len(ids):4d}, {latency * 1e3:8.1f} ms")
+                    slam.adopt(ids, y, answer.covariance)
+                    stats["features_initialised"] += len(ids)
+                    stats["max_new_features"] = max(stats["max_new_features"], len(ids))
+                    stats["max_state_dim"] = max(stats["max_state_dim"], slam.state_dim)
+                if on_frame is not None:
+                    on_frame(frame, slam, answer)
+                if period:
+                    next_frame += period
+                    delay = next_frame - time.monotonic()
+                    if delay > 0:
+                        time.sleep(delay)
+                    else:
+                        next_frame = time.monotonic()
+            settle()  # the last answer's checks
+    finally:
+        checks.shutdown(wait=True)
     stats["backends"] = sorted(stats["backends"])
     stats["map_features"] = len(slam.features)
     stats["final_state_dim"] = slam.state_dim
