@@ -13,7 +13,10 @@
 3. The SLAM demo (``cov_accel_node.slam``, its EKF and the node's request handler and rtl
    backend in this process: the demo's ``--direct``) at ``--rate 30`` with the map full
    (the state grows to MAX_STATE = 613 and stays there, features deleted as they age):
-   frames per second achieved over the full-map frames. Target: at least 25 Hz.
+   frames per second achieved over the full-map frames. Target: at least 25 Hz. Every
+   answer is checked (the demo's own J P J' and bit for bit against block_augment), in a
+   worker thread while the next request is out; the breakdown gives the frame loop's CPU
+   per full-map frame (the EKF and the request's host side) and the checks' CPU.
 
 Figures 1 and 2 are medians of ``--repeats`` runs after a warm-up, the two sides
 alternated (with a 0.25 s pause after ``conventional_augment``, whose idle OpenBLAS threads
@@ -119,10 +122,11 @@ def slam_demo_fps(frames: int, seed: int) -> dict:
     # a big first frame fills most of the map; 8 features a frame after that
     config = SlamConfig(frames=frames, features_per_frame=8, first_frame_features=64,
                         max_state=SLAM_MAX_STATE, seed=seed)
-    answers: list[tuple[float, int, int]] = []  # (time, N, n) per answer
+    answers: list[tuple[float, int, int, int]] = []  # (time, N, n, frame) per answer
 
     def on_answer(frame, request, response):
-        answers.append((time.monotonic(), int(request.state_dim), int(request.num_features)))
+        answers.append((time.monotonic(), int(request.state_dim), int(request.num_features),
+                        frame))
 
     # the rtl backend skips the zero columns (skip_zero_columns defaults to True)
     caller = DirectCaller("rtl", lanes=SLAM_LANES)
@@ -133,16 +137,28 @@ def slam_demo_fps(frames: int, seed: int) -> dict:
     full = [a for a in answers if a[1] + 6 * a[2] >= SLAM_MAX_STATE - 6]
     times = [a[0] for a in full]
     fps = (len(times) - 1) / (times[-1] - times[0]) if len(times) > 1 else float("nan")
+    # where a full-map frame goes: this thread's CPU (the filter, and the request's host
+    # side: the direct caller runs the node's handler here), the checks of the answer (in
+    # a worker thread, overlapping the next request: ``run_slam``'s overlap_checks)
+    cpu = [stats["frame_cpu_s"][a[3]] for a in full if a[3] < len(stats["frame_cpu_s"])]
+    frame_cpu = statistics.median(cpu) if cpu else float("nan")
+    check_cpu = (statistics.median(stats["check_cpu_s"][-len(full):])
+                 if stats["check_cpu_s"] and full else float("nan"))
+    where = ("in a worker thread, overlapping the next request" if stats["checks_overlapped"]
+             else "in the frame loop")
     print(f"SLAM demo, rtl backend LANES {SLAM_LANES}, --rate 30, map full "
           f"({len(full)} of {stats['frames']} frames at N + 6n = {SLAM_MAX_STATE}): "
           f"{fps:.1f} frames/s (target >= 25): a frame every {1e3 / fps:.0f} ms, of which "
           f"the request {stats['latency_p50_s'] * 1e3:.1f} ms (p50; p95 "
-          f"{stats['latency_p95_s'] * 1e3:.1f} ms, all frames) and the rest the demo's EKF "
-          f"and its checks of every answer (its own J P J', block_augment); "
+          f"{stats['latency_p95_s'] * 1e3:.1f} ms, all frames)\n"
+          f"  medians per full-map frame: frame loop CPU {frame_cpu * 1e3:.1f} ms (EKF, "
+          f"and the request's host side: the handler runs in this process), checks of "
+          f"every answer (own J P J', block_augment) {check_cpu * 1e3:.1f} ms CPU {where}; "
           f"bit-for-bit vs block_augment "
           f"{stats['golden_compared'] - stats['golden_mismatches']}/{stats['golden_compared']};"
           f" {'OK' if stats['ok'] else 'NOT OK'}", flush=True)
-    return {"fps": fps, "ok": stats["ok"], "full_frames": len(full)}
+    return {"fps": fps, "ok": stats["ok"], "full_frames": len(full), "frame_cpu_s": frame_cpu,
+            "check_cpu_s": check_cpu}
 
 
 def main(argv=None) -> int:

@@ -24,6 +24,15 @@ def _first_non_finite(matrix: np.ndarray) -> str:
     return f"{float(matrix.reshape(-1)[flat])!r} at row {row}, column {col}"
 
 
+def _all_finite(matrix: np.ndarray) -> bool:
+    """True when every value is finite: one read-only pass (NaN and inf reach the sum),
+    the exact test only when the sum is not finite (a value is not, or it overflowed)."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        if np.isfinite(np.sum(matrix)):
+            return True
+    return bool(np.isfinite(matrix).all())
+
+
 class RequestHandler:
     """Turns requests into responses on one backend. Thread-safe if the backend is."""
 
@@ -91,7 +100,7 @@ class RequestHandler:
         if covariance.shape != (job.output_dim, job.output_dim):
             return (f"the {self.backend.name} backend returned a {covariance.shape} matrix; "
                     f"expected ({job.output_dim}, {job.output_dim}).")
-        if not np.isfinite(covariance).all():
+        if not _all_finite(covariance):
             return ("the augmented covariance is not finite "
                     f"({_first_non_finite(covariance)}): the inputs overflow float64; "
                     "scale P, dydxv, dydhd or padd down.")

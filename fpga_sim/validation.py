@@ -85,26 +85,57 @@ def _as_float_array(name: str, values) -> np.ndarray:
     return array
 
 
+def _finite_error(name: str, array: np.ndarray) -> ValidationError | None:
+    """The error for the first non-finite value of ``array`` (None if all are finite)."""
+    if np.isfinite(array).all():
+        return None
+    flat = array.reshape(-1)
+    bad = int(np.flatnonzero(~np.isfinite(flat))[0])
+    return ValidationError(f"{name} holds a non-finite value ({float(flat[bad])!r} at flat "
+                           f"index {bad}); all values must be finite.")
+
+
 def _check_finite(name: str, array: np.ndarray) -> None:
     # max and min propagate NaN and reach +-inf: both finite means every value is (two
     # reductions, no boolean array the size of P)
     if array.size and np.isfinite(array.max()) and np.isfinite(array.min()):
         return
-    if not np.isfinite(array).all():
-        flat = array.reshape(-1)
-        bad = int(np.flatnonzero(~np.isfinite(flat))[0])
-        raise ValidationError(
-            f"{name} holds a non-finite value ({float(flat[bad])!r} at flat index {bad}); "
-            f"all values must be finite.")
+    error = _finite_error(name, array)
+    if error is not None:
+        raise error
 
 
-def _check_covariance(name: str, matrix: np.ndarray, rtol: float) -> None:
-    # the values are finite here; one temporary (the difference, made absolute in place)
-    scale = max(float(matrix.max()), -float(matrix.min())) if matrix.size else 0.0
+SYMMETRY_BLOCK = 64  # rows per step of _covariance_stats (64 x 613 doubles: in L2)
+
+
+def _covariance_stats(matrix: np.ndarray) -> tuple[float, float, float]:
+    """(max, min, max |matrix - matrix'|) of a square matrix in one sweep of row blocks:
+    each block's extremes, and its part of the upper triangle against the mirrored
+    column block. The temporaries stay in the cache, where the whole-matrix
+    ``matrix - matrix.T`` and its separate reductions made six passes over memory
+    (P of a full map is 3 MB). max / min are NaN or inf when a value is not finite
+    (the asymmetry then means nothing)."""
+    size = matrix.shape[0]
+    highs, lows = [], []
     asymmetry = 0.0
+    with np.errstate(invalid="ignore", over="ignore"):  # inf - inf: reported as non-finite
+        for i in range(0, size, SYMMETRY_BLOCK):
+            rows = matrix[i:i + SYMMETRY_BLOCK]
+            highs.append(rows.max())
+            lows.append(rows.min())
+            difference = rows[:, i:] - matrix[i:, i:i + SYMMETRY_BLOCK].T
+            asymmetry = max(asymmetry, float(np.abs(difference, out=difference).max()))
+    return float(np.max(highs)), float(np.min(lows)), asymmetry
+
+
+def _check_covariance(name: str, matrix: np.ndarray, rtol: float,
+                      stats: tuple[float, float, float] | None = None) -> None:
+    # the values are finite here; ``stats``: _covariance_stats of matrix, if made already
     if matrix.size:
-        difference = matrix - matrix.T
-        asymmetry = float(np.abs(difference, out=difference).max())
+        high, low, asymmetry = _covariance_stats(matrix) if stats is None else stats
+        scale = max(high, -low)
+    else:
+        scale = asymmetry = 0.0
     if asymmetry > rtol * scale:
         raise ValidationError(
             f"{name} is not symmetric: max |{name} - {name}'| is {asymmetry:.3g}, "
@@ -117,10 +148,16 @@ def _check_covariance(name: str, matrix: np.ndarray, rtol: float) -> None:
 
 
 def _check_values(job: Job, limits: Limits) -> Job:
-    for name, array in (("p", job.P), ("dydxv", job.dydxv), ("dydhd", job.dydhd),
-                        ("padd", job.padd)):
+    # P's extremes and asymmetry in one sweep (the finiteness of P follows from them);
+    # the errors keep their order: non-finite p, dydxv, dydhd, padd, then P's shape
+    p_stats = _covariance_stats(job.P) if job.P.size else None
+    if p_stats is not None and not (np.isfinite(p_stats[0]) and np.isfinite(p_stats[1])):
+        error = _finite_error("p", job.P)
+        if error is not None:
+            raise error
+    for name, array in (("dydxv", job.dydxv), ("dydhd", job.dydhd), ("padd", job.padd)):
         _check_finite(name, array)
-    _check_covariance("P", job.P, limits.symmetry_rtol)
+    _check_covariance("P", job.P, limits.symmetry_rtol, p_stats)
     for k, padd in enumerate(job.padd.reshape(-1, MEASUREMENT_DIM, MEASUREMENT_DIM)):
         _check_covariance("Padd" if job.padd_shared else f"Padd[{k}]", padd, limits.symmetry_rtol)
     return job

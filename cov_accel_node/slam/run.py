@@ -69,7 +69,13 @@ def make_request(P, dydxv, dydhd, padd, frame_id: str = ""):
 
 
 def answer_of(response, latency_s: float) -> Answer:
-    cov = response_matrix(response).copy() if response.success else None
+    """The answer of a response; its covariance a read-only view of the response's buffer
+    (no copy: the filter never writes into its prior, ``MonoSlam.predict`` makes a new
+    one, and the checks read the same buffer while the next request is out)."""
+    cov = None
+    if response.success:
+        cov = response_matrix(response)
+        cov.flags.writeable = False
     t = response.timing
     return Answer(bool(response.success), str(response.message), cov, str(t.backend), latency_s,
                   int(t.compute_cycles), int(t.total_cycles), float(t.fpga_time_s))
@@ -119,6 +125,7 @@ class Check:
     max_abs_error: float
     max_rel_error: float
     golden_same: bool | None
+    cpu_s: float = 0.0  # CPU time of the checks (the thread that ran them)
 
 
 def request_arrays(request):
@@ -139,6 +146,7 @@ def check_answer(request, response, golden: bool) -> Check:
     ``fpga_sim.block_augment``. Reads only the request's and the response's buffers."""
     from fpga_sim import block_augment
 
+    cpu = time.thread_time()
     P, dydxv, dydhd, padd = request_arrays(request)
     answer = response_matrix(response)
     mine = own_jpj(P, dydxv, dydhd, padd)
@@ -147,7 +155,7 @@ def check_answer(request, response, golden: bool) -> Check:
     if golden:
         same = np.array_equal(block_augment(P, dydxv, dydhd, padd).view(np.uint64),
                               answer.view(np.uint64))
-    return Check(err, err / float(np.max(np.abs(mine))), same)
+    return Check(err, err / float(np.max(np.abs(mine))), same, time.thread_time() - cpu)
 
 
 def service_out_of_process(caller) -> bool:
@@ -208,6 +216,9 @@ def run_slam(config: SlamConfig, caller, rate_hz: float = 0.0, check_golden: boo
              "compute_cycles": 0, "total_cycles": 0, "fpga_time_s": 0.0}
     latencies = []
     failures = []
+    # CPU time of this thread per frame (the filter, the request's host side in a direct
+    # caller) and of each answer's checks, wherever they ran
+    stats["frame_cpu_s"], stats["check_cpu_s"] = [], []
     blas = ClientBlas()
     overlap = service_out_of_process(caller) if overlap_checks is None else bool(overlap_checks)
     stats["checks_overlapped"] = overlap
@@ -238,6 +249,7 @@ def run_slam(config: SlamConfig, caller, rate_hz: float = 0.0, check_golden: boo
         check = future.result()
         stats["max_abs_error"] = max(stats["max_abs_error"], check.max_abs_error)
         stats["max_rel_error"] = max(stats["max_rel_error"], check.max_rel_error)
+        stats["check_cpu_s"].append(check.cpu_s)
         if check.golden_same is not None:
             stats["golden_compared"] += 1
             stats["golden_mismatches"] += not check.golden_same
@@ -249,6 +261,7 @@ def run_slam(config: SlamConfig, caller, rate_hz: float = 0.0, check_golden: boo
             next_frame = time.monotonic()
             for frame in range(config.frames):
                 slam.frame = frame
+                frame_cpu = time.thread_time()
                 t = frame * config.dt
                 truth = world.pose(t)
                 ahead = lookahead.result() if lookahead is not None else None
@@ -309,6 +322,7 @@ def run_slam(config: SlamConfig, caller, rate_hz: float = 0.0, check_golden: boo
                     stats["max_state_dim"] = max(stats["max_state_dim"], slam.state_dim)
                 if on_frame is not None:
                     on_frame(frame, slam, answer)
+                stats["frame_cpu_s"].append(time.thread_time() - frame_cpu)
                 if period:
                     next_frame += period
                     delay = next_frame - time.monotonic()
