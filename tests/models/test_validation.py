@@ -126,3 +126,46 @@ def test_validate_job_checks_array_shapes(args, message):
     with pytest.raises(ValidationError) as err:
         validate_job(*args)
     assert message in str(err.value)
+
+
+def big_prior(N=300):
+    rng = np.random.default_rng(9)
+    return spd_prior(rng, N)
+
+
+@pytest.mark.parametrize("where", [(0, 1), (5, 290), (290, 5), (130, 257), (299, 298)])
+def test_asymmetry_found_in_every_row_block_of_a_big_p(where):
+    """P's symmetry check sweeps row blocks against mirrored column blocks: an asymmetry
+    in any block, above or below the diagonal, is found with its size."""
+    P = big_prior()
+    dydxv, dydhd, padd = civera_jacobians(np.random.default_rng(1), 2)
+    delta = 1e-3 * np.max(np.abs(P))
+    P[where] += delta
+    with pytest.raises(ValidationError, match="P is not symmetric") as info:
+        validate_job(P, dydxv, dydhd, padd)
+    assert f"max |P - P'| is {delta:.3g}," in str(info.value)
+    P[where] -= delta
+    validate_job(P, dydxv, dydhd, padd)  # and without it, P passes
+
+
+def test_covariance_stats_match_the_whole_matrix_reductions():
+    from fpga_sim.validation import _covariance_stats
+
+    rng = np.random.default_rng(3)
+    for N in (13, 64, 65, 200, 613):
+        a = rng.standard_normal((N, N))
+        high, low, asymmetry = _covariance_stats(a)
+        assert high == a.max() and low == a.min()
+        assert asymmetry == np.abs(a - a.T).max()
+
+
+def test_non_finite_p_late_in_a_big_p_reported_first_with_its_index():
+    """A NaN in the last row block of P: reported as non-finite p (before a non-finite
+    dydxv), at its flat index."""
+    P = big_prior()
+    dydxv, dydhd, padd = civera_jacobians(np.random.default_rng(1), 2)
+    P[299, 7] = np.nan
+    dydxv[0, 0, 0] = np.inf
+    with pytest.raises(ValidationError, match=rf"p holds a non-finite value \(nan at flat "
+                                              rf"index {299 * 300 + 7}\)"):
+        validate_job(P, dydxv, dydhd, padd)
