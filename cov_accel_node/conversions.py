@@ -12,8 +12,30 @@ import array
 import numpy as np
 
 
+def backing_array(values) -> array.array | None:
+    """The ``array.array('d')`` whose whole buffer ``values`` is, in C order (a numpy
+    view made with ``np.frombuffer``, e.g. ``fpga_sim.engine_format.result_matrix``), or
+    None."""
+    if not (isinstance(values, np.ndarray) and values.dtype == np.float64
+            and values.flags.c_contiguous):
+        return None
+    base = values
+    while isinstance(base, np.ndarray):
+        base = base.base
+    owner = base.obj if isinstance(base, memoryview) else None
+    if (isinstance(owner, array.array) and owner.typecode == "d" and len(owner) == values.size
+            and owner.buffer_info()[0] == values.ctypes.data):
+        return owner
+    return None
+
+
 def to_float64_array(values) -> array.array:
-    """An ``array.array('d')`` holding ``values`` (any array-like) in C order."""
+    """An ``array.array('d')`` holding ``values`` (any array-like) in C order; the
+    array itself, without a copy, when ``values`` is a view of a whole one
+    (``backing_array``): the rtl backend's answers are assembled in one."""
+    owner = backing_array(values)
+    if owner is not None:
+        return owner
     flat = np.ascontiguousarray(values, dtype=np.float64).reshape(-1)
     out = array.array("d")
     out.frombytes(memoryview(flat).cast("B"))

@@ -346,11 +346,17 @@ class Coprocessor:
                 except SimulatorFailure as exc:
                     raise CoprocessorError(f"the simulator is not running and could not be "
                                            f"restarted: {exc}") from None
+            prepared = []
+
+            def prepare():  # while the simulator computes: the result matrix, P in it
+                prepared.append(fmt.result_matrix(job.P, job.num_features))
+
             try:
-                frame = worker.request(data, seq, timeout)
+                frame = worker.request(data, seq, timeout, while_waiting=prepare)
             except SimulatorFailure as exc:
                 raise self._recover(worker, exc) from None
-            return self._result(job, frame, worker, t0, dv_cols)
+            return self._result(job, frame, worker, t0, dv_cols,
+                                prepared[0] if prepared else None)
         finally:
             self._release(worker)
 
@@ -385,7 +391,8 @@ class Coprocessor:
                                 f"restarted (new pid {worker.pid}).")
 
     def _result(self, job: Job, frame: wire.Frame, worker: SimulatorProcess,
-                t0: float, dv_cols: int = fmt.ALL_COLS) -> CoprocessorResult:
+                t0: float, dv_cols: int = fmt.ALL_COLS,
+                out: np.ndarray | None = None) -> CoprocessorResult:
         if frame.kind == wire.Kind.ERROR:
             try:
                 err = wire.decode_error(frame)
@@ -399,7 +406,7 @@ class Coprocessor:
             raise CoprocessorError(f"the simulator could not compute the job: {err.message}.")
         try:
             reply = wire.decode_result(frame)
-            covariance = fmt.assemble(job.P, job.num_features, reply.words)
+            covariance = fmt.assemble(job.P, job.num_features, reply.words, out)
         except (wire.ProtocolError, ValueError) as exc:
             failure = SimulatorFailure(f"the simulator's reply is malformed ({exc})",
                                        restart=True)

@@ -8,6 +8,7 @@ take them from here. numpy only: importable without cocotb, rclpy or a simulator
 
 from __future__ import annotations
 
+import array
 import functools
 import math
 
@@ -353,16 +354,33 @@ def output_words(augmented: np.ndarray, N: int, n: int) -> np.ndarray:
     return augmented.reshape(-1)[lower]
 
 
-def assemble(P: np.ndarray, n: int, words: np.ndarray) -> np.ndarray:
+def result_matrix(P: np.ndarray, n: int) -> np.ndarray:
+    """The (N + 6n)^2 result matrix of a job with the prior P in its top-left block, for
+    ``assemble(out=...)``: a numpy view of an ``array.array('d')``, which a ROS float64[]
+    field takes as it is (``cov_accel_node.conversions.to_float64_array`` hands the
+    buffer on without a copy). The Coprocessor makes it while the simulator computes."""
+    N = P.shape[0]
+    D = N + 6 * n
+    out = np.frombuffer(array.array("d", [0.0]) * (D * D), dtype=np.float64).reshape(D, D)
+    out[:N, :N] = P
+    return out
+
+
+def assemble(P: np.ndarray, n: int, words: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
     """The augmented covariance from the prior and the engine's output words
-    (ValueError when their number does not fit N and n)."""
+    (ValueError when their number does not fit N and n). ``out``: a ``result_matrix``
+    of this job (P already in it) to fill instead of a new matrix."""
     N = P.shape[0]
     D = N + 6 * n
     lower, mirror = output_map(N, n)
     if len(words) != len(lower):
         raise ValueError(f"{len(words)} result words; N = {N}, n = {n} need {len(lower)}")
-    out = np.empty((D, D), dtype=np.float64)
-    out[:N, :N] = P
+    if out is None:
+        out = np.empty((D, D), dtype=np.float64)
+        out[:N, :N] = P
+    elif out.shape != (D, D) or out.dtype != np.float64:
+        raise ValueError(f"out is a {out.shape} {out.dtype} matrix; N = {N}, n = {n} need "
+                         f"({D}, {D}) float64")
     flat = out.reshape(-1)
     flat[lower] = words
     flat[mirror] = words

@@ -18,7 +18,7 @@ import sys
 import tempfile
 import threading
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -261,8 +261,11 @@ class SimulatorProcess:
     def alive(self) -> bool:
         return self.conn is not None and self.proc is not None and self.proc.poll() is None
 
-    def request(self, data: bytes, seq: int, timeout: float) -> wire.Frame:
+    def request(self, data: bytes, seq: int, timeout: float,
+                while_waiting: Callable[[], None] | None = None) -> wire.Frame:
         """Send one request and return its reply frame (RESULT or ERROR for ``seq``).
+        ``while_waiting`` is called once, after the request has gone and before the reply
+        is read: work for this thread while the simulator computes.
 
         Unsolicited ERROR frames (replies to garbage someone else wrote into the
         socket) are skipped; if the server lost the framing and reconnected, the
@@ -281,6 +284,9 @@ class SimulatorProcess:
                 if reconnect_first:
                     self._reconnect(deadline)
                 wire.send_frame(self.conn, data, deadline)
+                if while_waiting is not None:
+                    while_waiting()
+                    while_waiting = None
                 while True:
                     frame = wire.recv_frame(self.conn, deadline)
                     if frame.kind == wire.Kind.ERROR:

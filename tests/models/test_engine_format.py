@@ -50,6 +50,12 @@ def test_stream_layouts_round_trip(m, n, per_feature):
     assert np.array_equal(rebuilt.view(np.uint64), golden.view(np.uint64))
     with pytest.raises(ValueError, match="result words"):
         fmt.assemble(job.P, n, words_out[:-1])
+    # into a result_matrix (made while the simulator computes): the same bits
+    out = fmt.result_matrix(job.P, n)
+    assert fmt.assemble(job.P, n, words_out, out) is out
+    assert np.array_equal(out.view(np.uint64), golden.view(np.uint64))
+    with pytest.raises(ValueError, match="out is a"):
+        fmt.assemble(job.P, n, words_out, np.empty((N, N)))
 
 
 def test_ideal_cycles_overlap_output_with_compute():
