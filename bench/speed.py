@@ -189,6 +189,15 @@ def main(argv=None) -> int:
                 f"LANES {SLAM_LANES}", cop, bridge_job(rng, 613, 8), args.repeats)
     if "demo" not in skip:
         out["demo"] = slam_demo_fps(args.slam_frames, args.seed)
+    if "demo" in out and "slam6" in out:
+        # the frame loop waits for the simulator: on a quiet machine a full-map frame takes
+        # at least their CPU in turn (the checks run on the other core meanwhile)
+        floor = out["demo"]["frame_cpu_s"] + out["slam6"]["sim_cpu_s"]
+        print(f"CPU floor of a full-map demo frame (the frame loop's CPU, then the simulator's "
+              f"for the same request, case 2): {out['demo']['frame_cpu_s'] * 1e3:.1f} + "
+              f"{out['slam6']['sim_cpu_s'] * 1e3:.1f} = {floor * 1e3:.1f} ms, at most "
+              f"{1 / floor:.1f} frames/s on a quiet machine (an estimate, not a measurement)",
+              flush=True)
     load = ", ".join(f"{v:.1f}" for v in os.getloadavg())
     print(f"\n({time.perf_counter() - t0:.0f} s; load average {load} on {os.cpu_count()} cores)")
     print("| figure | measured | target | met |")
