@@ -155,6 +155,19 @@ class MonoSlam:
         jac = np.swapaxes(values[:, :k] - values[:, k:2 * k], 1, 2) / (2 * steps[:, None, :])
         return values[:, -1], jac
 
+    def _measured(self, xv, candidates):
+        """(feature index, state index, h, 2 x 19 Jacobian) of the candidates in their order,
+        the measurement model evaluated a batch at a time (a call per candidate cost most of
+        the update; one batch of all of them, many more than the gating uses, cost as
+        much): a batch of twice the observations an update takes, the next only if the
+        gating asks for more."""
+        batch = max(2 * self.cfg.update_features, 1)
+        for first in range(0, len(candidates), batch):
+            chunk = candidates[first:first + batch]
+            starts = CAMERA_STATE + FEATURE_DIM * np.asarray(chunk)
+            hs, jacs = self._h_and_jacobians(xv, self.x[starts[:, None] + np.arange(6)])
+            yield from zip(chunk, starts.tolist(), hs, jacs, strict=True)
+
     def update(self, seen_ids: np.ndarray, seen_uv: np.ndarray) -> int:
         """EKF update with re-observed map features; returns how many were used."""
         where = dict(zip(np.asarray(seen_ids).tolist(), range(len(seen_ids)), strict=True))
@@ -167,11 +180,7 @@ class MonoSlam:
         xv = self.x[:CAMERA_STATE]
         R_pix = self.cam.std_pxl ** 2
         used = []  # (state indices, 2 x 19 Jacobian, innovation)
-        # the measurement model of every candidate in one batch (a call per candidate cost
-        # most of the update); the gating below takes them in the same shuffled order
-        starts = CAMERA_STATE + FEATURE_DIM * np.asarray(candidates)
-        hs, jacs = self._h_and_jacobians(xv, self.x[starts[:, None] + np.arange(6)])
-        for i, s, h, Hs in zip(candidates, starts.tolist(), hs, jacs, strict=True):
+        for i, s, h, Hs in self._measured(xv, candidates):
             if len(used) >= self.cfg.update_features:
                 break
             if not (np.isfinite(h).all() and np.isfinite(Hs).all()):
