@@ -28,6 +28,13 @@
     request_timeout_s: 10.0
     # Number of simulator processes serving requests in parallel (rtl).
     pool_size: 1
+    # Requests taken and waiting to be computed at most; one beyond it (or beyond
+    # max_queued_mb) is answered at once with success = false and a sentence saying the
+    # node is busy, not computed.
+    max_queued_requests: 500
+    # Megabytes (2^20 bytes) of request arrays (p, dydxv, dydhd, padd) waiting to be
+    # computed at most; an empty queue takes any request.
+    max_queued_mb: 256.0
     # rtl: leave each request's all-zero dv columns out of the engine's L and F chains
     # (DV_COLS; Civera's v, w columns: 7 of 13 kept), bit-exact for the finite inputs
     # validation admits; timing.multiplications counts what the engine issued.

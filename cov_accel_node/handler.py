@@ -36,6 +36,30 @@ class RequestHandler:
         """Fill ``response`` for ``request``; return the timing record (header
         stamp left for the caller)."""
         start = time.perf_counter()
+        timing = self._new_timing(request, request_id)
+        try:
+            message = self._compute(request, response, timing)
+        except Exception as exc:  # never let a bug take the callback down
+            message = f"internal error in the {self.backend.name} backend: {exc!r}"
+        if message:
+            self._fail(response, message)
+        else:
+            response.success = True
+            response.message = ""
+        timing.success = response.success
+        timing.service_wall_s = time.perf_counter() - start
+        return timing
+
+    def refuse(self, request, response, request_id: int, message: str) -> AccelTiming:
+        """Fill ``response`` as a refusal with ``message`` without looking at the request's
+        data (the node's queue is full, or it is stopping); the timing record."""
+        timing = self._new_timing(request, request_id)
+        self._fail(response, message)
+        timing.success = False
+        timing.service_wall_s = 0.0
+        return timing
+
+    def _new_timing(self, request, request_id: int) -> AccelTiming:
         timing = AccelTiming()
         timing.header.frame_id = request.header.frame_id
         timing.request_id = int(request_id)
@@ -46,21 +70,14 @@ class RequestHandler:
         timing.clock_hz = self.backend.clock_hz
         timing.clock_source = self.backend.clock_source
         timing.max_abs_error = math.nan
-        try:
-            message = self._compute(request, response, timing)
-        except Exception as exc:  # never let a bug take the callback down
-            message = f"internal error in the {self.backend.name} backend: {exc!r}"
-        if message:
-            response.success = False
-            response.message = message
-            response.state_dim = 0
-            response.p = to_float64_array(())
-        else:
-            response.success = True
-            response.message = ""
-        timing.success = response.success
-        timing.service_wall_s = time.perf_counter() - start
         return timing
+
+    @staticmethod
+    def _fail(response, message: str) -> None:
+        response.success = False
+        response.message = message
+        response.state_dim = 0
+        response.p = to_float64_array(())
 
     def _compute(self, request, response, timing: AccelTiming) -> str:
         """Returns the failure sentence, or "" on success."""

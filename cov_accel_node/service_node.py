@@ -5,10 +5,12 @@ Start it with ``cov_accel_node --ros-args -p backend:=golden`` (console script) 
 ``ros2 run cov_accel cov_accel_node`` in a colcon install. The parameters are
 declared read-only below, with their descriptions; see the README.
 
-Threading: the service lives in a reentrant callback group served by a
-multi-threaded executor, so requests from several clients are taken at once
-and queue on the backend (which serialises them onto the coprocessor, or its
-pool); the parameter services stay responsive meanwhile.
+Threading: requests do not go through the executor. ``request_queue.RequestQueue``
+takes every request from the service's DDS reader as it arrives into a bounded queue
+(``max_queued_requests``, ``max_queued_mb``), refuses those beyond it at once with a
+sentence, and its worker threads compute the queue in arrival order on the backend
+(which serialises the jobs onto the coprocessor, or its pool). The executor serves the
+parameter services and the /diagnostics timer, which stay responsive meanwhile.
 
 Lifetime: the backend (the simulator process for ``rtl``) is started before the
 service is offered and stopped after the executor has drained; SIGINT and SIGTERM
@@ -33,7 +35,7 @@ from cov_accel_msgs.msg import AccelTiming
 from cov_accel_msgs.srv import ComputeCovariance
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType
-from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import (
@@ -47,6 +49,7 @@ from rclpy.signals import SignalHandlerOptions
 from cov_accel_node.backends import BACKENDS, make_backend
 from cov_accel_node.diagnostics import RESTART_WINDOW_S, CoprocessorDiagnostics, RequestStats
 from cov_accel_node.handler import RequestHandler
+from cov_accel_node.request_queue import IntakeGroup, RequestQueue
 from cov_accel_node.timing_log import TIMING_QOS, TimingLog, default_log_path
 from fpga_sim import Limits, profiles
 from fpga_sim.shapes import CAMERA_STATE
@@ -58,13 +61,19 @@ INTROSPECTION = {
     "contents": ServiceIntrospectionState.CONTENTS,
 }
 _LIMITS = Limits()
-# The default service QoS keeps only 10 requests: with every executor thread busy
-# on the coprocessor, a burst from several clients would overwrite queued ones.
+# Keep-all: DDS never overwrites a request the node has not taken yet (a keep-last
+# reader drops the oldest without a word: the default keeps 10, and 100 lost the most of
+# a 1,000-request burst); when the reader is full the client's writer is held back and
+# resends. The node takes requests as they come (RequestQueue), so the reader stays
+# nearly empty and the queue's bound is the memory bound. (The same profile makes the
+# response writer keep an answer until the client has acknowledged it.)
 SERVICE_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
-                         history=HistoryPolicy.KEEP_LAST)
+                         history=HistoryPolicy.KEEP_ALL)
 # The system default (keep-last 1 under Fast DDS) drops service events of large
-# jobs before `ros2 bag record --services` has taken them; keep as many as requests.
-INTROSPECTION_QOS = SERVICE_QOS
+# jobs before `ros2 bag record --services` has taken them; keep 100 (keep-last: a slow
+# recorder must not hold the service back).
+INTROSPECTION_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                               history=HistoryPolicy.KEEP_LAST)
 DIAGNOSTICS_PERIOD_S = 1.0  # the 1 Hz of diagnostic_updater, the convention of drivers
 DIAGNOSTICS_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                              history=HistoryPolicy.KEEP_LAST)
@@ -112,6 +121,13 @@ PARAMETERS = {
                           "restarted, and the request answered success = false."),
     "pool_size": (1, ParameterType.PARAMETER_INTEGER,
                   "Number of simulator processes serving requests in parallel (rtl)."),
+    "max_queued_requests": (500, ParameterType.PARAMETER_INTEGER,
+                            "Requests taken and waiting to be computed at most; one beyond "
+                            "it (or beyond max_queued_mb) is answered at once with success = "
+                            "false and a sentence saying the node is busy, not computed."),
+    "max_queued_mb": (256.0, ParameterType.PARAMETER_DOUBLE,
+                      "Megabytes (2^20 bytes) of request arrays (p, dydxv, dydhd, padd) "
+                      "waiting to be computed at most; an empty queue takes any request."),
     "skip_zero_columns": (True, ParameterType.PARAMETER_BOOL,
                           "rtl: leave each request's all-zero dv columns out of the engine's "
                           "L and F chains (DV_COLS; Civera's v, w columns: 7 of 13 kept), "
@@ -157,6 +173,7 @@ class CovAccelNode(Node):
         self.backend = None
         self.timing_log = None
         self.service = None
+        self.requests: RequestQueue | None = None
         self.start_thread: threading.Thread | None = None
         self.start_cancel = threading.Event()  # set: abandon a backend start (model build)
         self.request_stats = RequestStats()
@@ -181,7 +198,7 @@ class CovAccelNode(Node):
             raise ConfigurationError(
                 f"introspection is {values['introspection']!r}; expected one of "
                 f"{', '.join(INTROSPECTION)}.")
-        for name in ("max_n", "max_state", "pool_size"):
+        for name in ("max_n", "max_state", "pool_size", "max_queued_requests"):
             if values[name] < 1:
                 raise ConfigurationError(f"{name} is {values[name]}; it must be at least 1.")
         if values["lanes"] < 0:
@@ -193,6 +210,9 @@ class CovAccelNode(Node):
         if not (values["request_timeout_s"] > 0 and math.isfinite(values["request_timeout_s"])):
             raise ConfigurationError(
                 f"request_timeout_s is {values['request_timeout_s']}; it must be positive.")
+        if not (values["max_queued_mb"] > 0 and math.isfinite(values["max_queued_mb"])):
+            raise ConfigurationError(
+                f"max_queued_mb is {values['max_queued_mb']}; it must be positive.")
         if not (values["clock_hz"] >= 0 and math.isfinite(values["clock_hz"])):
             raise ConfigurationError(f"clock_hz is {values['clock_hz']}; it must be positive "
                                      f"(or 0: the profile's clock).")
@@ -262,10 +282,16 @@ class CovAccelNode(Node):
                 AccelTiming, "~/timing", TIMING_QOS)
         self.handler = RequestHandler(self.backend, self.limits, validate=cfg["validate"])
         self.service = self.create_service(ComputeCovariance, "~/compute_covariance",
-                                           self._on_request, qos_profile=SERVICE_QOS,
-                                           callback_group=ReentrantCallbackGroup())
+                                           _served_by_the_queue, qos_profile=SERVICE_QOS,
+                                           callback_group=IntakeGroup())
         self.service.configure_introspection(self.get_clock(), INTROSPECTION_QOS,
                                              INTROSPECTION[cfg["introspection"]])
+        self.requests = RequestQueue(
+            self.service, self.context, answer=self._answer, refuse=self._refuse,
+            next_id=self._next_request_id, max_requests=cfg["max_queued_requests"],
+            max_bytes=int(cfg["max_queued_mb"] * 2**20),
+            workers=max(2, cfg["pool_size"] + 1), log=self._say)
+        self.requests.start()
         self.get_logger().info(
             f"serving {self.service.service_name} (backend {cfg['backend']}, "
             f"introspection {cfg['introspection']}, validate {cfg['validate']})")
@@ -300,10 +326,14 @@ class CovAccelNode(Node):
             values=[KeyValue(key=k, value=v) for k, v in status.values])]
         self.diagnostics_pub.publish(msg)
 
-    # -- requests ------------------------------------------------------------------
-    def _on_request(self, request, response):
+    # -- requests (RequestQueue's threads call these) --------------------------------
+    def _next_request_id(self) -> int:
         with self._ids_lock:
-            request_id = next(self._request_ids)
+            return next(self._request_ids)
+
+    def _answer(self, request, request_id: int):
+        """Compute one request; its response (never raises)."""
+        response = ComputeCovariance.Response()
         try:
             timing = self.handler.handle(request, response, request_id)
             timing.header.stamp = self.get_clock().now().to_msg()
@@ -315,15 +345,52 @@ class CovAccelNode(Node):
             return response
         self.request_stats.record(response.success, timing.service_wall_s, timing.dv_cols)
         if not response.success:
-            self.get_logger().warning(f"request {request_id} refused: {response.message}")
+            self._say(f"request {request_id} refused: {response.message}", warning=True)
+        self._record(timing, request_id)
+        return response
+
+    def _refuse(self, request, request_id: int, message: str):
+        """The answer to a request that is not computed (queue full, node stopping)."""
+        response = ComputeCovariance.Response()
         try:
-            if self.timing_pub is not None:
+            timing = self.handler.refuse(request, response, request_id, message)
+            timing.header.stamp = self.get_clock().now().to_msg()
+            response.timing = timing
+        except Exception as exc:  # belt and braces
+            response.success = False
+            response.message = message
+            self._say(f"request {request_id}: building its refusal failed: {exc!r}",
+                      error=True)
+            return response
+        self.request_stats.record(False, None)
+        # one line a second at most: a burst beyond the queue refuses hundreds at once
+        if self.context.ok():
+            self.get_logger().warning(f"request {request_id} refused: {message}",
+                                      throttle_duration_sec=1.0)
+        self._record(timing, request_id)
+        return response
+
+    def _record(self, timing, request_id: int) -> None:
+        try:
+            if self.timing_pub is not None and self.context.ok():
                 self.timing_pub.publish(timing)
             if self.timing_log is not None:
                 self.timing_log.write(timing)
         except Exception as exc:  # a full disk must not cost the caller the answer
-            self.get_logger().error(f"could not record timing of request {request_id}: {exc}")
-        return response
+            self._say(f"could not record timing of request {request_id}: {exc}", error=True)
+
+    def stop_requests(self) -> None:
+        """Take no more requests; refuse the queued ones (not computed), finish the jobs
+        being computed. Before the backend and the log close."""
+        requests, self.requests = self.requests, None
+        if requests is None:
+            return
+        refused = requests.stop(lambda item: self._refuse(
+            item.request, item.request_id,
+            "the node is stopping (SIGINT or SIGTERM): this request was not computed; "
+            "send it again when the node is back."))
+        if refused:
+            self._say(f"stopping: {refused} queued requests refused, not computed")
 
     # -- shutdown ------------------------------------------------------------------
     def _say(self, text: str, error: bool = False, warning: bool = False) -> None:
@@ -340,7 +407,9 @@ class CovAccelNode(Node):
             print(f"[{level}] [{NODE_NAME}]: {text}", file=sys.stderr, flush=True)
 
     def close(self) -> None:
-        """Stop the backend and close the log; safe to call more than once."""
+        """Stop the request queue and the backend and close the log; safe to call more
+        than once."""
+        self.stop_requests()
         backend, self.backend = self.backend, None
         starting = self.start_thread is not None and self.start_thread.is_alive()
         if backend is not None and not starting:  # (a stuck start holds the backend)
@@ -359,6 +428,11 @@ class CovAccelNode(Node):
                           f"a finished file", error=True)
             else:
                 self._say(f"timing log closed: {log.path} ({log.records} records)")
+
+
+def _served_by_the_queue(request, response):
+    """The service's callback, which the executor never runs (IntakeGroup)."""
+    raise RuntimeError("the compute_covariance service is served by RequestQueue")
 
 
 def _install_stop_handlers() -> threading.Event:
@@ -416,8 +490,8 @@ def main(args=None) -> int:
         node = CovAccelNode()
         if _start_interruptibly(node, stop):
             node.offer_service()
-            threads = max(4, node.config["pool_size"] + 2)
-            executor = MultiThreadedExecutor(num_threads=threads)
+            # parameter services and the /diagnostics timer (requests: node.requests)
+            executor = MultiThreadedExecutor(num_threads=2)
             executor.add_node(node)
             # spin_once with a short timeout: the signal handler runs between calls
             while not stop.is_set() and context.ok():
@@ -431,6 +505,8 @@ def main(args=None) -> int:
         else:  # a signal arrived while the node was being set up: a normal stop
             print(f"[cov_accel] stopped during set-up ({exc})", file=sys.stderr, flush=True)
     finally:
+        if node is not None:
+            node.stop_requests()
         if executor is not None:
             executor.shutdown(timeout_sec=30.0)
         if node is not None:
