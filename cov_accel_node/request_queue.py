@@ -16,6 +16,7 @@ DDS itself never overwrites a request between two takes.
 from __future__ import annotations
 
 import collections
+import math
 import threading
 import time
 from collections.abc import Callable
@@ -26,6 +27,14 @@ from rclpy.guard_condition import GuardCondition
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
 WAIT_TIMEOUT_NS = 500_000_000  # the intake thread looks at its stop flag this often
+STOPPING = ("the node is stopping (SIGINT or SIGTERM): this request was not computed; "
+            "send it again when the node is back.")
+# At a stop the node stays this long after its last answer before it destroys the
+# service, so that DDS delivers the answers still in the writer's send queue (a process
+# that exits at once loses them: a full-map answer is 3.5 MB, and in a test 16 of 19
+# computed answers never reached the client). rclpy has no wait-for-acknowledgement for
+# a service's answers, hence a time.
+STOP_LINGER_S = 2.0
 
 
 class IntakeGroup(CallbackGroup):
@@ -82,6 +91,7 @@ class RequestQueue:
         self._queued_bytes = 0
         self._cond = threading.Condition()
         self._stopping = False
+        self._last_send = -math.inf  # time.monotonic() of the last answer sent
         self.taken = 0
         self.refused_full = 0
         self.peak_requests = 0
@@ -135,13 +145,17 @@ class RequestQueue:
             held, held_bytes = len(self._queue), self._queued_bytes
             room = held == 0 or (held < self.max_requests
                                  and held_bytes + size <= self.max_bytes)
-            if room and not self._stopping:
+            stopping = self._stopping
+            if room and not stopping:
                 self._queue.append(Queued(request, header, request_id, size, time.monotonic()))
                 self._queued_bytes += size
                 self.peak_requests = max(self.peak_requests, len(self._queue))
                 self.peak_bytes = max(self.peak_bytes, self._queued_bytes)
                 self._cond.notify()
                 return
+        if stopping:
+            self._send(header, request_id, self.refuse(request, request_id, STOPPING))
+            return
         self.refused_full += 1
         self._send(header, request_id, self.refuse(
             request, request_id,
@@ -167,15 +181,16 @@ class RequestQueue:
     def _send(self, header, request_id: int, response) -> None:
         try:
             self.service.send_response(response, header)
+            self._last_send = time.monotonic()
         except Exception as exc:  # the node is going down, or the client has gone
             self.log(f"could not send the answer to request {request_id}: {exc!r}",
                      error=True)
 
     # -- shutdown --------------------------------------------------------------------
-    def stop(self, refusal: Callable[[Queued], object], timeout_s: float = 30.0) -> int:
-        """Take no more requests, answer the queued ones with ``refusal(item)`` (the node
-        is stopping: they are not computed), let the workers finish the jobs they are on;
-        returns how many queued requests were refused."""
+    def stop(self, timeout_s: float = 30.0) -> int:
+        """Take no more requests, refuse the queued ones (``STOPPING``: not computed), let
+        the workers finish the jobs they are on, give DDS ``STOP_LINGER_S`` after the last
+        answer to deliver the answers; returns how many queued requests were refused."""
         with self._cond:
             self._stopping = True
             left = list(self._queue)
@@ -187,10 +202,13 @@ class RequestQueue:
         except Exception:  # the context is gone: the intake thread ends at its timeout
             pass
         for item in left:
-            self._send(item.header, item.request_id, refusal(item))
+            self._send(item.header, item.request_id,
+                       self.refuse(item.request, item.request_id, STOPPING))
         deadline = time.monotonic() + timeout_s
         for thread in [self._intake, *self._workers]:
             if thread.is_alive():
                 thread.join(max(0.0, deadline - time.monotonic()))
+        time.sleep(max(0.0, min(self._last_send + STOP_LINGER_S - time.monotonic(),
+                                STOP_LINGER_S)))
         self._wake.destroy()
         return len(left)

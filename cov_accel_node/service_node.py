@@ -385,10 +385,7 @@ class CovAccelNode(Node):
         requests, self.requests = self.requests, None
         if requests is None:
             return
-        refused = requests.stop(lambda item: self._refuse(
-            item.request, item.request_id,
-            "the node is stopping (SIGINT or SIGTERM): this request was not computed; "
-            "send it again when the node is back."))
+        refused = requests.stop()
         if refused:
             self._say(f"stopping: {refused} queued requests refused, not computed")
 

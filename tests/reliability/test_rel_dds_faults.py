@@ -325,19 +325,27 @@ def _restart_round(start_node, ros_context, sig, label: str) -> dict:
         while time.monotonic() < deadline and not all(f.done() for f in futures):
             client.spin_once(0.05)
         answered = sum(f.done() for f in futures)
+        computed = sum(f.done() and f.result().success for f in futures)
         for f in futures:
+            if f.done() and not f.result().success:  # a stop refuses what it has queued
+                assert "the node is stopping" in f.result().message, f.result().message
             if not f.done():
                 client.forget(f)
         ended_s = time.monotonic() - t_signal
         status = first.proc.wait(30)
+        # what the old node did with the 20: each computed or refused (its log), or not
+        # taken before it went (SIGKILL: its records stop at the kill)
+        first_records = read_timings(first.timing_log)[1:]
+        # (NodeProcess.timing_log names the default path: the second node's is given here)
+        second_log = first.workdir / f"second_{label}.mcap"
         second = start_node("golden", namespace=f"restarted_{label}", publish_timing=False,
-                            timing_log=str(first.workdir / f"second_{label}.mcap"))
+                            timing_log=str(second_log))
         connect(second, ros_context, f"dds_restart_probe_{label}").close()
         fresh, fresh_golden = _job_request(12, m=3, n=2)  # not the pending ones' job
         response, attempts = _call_with_retry(client, fresh)
         assert response.success and bits_equal(response_matrix(response), fresh_golden)
         time.sleep(0.5)
-        records = read_timings(second.timing_log)
+        records = read_timings(second_log)
         # Fast DDS may hand the new node requests the old one had not taken (stale ones,
         # N = 613 here): they are computed, and their answers dropped by the client,
         # which forgot those calls
@@ -347,7 +355,9 @@ def _restart_round(start_node, ros_context, sig, label: str) -> dict:
     finally:
         client.close()
     return {"answered": answered, "timed_out": 20 - answered, "ended_s": ended_s,
-            "status": status, "attempts": attempts, "stale": stale}
+            "status": status, "attempts": attempts, "stale": stale, "computed": computed,
+            "first_logged": len(first_records),
+            "first_refused": sum(not t.success for t in first_records)}
 
 
 @pytest.mark.parametrize("rounds", [1, pytest.param(4, marks=pytest.mark.slow)])
@@ -362,9 +372,16 @@ def test_node_restarted_under_pending_calls(start_node, ros_context, sig, rounds
             assert result["timed_out"] > 0, result  # the killed node's pending calls
         else:
             assert result["status"] == 0, result  # a clean stop
-    summary = "; ".join(f"{r['answered']} answered, {r['timed_out']} timed out after "
-                        f"{r['ended_s']:.1f} s, new node served on attempt {r['attempts']} "
-                        f"(and computed {r['stale']} stale requests of the old one)"
+            # the node had taken all 20: each computed, or refused at the stop, and each
+            # answer reached the client (the node stays STOP_LINGER_S after its last one)
+            assert result["first_logged"] == 20, result
+            assert result["answered"] == 20, result
+    summary = "; ".join(f"{r['answered']} answered ({r['computed']} computed, "
+                        f"{r['answered'] - r['computed']} refused as stopping), "
+                        f"{r['timed_out']} timed out after {r['ended_s']:.1f} s; the old "
+                        f"node logged {r['first_logged']} of them ({r['first_refused']} "
+                        f"refused); new node served on attempt {r['attempts']} (and "
+                        f"computed {r['stale']} stale requests of the old one)"
                         for r in results)
     report(f"DDS fault: node {sig.name} under 20 pending calls (N = 613), then restarted "
            f"({rounds} round(s)): {summary} (bound {PENDING_BOUND_S:g} s, no hang)")
