@@ -43,14 +43,26 @@ class Watcher:
                 self.seen.append((time.monotonic(), level, status.message,
                                   {kv.key: kv.value for kv in status.values}))
 
-    def wait_for(self, level: str, timeout_s: float) -> dict:
-        """Spin until a status of ``level`` arrives; its key-values."""
-        start = len(self.seen)
+    def mark(self) -> int:
+        return len(self.seen)
+
+    def max_gap(self) -> float:
+        """The longest time between two statuses seen so far (the node's 1 Hz, stretched
+        by the machine's load)."""
+        times = [s[0] for s in self.seen]
+        return max(np.diff(times), default=1.0)
+
+    def wait_for(self, level: str, timeout_s: float, since: int | None = None) -> dict:
+        """Spin until a status of ``level`` arrives (or has arrived since the mark
+        ``since``); its key-values."""
+        start = len(self.seen) if since is None else since
         deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline:
             self.client.spin_once(0.1)
-            for _, got, _, values in self.seen[start:]:
+            for index in range(start, len(self.seen)):
+                _, got, _, values = self.seen[index]
                 if got == level:
+                    self.found = index
                     return values
         raise AssertionError(f"no {level} within {timeout_s} s; levels seen: "
                              f"{[s[1] for s in self.seen]}")
@@ -70,18 +82,28 @@ def test_level_follows_the_simulator(start_node, ros_context, capsys):
         first_pid = int(ok["simulator_pids"])
         assert ok["timing_log"] == str(node.timing_log.resolve())
         kill_simulators(node)
-        down = watch.wait_for("ERROR", 5.0)
+        down = watch.wait_for("ERROR", 3 * watch.max_gap() + 2.0)
         assert down["simulator_pids"] == "-"
 
         job = random_scenario(np.random.default_rng(3), 2, 4)
+        # the WARN window opens at the restart, in the middle of this call, and the status
+        # arrives while it spins: a loaded machine may have closed the window again
+        # before the call returns, so the WARN counts from here
+        before_call = watch.mark()
         response, _, _ = client.compute(job.P, job.dydxv, job.dydhd, job.padd, timeout_s=180)
         assert response.success, response.message  # restarted before the job was sent
-        warn = watch.wait_for("WARN", 5.0)
+        warn = watch.wait_for("WARN", 3 * watch.max_gap() + 2.0, since=before_call)
         assert warn["restarts"] == "1" and int(warn["simulator_pids"]) != first_pid
-        assert warn["requests_served"] == "1" and warn["requests_refused"] == "0"
-        assert float(warn["last_latency_ms"]) > 0 and float(warn["p95_latency_ms"]) > 0
-        back = watch.wait_for("OK", WINDOW_S + 4.0)
+        # OK once the window has passed: within the window plus two of the longest gaps
+        # between statuses measured so far (a late timer), from the first WARN
+        first_warn = watch.found
+        bound = WINDOW_S + 2 * watch.max_gap() + 1.0
+        back = watch.wait_for("OK", max(0.0, watch.seen[first_warn][0] + bound
+                                        - time.monotonic()), since=first_warn)
         assert back["restarts"] == "1" and back["restarts_last_window"] == "0"
+        # (a WARN sent while the call was computing does not count it yet: the OK does)
+        assert back["requests_served"] == "1" and back["requests_refused"] == "0"
+        assert float(back["last_latency_ms"]) > 0 and float(back["p95_latency_ms"]) > 0
         gaps = np.diff([s[0] for s in watch.seen])  # 1 Hz
         assert 0.8 < float(np.median(gaps)) < 1.2, gaps
         levels = [s[1] for s in watch.seen]

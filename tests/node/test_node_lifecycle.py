@@ -11,38 +11,60 @@ import yaml
 from mcap_check import doctor_problems, metadata_records, rosbag2_metadata_problems
 from node_harness import alive, connect
 
+from cov_accel_node.client import ServiceTimeout
 from cov_accel_node.timing_log import read_timings, recover
 from fpga_sim.scenarios import random_scenario
 
 DOMAIN_ID = 63
 
 
-def _serve(node, ros_context, count: int, name: str) -> list[int]:
+FIRST_CALL_TIMEOUT_S = 10.0
+FIRST_CALL_TRIES = 3
+
+
+def _serve(node, ros_context, count: int, name: str) -> tuple[list[int], int]:
+    """``count`` requests answered; (their request ids, the first call's lost answers).
+    Only the first call is sent again when its answer does not come: the first answer
+    after discovery can be lost in DDS (ros2/rmw_fastrtps#390, see
+    cov_accel_node.client.DISCOVERY_SETTLE_S); the node has then computed and logged it."""
     client = connect(node, ros_context, name)
     ids = []
+    lost = 0
     try:
         rng = np.random.default_rng(count)
         for k in range(count):
             job = random_scenario(rng, k % 2, 1 + k % 3)
-            response, _, _ = client.compute(job.P, job.dydxv, job.dydhd, job.padd)
+            while True:
+                try:
+                    response, _, _ = client.compute(
+                        job.P, job.dydxv, job.dydhd, job.padd,
+                        timeout_s=FIRST_CALL_TIMEOUT_S if k == 0 else 60.0)
+                    break
+                except ServiceTimeout:
+                    lost += 1
+                    if k > 0 or lost == FIRST_CALL_TRIES:
+                        raise
             assert response.success, response.message
             ids.append(response.timing.request_id)
     finally:
         client.close()
-    return ids
+    return ids, lost
 
 
 def test_sigterm_finishes_log(start_node, ros_context):
     node = start_node("golden", namespace="term")
-    ids = _serve(node, ros_context, 6, "term_client")
+    ids, lost = _serve(node, ros_context, 6, "term_client")
     assert node.stop(signal.SIGTERM) == 0
     assert "timing log closed" in node.output()
     from mcap.reader import make_reader
 
+    # every request the node computed is in the log: the 6 answered and, first, the
+    # first call's attempts whose answer DDS lost (request ids 1..lost)
     with open(node.timing_log, "rb") as f:
-        assert make_reader(f).get_summary().statistics.message_count == 6
+        assert make_reader(f).get_summary().statistics.message_count == 6 + lost
     records = read_timings(node.timing_log)
-    assert [t.request_id for t in records] == ids
+    assert [t.request_id for t in records] == list(range(1, lost + 1)) + ids
+    assert ids == list(range(lost + 1, lost + 7))
     assert {(t.dv_cols, t.dv_cols_skipped) for t in records} == {(0x1FFF, 0)}  # golden: all 13
     assert doctor_problems(node.timing_log) == []
 
@@ -70,11 +92,12 @@ def test_idle_node_leaves_a_complete_log(start_node):
 
 def test_sigkill_keeps_answered_records(start_node, ros_context, tmp_path):
     node = start_node("golden", namespace="kill", publish_timing=False)
-    ids = _serve(node, ros_context, 5, "kill_client")
+    ids, lost = _serve(node, ros_context, 5, "kill_client")
     node.proc.kill()
     node.proc.wait(10)
-    assert [t.request_id for t in read_timings(node.timing_log)] == ids
-    assert recover(node.timing_log, tmp_path / "recovered.mcap") == 5
+    assert [t.request_id for t in read_timings(node.timing_log)] == \
+        list(range(1, lost + 1)) + ids
+    assert recover(node.timing_log, tmp_path / "recovered.mcap") == 5 + lost
 
 
 def test_signal_at_any_moment(start_node, ros_context):
