@@ -34,7 +34,7 @@ STOPPING = ("the node is stopping (SIGINT or SIGTERM): this request was not comp
 # that exits at once loses them: a full-map answer is 3.5 MB, and in a test 16 of 19
 # computed answers never reached the client). rclpy has no wait-for-acknowledgement for
 # a service's answers, hence a time.
-STOP_LINGER_S = 2.0
+STOP_LINGER_S = 3.0
 
 
 class IntakeGroup(CallbackGroup):
