@@ -15,7 +15,7 @@ import time
 import rclpy
 from cov_accel_msgs.srv import ComputeCovariance
 from rclpy.executors import SingleThreadedExecutor
-from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from cov_accel_node.conversions import fill_request, response_matrix
 
@@ -23,9 +23,8 @@ SERVICE = "/cov_accel/compute_covariance"
 
 
 # At most this many requests of one client in flight (``call_async`` waits for answers
-# beyond it). The service keeps 100 requests (service_node.SERVICE_QOS, keep-last) and
-# the client 100 answers: a client with more in flight loses the excess in DDS,
-# silently (a burst of 1,000 raw calls got 133 answers). Leaves room for a second client.
+# beyond it): the node queues a bounded number of requests (max_queued_requests) and
+# refuses the rest as busy; a polite client leaves room for the others.
 MAX_IN_FLIGHT = 64
 
 # The client sees the service ready once *it* has matched the service's request reader
@@ -44,10 +43,13 @@ class CovAccelClient:
     def __init__(self, name: str = "cov_accel_client", service: str = SERVICE, context=None,
                  timeout_s: float = 120.0):
         self.node = rclpy.create_node(name, context=context)
-        # depth 100: many requests may be in flight at once (see service_node.SERVICE_QOS)
+        # keep-all (bounded by MAX_IN_FLIGHT of our own): with keep-last 100 a second
+        # client lost 1 of 57 answers during another client's 5 x 1,000 burst, and none
+        # with keep-all (cause not established: answers may reach every client's reader)
         self.client = self.node.create_client(
             ComputeCovariance, service,
-            qos_profile=QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
+            qos_profile=QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                                   history=HistoryPolicy.KEEP_ALL))
         self.executor = SingleThreadedExecutor(context=context)
         self.executor.add_node(self.node)
         self.timeout_s = timeout_s
