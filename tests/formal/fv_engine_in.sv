@@ -22,44 +22,24 @@ module fv_engine_in #(
   input wire [63:0] tdata_free,
   input wire        m_ready_free
 );
+  localparam integer E_LANES      = 1;
+  localparam integer E_OUT_WORDS  = 1;
+  localparam integer E_IN_WORDS   = 1;
+  localparam integer E_RESET_ONCE = 0;     // rst free after the first cycle
   reg  [11:0] awaddr, araddr;
   reg  [31:0] wdata;
   reg         awvalid, wvalid, arvalid;
-  wire        awready, wready, bvalid, arready, rvalid;
-  wire [31:0] rdata;
-  wire [1:0]  bresp, rresp;
   reg         s_tvalid, s_tlast;
-  wire        s_tready;
-  wire [63:0] m_tdata;
-  wire [7:0]  m_tkeep;
-  wire        m_tvalid, m_tlast, irq, busy;
-
-  cov_engine #(.LANES(1), .MAX_N(2), .MAX_STATE(13), .OUT_WORDS(1), .IN_WORDS(1),
-               .OFIFO_WORDS(1)) dut (
-    .clk (clk), .rst (rst),
-    .s_axil_awaddr (awaddr), .s_axil_awprot (3'd0), .s_axil_awvalid (awvalid),
-    .s_axil_awready (awready), .s_axil_wdata (wdata), .s_axil_wstrb (4'hF),
-    .s_axil_wvalid (wvalid), .s_axil_wready (wready), .s_axil_bresp (bresp),
-    .s_axil_bvalid (bvalid), .s_axil_bready (1'b1),
-    .s_axil_araddr (araddr), .s_axil_arprot (3'd0), .s_axil_arvalid (arvalid),
-    .s_axil_arready (arready), .s_axil_rdata (rdata), .s_axil_rresp (rresp),
-    .s_axil_rvalid (rvalid), .s_axil_rready (1'b1),
-    .s_axis_tdata (tdata_free), .s_axis_tkeep (8'hFF),
-    .s_axis_tvalid (s_tvalid), .s_axis_tready (s_tready),
-    .s_axis_tlast (s_tlast),
-    .m_axis_tdata (m_tdata), .m_axis_tkeep (m_tkeep), .m_axis_tvalid (m_tvalid),
-    .m_axis_tready (m_ready_free), .m_axis_tlast (m_tlast),
-    .irq (irq), .busy (busy)
-  );
+  wire [63:0] s_tdata = tdata_free;
+  wire [7:0]  s_tkeep = 8'hFF;
+  wire        m_ready = m_ready_free;
+  wire        bready = 1'b1, rready = 1'b1;
+  `include "fv_engine_env.svh"
 
   (* anyconst *) reg       cfg_two;     // n = 2 (else 1)
   (* anyconst *) reg       cfg_pf;      // per-feature Padd
   (* anyconst *) reg [4:0] len;         // words sent, tlast on the last
   always @* assume ((len >= 1) && (len <= MAXL));
-
-  reg f_past = 1'b0;
-  always @(posedge clk) f_past <= 1'b1;
-  initial assume (rst);
 
   // host: 4 register writes (N_FEAT, N_STATE, PADD_MODE, CTRL = START), the stream,
   // then one STATUS read

@@ -5,7 +5,8 @@
 // 13 N + 6 K + 18 + 9 input words, EXPECT_OUT = 6 n N + 18 n (n - 1) + 21 n = 99 result
 // words. A host model programs it over AXI4-Lite, starts it and streams exactly the
 // expected words (4 a beat, tkeep on the kept words of the partial last beat, tlast on
-// it), with free tvalid gaps and free data; m_axis_tready is free. Reset in the first
+// it), with free data, tvalid gaps and m_axis_tready stalls free within the task's
+// budgets (IGAPS, OSTALLS: at most that many cycles, placed freely). Reset in the first
 // cycle only; engine_job.sby cuts the FP datapath (data RAMs, lane array: free values;
 // the tile buffer's descriptor RAM stays). Checked at the ports:
 //   a_beats    never more than NB = ceil(99 / OUT_WORDS) output beats
@@ -27,8 +28,17 @@ module fv_engine_job #(
   parameter integer OUT_WORDS = 4,
   parameter integer COLS      = 3,           // DV_COLS (K = popcount) of the job
   parameter integer BOUND     = 200,
-  parameter integer GAPS      = 1            // 1: free input gaps and output stalls;
-                                             // 0: a beat in every cycle, tready high
+  // the environment's budget: the most cycles in which the host holds back an input
+  // beat (an input gap: tvalid low while it streams) and in which the sink stalls a
+  // beat (tvalid && !tready), placed freely; -1: no limit. Once a budget is spent the
+  // host sends a beat in every cycle / the sink takes every beat.
+  parameter integer IGAPS     = -1,
+  parameter integer OSTALLS   = -1,
+  // or one burst: the host holds back the input for IBURST cycles and the sink stalls
+  // the output for OBURST cycles in a row, each starting in a free cycle (0: none);
+  // the budgets above then add nothing (give them 0)
+  parameter integer IBURST    = 0,
+  parameter integer OBURST    = 0
 ) (
   input wire         clk,
   input wire         rst,
@@ -47,46 +57,28 @@ module fv_engine_job #(
   localparam integer LASTW   = E_OUT - (NB - 1) * OUT_WORDS;   // words of the last beat
   localparam integer OWB     = OUT_WORDS * 8;
 
+  localparam integer E_LANES      = LANES;
+  localparam integer E_OUT_WORDS  = OUT_WORDS;
+  localparam integer E_IN_WORDS   = 4;
+  localparam integer E_RESET_ONCE = 1;
   reg  [11:0] awaddr, araddr;
   reg  [31:0] wdata;
   reg         awvalid, wvalid, arvalid;
-  wire        awready, wready, bvalid, arready, rvalid;
-  wire [31:0] rdata;
-  wire [1:0]  bresp, rresp;
   reg         s_tvalid, s_tlast;
   reg  [31:0] s_tkeep;
-  wire        s_tready;
-  wire [OUT_WORDS*64-1:0] m_tdata;
-  wire [OWB-1:0]          m_tkeep;
-  wire        m_tvalid, m_tlast, irq, busy;
-  wire        m_ready = m_ready_free || (GAPS == 0);
-
-  cov_engine #(.LANES(LANES), .MAX_N(2), .MAX_STATE(13), .OUT_WORDS(OUT_WORDS),
-               .IN_WORDS(4), .OFIFO_WORDS(LANES)) dut (
-    .clk (clk), .rst (rst),
-    .s_axil_awaddr (awaddr), .s_axil_awprot (3'd0), .s_axil_awvalid (awvalid),
-    .s_axil_awready (awready), .s_axil_wdata (wdata), .s_axil_wstrb (4'hF),
-    .s_axil_wvalid (wvalid), .s_axil_wready (wready), .s_axil_bresp (bresp),
-    .s_axil_bvalid (bvalid), .s_axil_bready (1'b1),
-    .s_axil_araddr (araddr), .s_axil_arprot (3'd0), .s_axil_arvalid (arvalid),
-    .s_axil_arready (arready), .s_axil_rdata (rdata), .s_axil_rresp (rresp),
-    .s_axil_rvalid (rvalid), .s_axil_rready (1'b1),
-    .s_axis_tdata (tdata_free), .s_axis_tkeep (s_tkeep),
-    .s_axis_tvalid (s_tvalid), .s_axis_tready (s_tready),
-    .s_axis_tlast (s_tlast),
-    .m_axis_tdata (m_tdata), .m_axis_tkeep (m_tkeep), .m_axis_tvalid (m_tvalid),
-    .m_axis_tready (m_ready), .m_axis_tlast (m_tlast),
-    .irq (irq), .busy (busy)
-  );
+  wire [255:0] s_tdata = tdata_free;
+  reg  [8:0]  igaps, ostalls;   // budget spent
+  wire        ig_free = (IGAPS < 0) || (igaps < IGAPS);
+  wire        os_free = (OSTALLS < 0) || (ostalls < OSTALLS);
+  (* anyconst *) reg [8:0] ib_at, ob_at;  // the bursts' first cycles
+  reg  [8:0]  cyc;                         // cycles since reset
+  wire        i_burst = (IBURST > 0) && (cyc >= ib_at) && (cyc < ib_at + IBURST);
+  wire        o_burst = (OBURST > 0) && (cyc >= ob_at) && (cyc < ob_at + OBURST);
+  wire        m_ready = (m_ready_free || !os_free) && !o_burst;
+  wire        bready = 1'b1, rready = 1'b1;
+  `include "fv_engine_env.svh"
 
   (* anyconst *) reg cfg_pf;            // per-feature Padd
-
-  reg f_past = 1'b0;
-  always @(posedge clk) f_past <= 1'b1;
-  initial assume (rst);
-  // one reset at the start, none after it (resets in the middle of a job: the
-  // simulation's reset_mid_job); a free reset in every cycle makes a deep BMC intractable
-  always @* if (f_past) assume (!rst);
 
   // host: 5 register writes (N_FEAT, N_STATE, PADD_MODE, DV_COLS, CTRL = START), the
   // stream, then (after DONE) the OUT_COUNT read
@@ -108,7 +100,7 @@ module fv_engine_job #(
     wvalid   = awvalid;
     araddr   = 12'h03C;
     arvalid  = (hs == H_READ) && !rst;
-    s_tvalid = (hs == H_STREAM) && (tvalid_free || (GAPS == 0)) && !rst;
+    s_tvalid = (hs == H_STREAM) && (tvalid_free || !ig_free) && !i_burst && !rst;
     s_tlast  = (left <= 9'd4);
     s_tkeep  = (left >= 9'd4) ? 32'hFFFF_FFFF : (left == 9'd3) ? 32'h00FF_FFFF :
                (left == 9'd2) ? 32'h0000_FFFF : 32'h0000_00FF;
@@ -128,7 +120,13 @@ module fv_engine_job #(
       beats <= 8'd0;
       out_done <= 1'b0;
       act <= 10'd0;
+      igaps <= 9'd0;
+      ostalls <= 9'd0;
+      cyc <= 9'd0;
     end else begin
+      if (cyc != 9'h1FF) cyc <= cyc + 9'd1;
+      if ((hs == H_STREAM) && !s_tvalid) igaps <= igaps + 9'd1;
+      if (m_tvalid && !m_ready) ostalls <= ostalls + 9'd1;
       case (hs)
         H_CFG: if (w_fire) begin
           wi <= wi + 3'd1;

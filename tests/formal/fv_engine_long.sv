@@ -5,9 +5,10 @@
 // per-feature Padd (free): EXPECT = 13 N + 6 + 18 + 9 = 202 words, 51 beats of 4.
 // A host model programs it over AXI4-Lite, starts it and streams L > 202 words (L free,
 // 203 .. 202 + MAXX), 4 words a beat, the last beat partial with tkeep on its kept words
-// (the kept words first) and tlast on it; tvalid gaps and the data are free, m_axis_tready
-// is free. Both kinds of long input are reached: the beat holding word 202 holds more
-// words (L = 203, 204), or the expected words end with a beat that has no tlast.
+// (the kept words first) and tlast on it; the data are free, tvalid gaps free within the
+// task's budget (IGAPS), m_axis_tready free. Both kinds of long input are reached: the
+// beat holding word 202 holds more words (L = 203, 204), or the expected words end with
+// a beat that has no tlast.
 // Reset in the first cycle only. engine_long.sby cuts the FP datapath (data RAMs, lane
 // array: free values), which the control and port properties do not depend on.
 // Checked at the ports:
@@ -21,7 +22,8 @@
 //   a_idle      s_axis_tready only while a job runs (busy)
 module fv_engine_long #(
   parameter integer MAXX = 6,          // most surplus words tried
-  parameter integer GAPS = 1           // 1: free tvalid gaps; 0: a beat in every cycle
+  parameter integer IGAPS = -1         // the most tvalid gap cycles, placed freely; -1: no
+                                       // limit, 0: a beat in every cycle
 ) (
   input wire         clk,
   input wire         rst,
@@ -30,49 +32,25 @@ module fv_engine_long #(
   input wire         m_ready_free
 );
   localparam integer EXPECT = 202;
+  localparam integer E_LANES      = 1;
+  localparam integer E_OUT_WORDS  = 1;
+  localparam integer E_IN_WORDS   = 4;
+  localparam integer E_RESET_ONCE = 1;
   reg  [11:0] awaddr, araddr;
   reg  [31:0] wdata;
   reg         awvalid, wvalid, arvalid;
-  wire        awready, wready, bvalid, arready, rvalid;
-  wire [31:0] rdata;
-  wire [1:0]  bresp, rresp;
   reg         s_tvalid, s_tlast;
   reg  [31:0] s_tkeep;
-  wire        s_tready;
-  wire [63:0] m_tdata;
-  wire [7:0]  m_tkeep;
-  wire        m_tvalid, m_tlast, irq, busy;
-
-  cov_engine #(.LANES(1), .MAX_N(2), .MAX_STATE(13), .OUT_WORDS(1), .IN_WORDS(4),
-               .OFIFO_WORDS(1)) dut (
-    .clk (clk), .rst (rst),
-    .s_axil_awaddr (awaddr), .s_axil_awprot (3'd0), .s_axil_awvalid (awvalid),
-    .s_axil_awready (awready), .s_axil_wdata (wdata), .s_axil_wstrb (4'hF),
-    .s_axil_wvalid (wvalid), .s_axil_wready (wready), .s_axil_bresp (bresp),
-    .s_axil_bvalid (bvalid), .s_axil_bready (1'b1),
-    .s_axil_araddr (araddr), .s_axil_arprot (3'd0), .s_axil_arvalid (arvalid),
-    .s_axil_arready (arready), .s_axil_rdata (rdata), .s_axil_rresp (rresp),
-    .s_axil_rvalid (rvalid), .s_axil_rready (1'b1),
-    .s_axis_tdata (tdata_free), .s_axis_tkeep (s_tkeep),
-    .s_axis_tvalid (s_tvalid), .s_axis_tready (s_tready),
-    .s_axis_tlast (s_tlast),
-    .m_axis_tdata (m_tdata), .m_axis_tkeep (m_tkeep), .m_axis_tvalid (m_tvalid),
-    .m_axis_tready (m_ready_free), .m_axis_tlast (m_tlast),
-    .irq (irq), .busy (busy)
-  );
+  wire [255:0] s_tdata = tdata_free;
+  wire        m_ready = m_ready_free;
+  wire        bready = 1'b1, rready = 1'b1;
+  `include "fv_engine_env.svh"
 
   (* anyconst *) reg       cfg_pf;      // per-feature Padd
   (* anyconst *) reg [3:0] col;         // the one dv column sent
   (* anyconst *) reg [3:0] extra;       // surplus words, tlast on the last
   always @* assume ((col <= 4'd12) && (extra >= 4'd1) && (extra <= MAXX));
   wire [8:0] len = EXPECT[8:0] + {5'd0, extra};
-
-  reg f_past = 1'b0;
-  always @(posedge clk) f_past <= 1'b1;
-  initial assume (rst);
-  // one reset at the start, none after it (resets in the middle of a job: the
-  // simulation's reset_mid_job); a free reset in every cycle makes a deep BMC intractable
-  always @* if (f_past) assume (!rst);
 
   // host: 5 register writes (N_FEAT, N_STATE, PADD_MODE, DV_COLS, CTRL = START), the
   // stream, then the STATUS and IN_COUNT reads
@@ -82,6 +60,8 @@ module fv_engine_long #(
   reg [2:0] wi;          // write index
   reg [8:0] sent;        // words sent
   wire [8:0] left = len - sent;
+  reg  [7:0] igaps;      // gap cycles so far; once IGAPS are spent, a beat every cycle
+  wire       ig_free = (IGAPS < 0) || (igaps < IGAPS);
   always @* begin
     case (wi)
       3'd0: begin awaddr = 12'h010; wdata = 32'd1; end
@@ -94,7 +74,7 @@ module fv_engine_long #(
     wvalid   = awvalid;
     araddr   = (hs == H_READ) ? 12'h004 : 12'h038;
     arvalid  = ((hs == H_READ) || (hs == H_READ2)) && !rst;
-    s_tvalid = (hs == H_STREAM) && (tvalid_free || (GAPS == 0)) && !rst;
+    s_tvalid = (hs == H_STREAM) && (tvalid_free || !ig_free) && !rst;
     s_tlast  = (left <= 9'd4);
     s_tkeep  = (left >= 9'd4) ? 32'hFFFF_FFFF : (left == 9'd3) ? 32'h00FF_FFFF :
                (left == 9'd2) ? 32'h0000_FFFF : 32'h0000_00FF;
@@ -107,7 +87,9 @@ module fv_engine_long #(
       hs <= H_CFG;
       wi <= 3'd0;
       sent <= 9'd0;
+      igaps <= 8'd0;
     end else begin
+      if ((hs == H_STREAM) && !s_tvalid && (igaps != 8'hFF)) igaps <= igaps + 8'd1;
       case (hs)
         H_CFG: if (w_fire) begin
           wi <= wi + 3'd1;
