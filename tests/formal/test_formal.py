@@ -46,7 +46,8 @@ import pytest
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent.parent
-TIMEOUT_S = 900
+TIMEOUT_S = 900         # one CI run
+TIMEOUT_SLOW_S = 3600   # one slow run
 JOBS = 2  # sby runs at a time
 
 
@@ -58,6 +59,7 @@ class Mutation:
     replacement: str
     task: str | None       # sby task to run it in (None: the file has no tasks)
     expect: tuple[str, ...]  # assertion labels of which at least one must fail
+    ci: bool = False       # in CI although its property run is slow (caught fast)
 
 
 # (sby file, task) of the property runs that must pass; the .sby file gives mode and depth
@@ -85,10 +87,8 @@ CHECKS = {
     "engine_job_l1": ("engine_job.sby", "l1"),
 }
 SLOW = {"opack_w2", "opack_w4", "obuf_l2", "obuf_l6", "engine_short24", "engine_long_gaps",
-        "engine_job_l6", "engine_job_l6_ostall", "engine_job_l6_igap", "engine_job_l6_stalls",
-        "engine_job_l6_lat", "engine_job_l1"}
-
-MUTATIONS = {"engine_job.sby"}
+        "engine_hold_l6", "engine_job_l6_first", "engine_job_l6", "engine_job_l6_ostall",
+        "engine_job_l6_igap", "engine_job_l6_stalls", "engine_job_l6_lat", "engine_job_l1"}
 
 MUTATIONS = {
     "skid.sby": (
@@ -239,7 +239,7 @@ MUTATIONS = {
         # the output slice ignores m_axis_tready: a stalled beat is replaced
         Mutation("engine_hold_ready", "cov_engine.v",
                  r"\.m_ready_i \(m_axis_tready\)", ".m_ready_i (1'b1)", "l6_first",
-                 ("a_hold", "a_beats", "a_last", "a_keep")),
+                 ("a_hold", "a_beats", "a_last", "a_keep"), ci=True),
         # the slice's output register takes the input while its beat is stalled
         Mutation("engine_hold_overwrite", "cov_engine_skid.v",
                  r"wire to_out\s*=\s*s_ready_q && \(m_ready_i \|\| !m_valid_q\);",
@@ -308,7 +308,7 @@ def mutate(text: str, m: Mutation) -> str:
 
 
 def run_sby(env, workdir: Path, sby: str, task: str | None,
-            mutation: Mutation | None = None) -> SbyResult:
+            mutation: Mutation | None = None, timeout: float | None = None) -> SbyResult:
     """Run one sby task in workdir; a mutation replaces its RTL file by a patched copy."""
     workdir.mkdir(parents=True, exist_ok=True)
     text = (HERE / sby).read_text()
@@ -335,11 +335,11 @@ def run_sby(env, workdir: Path, sby: str, task: str | None,
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                             text=True, start_new_session=True)
     try:
-        log, _ = proc.communicate(timeout=TIMEOUT_S)
+        log, _ = proc.communicate(timeout=timeout or TIMEOUT_S)
     except subprocess.TimeoutExpired:
         os.killpg(proc.pid, signal.SIGKILL)
         log, _ = proc.communicate()
-        log += f"\n[test_formal] timed out after {TIMEOUT_S} s"
+        log += f"\n[test_formal] timed out after {timeout or TIMEOUT_S} s"
     seconds = time.monotonic() - t0
     done = re.findall(r"DONE \((\w+), rc=\d+\)", log)
     failed = re.findall(r"failed assertion \w+\.(\w+) at", log)
@@ -353,7 +353,7 @@ def _check_ids(slow: bool) -> list[str]:
 
 def _mutation_ids(slow: bool = False) -> list[str]:
     return [m.name for sby, ms in MUTATIONS.items() for m in ms
-            if _run_is_slow(sby, m.task) == slow]
+            if (_run_is_slow(sby, m.task) and not m.ci) == slow]
 
 
 def _run_is_slow(sby: str, task: str | None) -> bool:
@@ -367,6 +367,13 @@ def _mutation(name: str) -> tuple[str, Mutation]:
     return next((sby, m) for sby, ms in MUTATIONS.items() for m in ms if m.name == name)
 
 
+# the engine_hold.sby proof (k-induction) with the a_hold mutations of engine_job.sby: the
+# base case cannot reach an output beat within the proof's depth, so there the mutation
+# shows as a failed induction step of a_hold (sby UNKNOWN); the real counterexample is
+# engine_job.sby l6_first's
+HOLD_PROOF_MUTATIONS = ("engine_hold_ready", "engine_hold_overwrite")
+
+
 @pytest.fixture(scope="module")
 def ci_runs(sby_env, tmp_path_factory):
     """All CI runs (checks and mutations), two at a time: the machine has two cores."""
@@ -375,6 +382,8 @@ def ci_runs(sby_env, tmp_path_factory):
     for name in _mutation_ids():
         sby, m = _mutation(name)
         jobs[name] = (sby, m.task, m)
+    for name in HOLD_PROOF_MUTATIONS:
+        jobs[f"hold_proof_{name}"] = ("engine_hold.sby", "l1", _mutation(name)[1])
     with ThreadPoolExecutor(max_workers=JOBS) as pool:
         futures = {name: pool.submit(run_sby, sby_env, base / name, sby, task, mut)
                    for name, (sby, task, mut) in jobs.items()}
@@ -392,7 +401,7 @@ def test_properties_hold(ci_runs, name):
 @pytest.mark.parametrize("name", _check_ids(True))
 def test_properties_hold_deep(sby_env, tmp_path, name):
     sby, task = CHECKS[name]
-    res = run_sby(sby_env, tmp_path, sby, task)
+    res = run_sby(sby_env, tmp_path, sby, task, timeout=TIMEOUT_SLOW_S)
     print(f"{name}: {res.status} in {res.seconds:.1f} s")
     assert res.status == "PASS", res.log[-4000:]
 
@@ -409,11 +418,24 @@ def test_mutation_caught(ci_runs, name):
     assert set(res.failed) & set(m.expect), (m.name, res.failed, m.expect)
 
 
+@pytest.mark.parametrize("name", HOLD_PROOF_MUTATIONS)
+def test_hold_proof_sensitive(ci_runs, name):
+    """The engine-level hold proof fails (its induction step on a_hold) on each RTL
+    mutation that breaks the hold: it depends on the lines it is about."""
+    res = ci_runs[f"hold_proof_{name}"]
+    if res.status == "MUTATION_STALE":
+        pytest.fail(res.log)
+    print(f"hold proof with {name}: {res.status}, failed {sorted(set(res.failed))} "
+          f"in {res.seconds:.1f} s")
+    assert res.status in ("FAIL", "UNKNOWN"), res.log[-4000:]
+    assert "a_hold" in res.failed, (name, res.failed)
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("name", _mutation_ids(slow=True))
 def test_mutation_caught_deep(sby_env, tmp_path, name):
     sby, m = _mutation(name)
-    res = run_sby(sby_env, tmp_path, sby, m.task, m)
+    res = run_sby(sby_env, tmp_path, sby, m.task, m, timeout=TIMEOUT_SLOW_S)
     if res.status == "MUTATION_STALE":
         pytest.fail(res.log)
     print(f"{m.name}: {res.status}, failed {sorted(set(res.failed))} at step "
@@ -424,8 +446,13 @@ def test_mutation_caught_deep(sby_env, tmp_path, name):
 
 # -- the completion bound of engine_job.sby ---------------------------------------------------
 
-# (LANES, OUT_WORDS, DV_COLS, FP_MUL / FP_ADD latency of the task's fp_latency.vh) per task
-JOB_TASKS = {"l6": (6, 8, 0x3, 1, 1), "l6_stalls": (6, 8, 0x3, 1, 1)}
+# (LANES, OUT_WORDS, DV_COLS, FP_MUL / FP_ADD latency of the task's fp_latency.vh) per
+# whole-job task of engine_job.sby (l6_first checks the first beats only: no bound)
+JOB_TASKS = {"l6": (6, 8, 0x3, 1, 1), "l6_oburst": (6, 8, 0x3, 1, 1),
+             "l6_iburst": (6, 8, 0x3, 1, 1), "l6_bursts": (6, 8, 0x3, 1, 1),
+             "l6_ostall": (6, 8, 0x3, 1, 1), "l6_igap": (6, 8, 0x3, 1, 1),
+             "l6_stalls": (6, 8, 0x3, 1, 1), "l6_lat": (6, 8, 0x3, 10, 7),
+             "l1": (1, 8, 0x1, 1, 1)}
 JOB_N, JOB_STATE = 1, 13        # the job of fv_engine_job.sv
 BOUND_SLACK = 8                 # cycles: START to the first beat, the last beat's hand-over
 
@@ -453,14 +480,22 @@ def test_job_bound_is_the_formula(task):
     text = (HERE / "engine_job.sby").read_text()
     cp = re.search(rf"^{task}: chparam (.*) fv_engine_job$", text, re.M)
     assert cp, f"no chparam line for task {task}"
-    got = {k: int(v, 0) for k, v in re.findall(r"-set (\w+) (\w+)", cp.group(1))}
-    got.pop("GAPS", None)
+    got = {k: int(v, 0) for k, v in re.findall(r"-set (\w+) (-?\w+)", cp.group(1))}
+    env = {k: got.pop(k, 0) for k in ("IGAPS", "OSTALLS", "IBURST", "OBURST")}
     lanes, ow, cols, lm, la = JOB_TASKS[task]
     assert got == {"LANES": lanes, "OUT_WORDS": ow, "COLS": cols,
                    "BOUND": completion_bound(lanes, ow, cols, lm, la)}, got
-    lat = (HERE / "lat1" / "fp_latency.vh").read_text()
-    assert f"FP_MUL_LATENCY = {lm};" in lat and f"FP_ADD_LATENCY = {la};" in lat
+    # the task's fp_latency.vh: a "task:" line of [files], else the one for all tasks
+    files = text.split("[files]", 1)[1]
+    lat_file = (re.search(rf"^{task}: (\S*fp_latency\.vh)$", files, re.M)
+                or re.search(rf"^~(?!{task}:)\w+: (\S*fp_latency\.vh)$", files, re.M)
+                or re.search(r"^(\S*fp_latency\.vh)$", files, re.M)).group(1)
+    lat = (HERE / lat_file).read_text()
+    assert f"FP_MUL_LATENCY = {lm};" in lat and f"FP_ADD_LATENCY = {la};" in lat, lat_file
     depth = int(re.search(rf"^{task}: depth (\d+)$", text, re.M).group(1))
-    # busy from cycle 11 (5 register writes); a job still busy at the last step has
-    # counted more than BOUND cycles
-    assert depth >= 11 + got["BOUND"] + 3, depth
+    # busy from cycle 11 (5 register writes); each cycle of the environment's budget
+    # delays the end by at most one; a job still busy at the last step has counted more
+    # than BOUND cycles
+    assert min(env.values()) >= 0, f"task {task}: an unlimited budget has no end"
+    assert depth >= 11 + got["BOUND"] + sum(env.values()) + 3, depth
+
