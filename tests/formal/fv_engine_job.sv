@@ -35,10 +35,12 @@ module fv_engine_job #(
   parameter integer IGAPS     = -1,
   parameter integer OSTALLS   = -1,
   // or one burst: the host holds back the input for IBURST cycles and the sink stalls
-  // the output for OBURST cycles in a row, each starting in a free cycle (0: none);
-  // the budgets above then add nothing (give them 0)
+  // the output for OBURST cycles in a row (0: none), from cycle IB_AT / OB_AT on (-1:
+  // a free cycle); the budgets above then add nothing (give them 0)
   parameter integer IBURST    = 0,
-  parameter integer OBURST    = 0
+  parameter integer OBURST    = 0,
+  parameter integer IB_AT     = -1,          // the bursts' first cycle; -1: free
+  parameter integer OB_AT     = -1
 ) (
   input wire         clk,
   input wire         rst,
@@ -70,7 +72,9 @@ module fv_engine_job #(
   reg  [8:0]  igaps, ostalls;   // budget spent
   wire        ig_free = (IGAPS < 0) || (igaps < IGAPS);
   wire        os_free = (OSTALLS < 0) || (ostalls < OSTALLS);
-  (* anyconst *) reg [8:0] ib_at, ob_at;  // the bursts' first cycles
+  (* anyconst *) reg [8:0] ib_free, ob_free;
+  wire [8:0]  ib_at = (IB_AT < 0) ? ib_free : IB_AT[8:0];   // the bursts' first cycles
+  wire [8:0]  ob_at = (OB_AT < 0) ? ob_free : OB_AT[8:0];
   reg  [8:0]  cyc;                         // cycles since reset
   wire        i_burst = (IBURST > 0) && (cyc >= ib_at) && (cyc < ib_at + IBURST);
   wire        o_burst = (OBURST > 0) && (cyc >= ob_at) && (cyc < ob_at + OBURST);

@@ -31,6 +31,7 @@ of completion_bound().
 
 from __future__ import annotations
 
+import contextlib
 import os
 import re
 import shutil
@@ -331,13 +332,15 @@ def run_sby(env, workdir: Path, sby: str, task: str | None,
     job.write_text(head + "[files]\n" + "\n".join(lines) + "\n")
     cmd = ["yowasp-sby", "-f", "-d", str(workdir / "run"), str(job)] + ([task] if task else [])
     t0 = time.monotonic()
-    # own process group: on a timeout the solver processes go too, not only sby
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                            text=True, start_new_session=True)
+                            text=True)
     try:
         log, _ = proc.communicate(timeout=timeout or TIMEOUT_S)
     except subprocess.TimeoutExpired:
-        os.killpg(proc.pid, signal.SIGKILL)
+        # sby runs smtbmc and the solver in process groups of their own: end the tree
+        for pid in [*_descendants(proc.pid), proc.pid]:
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(pid, signal.SIGKILL)
         log, _ = proc.communicate()
         log += f"\n[test_formal] timed out after {timeout or TIMEOUT_S} s"
     seconds = time.monotonic() - t0
@@ -345,6 +348,21 @@ def run_sby(env, workdir: Path, sby: str, task: str | None,
     failed = re.findall(r"failed assertion \w+\.(\w+) at", log)
     steps = [int(s) for s in re.findall(r"failed assertion .* step (\d+)", log)]
     return SbyResult(done[-1] if done else "NONE", failed, steps, seconds, log)
+
+
+def _descendants(pid: int) -> list[int]:
+    """The processes below pid (Linux /proc), children first."""
+    children: dict[int, list[int]] = {}
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        with contextlib.suppress(OSError, ValueError, IndexError):
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+            children.setdefault(int(fields[1]), []).append(int(stat.parent.name))
+    out, todo = [], [pid]
+    while todo:
+        for child in children.get(todo.pop(), []):
+            out.append(child)
+            todo.append(child)
+    return out[::-1]
 
 
 def _check_ids(slow: bool) -> list[str]:
@@ -449,6 +467,8 @@ def test_mutation_caught_deep(sby_env, tmp_path, name):
 # (LANES, OUT_WORDS, DV_COLS, FP_MUL / FP_ADD latency of the task's fp_latency.vh) per
 # whole-job task of engine_job.sby (l6_first checks the first beats only: no bound)
 JOB_TASKS = {"l6": (6, 8, 0x3, 1, 1), "l6_oburst": (6, 8, 0x3, 1, 1),
+             "l6_ob66": (6, 8, 0x3, 1, 1), "l6_ob72": (6, 8, 0x3, 1, 1),
+             "l6_ib30": (6, 8, 0x3, 1, 1),
              "l6_iburst": (6, 8, 0x3, 1, 1), "l6_bursts": (6, 8, 0x3, 1, 1),
              "l6_ostall": (6, 8, 0x3, 1, 1), "l6_igap": (6, 8, 0x3, 1, 1),
              "l6_stalls": (6, 8, 0x3, 1, 1), "l6_lat": (6, 8, 0x3, 10, 7),
@@ -482,6 +502,8 @@ def test_job_bound_is_the_formula(task):
     assert cp, f"no chparam line for task {task}"
     got = {k: int(v, 0) for k, v in re.findall(r"-set (\w+) (-?\w+)", cp.group(1))}
     env = {k: got.pop(k, 0) for k in ("IGAPS", "OSTALLS", "IBURST", "OBURST")}
+    got.pop("IB_AT", None)
+    got.pop("OB_AT", None)
     lanes, ow, cols, lm, la = JOB_TASKS[task]
     assert got == {"LANES": lanes, "OUT_WORDS": ow, "COLS": cols,
                    "BOUND": completion_bound(lanes, ow, cols, lm, la)}, got
