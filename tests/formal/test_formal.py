@@ -165,7 +165,7 @@ MUTATIONS = {
         Mutation("opack_partial", "cov_engine_opack.v",
                  r"wire\s+bvalid\s*=\s*full_bt \|\| last_bt;",
                  "wire bvalid = full_bt || last_bt || (cnt_q != {BCW{1'b0}});", "w2",
-                 ("a_full", "a_last")),
+                 ("a_full", "a_last"), ci=True),
     ),
     "obuf.sby": (
         # the output register takes a new chunk while the held one is stalled
@@ -179,12 +179,12 @@ MUTATIONS = {
         # last on every chunk of the job's last tile, not only on its final one
         Mutation("obuf_last", "cov_engine_obuf.v",
                  r"wire\s+c_last = d_last && tail;", "wire c_last = d_last;", "l2",
-                 ("a_last", "a_after")),
+                 ("a_last", "a_after"), ci=True),
         # the next tile is read after the first chunk of a tile: its other words are lost
         Mutation("obuf_skip", "cov_engine_obuf.v",
                  r"wire\s+re\s*=\s*avail && \(!cv_q \|\| \(ch_fire && pre_q\)\);",
                  "wire re = avail && (!cv_q || ch_fire);", "l2",
-                 ("a_data", "a_last", "a_count_n", "a_after")),
+                 ("a_data", "a_last", "a_count_n", "a_after"), ci=True),
         # a slot is read although none is filled (underflow)
         Mutation("obuf_underflow", "cov_engine_obuf.v",
                  r"wire\s+avail = \(wr_ptr_q != rd_ptr_q\);", "wire avail = 1'b1;", "l1",
