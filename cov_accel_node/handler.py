@@ -24,6 +24,15 @@ def _first_non_finite(matrix: np.ndarray) -> str:
     return f"{float(matrix.reshape(-1)[flat])!r} at row {row}, column {col}"
 
 
+def _all_finite(matrix: np.ndarray) -> bool:
+    """True when every value is finite: one read-only pass (NaN and inf reach the sum),
+    the exact test only when the sum is not finite (a value is not, or it overflowed)."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        if np.isfinite(np.sum(matrix)):
+            return True
+    return bool(np.isfinite(matrix).all())
+
+
 class RequestHandler:
     """Turns requests into responses on one backend. Thread-safe if the backend is."""
 
@@ -36,6 +45,30 @@ class RequestHandler:
         """Fill ``response`` for ``request``; return the timing record (header
         stamp left for the caller)."""
         start = time.perf_counter()
+        timing = self._new_timing(request, request_id)
+        try:
+            message = self._compute(request, response, timing)
+        except Exception as exc:  # never let a bug take the callback down
+            message = f"internal error in the {self.backend.name} backend: {exc!r}"
+        if message:
+            self._fail(response, message)
+        else:
+            response.success = True
+            response.message = ""
+        timing.success = response.success
+        timing.service_wall_s = time.perf_counter() - start
+        return timing
+
+    def refuse(self, request, response, request_id: int, message: str) -> AccelTiming:
+        """Fill ``response`` as a refusal with ``message`` without looking at the request's
+        data (the node's queue is full, or it is stopping); the timing record."""
+        timing = self._new_timing(request, request_id)
+        self._fail(response, message)
+        timing.success = False
+        timing.service_wall_s = 0.0
+        return timing
+
+    def _new_timing(self, request, request_id: int) -> AccelTiming:
         timing = AccelTiming()
         timing.header.frame_id = request.header.frame_id
         timing.request_id = int(request_id)
@@ -46,21 +79,14 @@ class RequestHandler:
         timing.clock_hz = self.backend.clock_hz
         timing.clock_source = self.backend.clock_source
         timing.max_abs_error = math.nan
-        try:
-            message = self._compute(request, response, timing)
-        except Exception as exc:  # never let a bug take the callback down
-            message = f"internal error in the {self.backend.name} backend: {exc!r}"
-        if message:
-            response.success = False
-            response.message = message
-            response.state_dim = 0
-            response.p = to_float64_array(())
-        else:
-            response.success = True
-            response.message = ""
-        timing.success = response.success
-        timing.service_wall_s = time.perf_counter() - start
         return timing
+
+    @staticmethod
+    def _fail(response, message: str) -> None:
+        response.success = False
+        response.message = message
+        response.state_dim = 0
+        response.p = to_float64_array(())
 
     def _compute(self, request, response, timing: AccelTiming) -> str:
         """Returns the failure sentence, or "" on success."""
@@ -91,7 +117,7 @@ class RequestHandler:
         if covariance.shape != (job.output_dim, job.output_dim):
             return (f"the {self.backend.name} backend returned a {covariance.shape} matrix; "
                     f"expected ({job.output_dim}, {job.output_dim}).")
-        if not np.isfinite(covariance).all():
+        if not _all_finite(covariance):
             return ("the augmented covariance is not finite "
                     f"({_first_non_finite(covariance)}): the inputs overflow float64; "
                     "scale P, dydxv, dydhd or padd down.")
