@@ -86,28 +86,41 @@ module cov_engine_opack #(
   wire pop_full = pop && full_bt;
   wire pop_part = pop && !full_bt;
   wire [6*W-1:0] ohx = {{(2 * W){1'b0}}, oh_q, {W{1'b0}}};
-  integer i, m;
-  reg [63:0]     nxt, win;
-  reg [B*64-1:0] buf_d;
-  reg            hit, take;
-  always @* begin
-    for (i = 0; i < B; i = i + 1) begin
-      take = 1'b0;
-      win  = 64'd0;
-      for (m = 0; m < W; m = m + 1) begin
-        hit = pop_part ? (m == i) : pop_full ? ohx[i - m + 2 * W] : ohx[i - m + W];
-        if (push && (m < in_n_i) && hit) begin
-          take = 1'b1;
-          win  = win | in_data_i[m*64 +: 64];
+  // The buffer's next value, a function called where the buffer loads: without a
+  // chunk or a beat nothing moves, so the selects are evaluated (in Verilator) and
+  // toggle (on silicon) only in the cycles that push or pop.
+  function [B*64-1:0] next_buf;
+    input [B*64-1:0] cur;
+    input [W*64-1:0] din;
+    input [CW-1:0]   n;
+    input            do_push, do_pop, p_full, p_part;
+    input [6*W-1:0]  oh;
+    integer i, m;
+    reg [63:0] nxt, win;
+    reg        hit, take;
+    begin
+      for (i = 0; i < B; i = i + 1) begin
+        take = 1'b0;
+        win  = 64'd0;
+        for (m = 0; m < W; m = m + 1) begin
+          hit = p_part ? (m == i) : p_full ? oh[i - m + 2 * W] : oh[i - m + W];
+          if (do_push && (m < n) && hit) begin
+            take = 1'b1;
+            win  = win | din[m*64 +: 64];
+          end
         end
+        nxt = cur[i*64 +: 64];
+        if (do_pop) nxt = (i + W < B) ? cur[((i + W) % B)*64 +: 64] : 64'd0;
+        next_buf[i*64 +: 64] = take ? win : nxt;
       end
-      nxt = buf_q[i*64 +: 64];
-      if (pop) nxt = (i + W < B) ? buf_q[((i + W) % B)*64 +: 64] : 64'd0;
-      buf_d[i*64 +: 64] = take ? win : nxt;
     end
+  endfunction
+  always @(posedge clk) begin
+    if (push || pop)
+      buf_q <= next_buf(buf_q, in_data_i, in_n_i, push, pop, pop_full, pop_part, ohx);
   end
-  always @(posedge clk) buf_q <= buf_d;
 
+  // (without a push or a pop the count and its decodes keep their values)
   wire [BCW-1:0] cnt_d = base + (push ? {{(BCW - CW){1'b0}}, in_n_i} : {BCW{1'b0}});
   wire           fin_d = (push && in_last_i) || (fin_q && !(pop && last_bt));
   integer j;
@@ -119,7 +132,7 @@ module cov_engine_opack #(
       last_q <= 1'b0;
       rdy_q  <= 1'b1;
       oh_q   <= {{B{1'b0}}, 1'b1};
-    end else begin
+    end else if (push || pop) begin
       cnt_q  <= cnt_d;
       fin_q  <= fin_d;
       full_q <= (cnt_d >= W_B);
