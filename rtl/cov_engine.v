@@ -504,15 +504,14 @@ module cov_engine #(
   reg [(OPD-1)*3-1:0] p_ct_sr;      // the column tile's low bits, to the routing stage
   reg [PD*3-1:0]     p_rt_sr;
   reg [PD*LANES-1:0] p_mask_sr;
-  reg [OPD-1:0]      p_first_sr;
-  reg [OPD+LM-2:0]   p_byp_sr;     // to the stage before the adder input (bypass data)
+  reg [OPD-1:0]      p_first_sr, p_byp_sr;
   reg [(OPD-1)*4-1:0] p_word_sr;
   always @(posedge clk) begin
     if (flush) p_valid_sr <= {PD{1'b0}};
     else          p_valid_sr <= {p_valid_sr[PD-2:0], op_valid};
     p_phase_sr <= {p_phase_sr[(PD-1)*2-1:0], op_phase};
     p_last_sr  <= {p_last_sr[PD-2:0], op_last};
-    p_byp_sr   <= {p_byp_sr[OPD+LM-3:0], op_byp};
+    p_byp_sr   <= {p_byp_sr[OPD-2:0], op_byp};
     p_first_sr <= {p_first_sr[OPD-2:0], op_first};
     p_word_sr  <= {p_word_sr[(OPD-2)*4-1:0], op_word};
     p_diag_sr  <= {p_diag_sr[PD-2:0], op_diag};
@@ -736,56 +735,37 @@ module cov_engine #(
   end
 
   // bypass data (stage OPD + LM - 1 -> per-lane register -> adder input):
-  // D_k for diagonal F tiles, +0.0 for the other tiles of a (K+1)-step group.
-  // A function called where a lane's bypass register loads (only for a bypass
-  // step of that lane), so the select is evaluated (in Verilator) and toggles
-  // (on silicon) once per group, not every cycle.
+  // D_k for diagonal F tiles, +0.0 for the other tiles of a (K+1)-step group
+  reg [LANES*64-1:0] byp_mux;
+  integer li;
   /* verilator lint_off UNUSEDSIGNAL */
-  function [63:0] byp_pick;
-    input integer         li;          // lane index
-    input                 diag;
-    input [2:0]           rt;
-    input [6*C*64-1:0]    drd;
-    integer lrow;                      // li % R, < 6
-    reg [3:0] brow;
-    begin
-      lrow = li % R;
-      brow = (RT_N == 1) ? lrow[3:0] : {1'b0, rt} * R[3:0] + lrow[3:0];
-      byp_pick = diag ? drd[({28'd0, brow}*C + li / R)*64 +: 64] : 64'd0;
-    end
-  endfunction
+  integer lrow;      // li % R, < 6
   /* verilator lint_on UNUSEDSIGNAL */
+  reg [3:0] brow;
+  always @* begin
+    for (li = 0; li < LANES; li = li + 1) begin
+      lrow = li % R;
+      brow = (RT_N == 1) ? lrow[3:0] : {1'b0, p_rtbp} * R[3:0] + lrow[3:0];
+      byp_mux[li*64 +: 64] = p_diagbp ? d_rd[({28'd0, brow}*C + li / R)*64 +: 64] : 64'd0;
+    end
+  end
 
   // per-lane registers: lane (r, c) = c*R + r gets A[r] and B[c] (each routing
-  // output drives C or R registers, not C or R multipliers). Valid-gated: a_q / b_q
-  // load only for an op that issues a product in this lane (valid, lane in the
-  // mask, not a bypass step), byp_q only for a bypass step of the lane; the
-  // enables are registered one stage ahead, one flip-flop per lane (each drives
-  // its own lane's 128 or 64 flip-flops: no new fan-out). A lane that does not
-  // load keeps its operands (its fp_mul does not issue; its adder input takes
-  // the product or the bypass word only in the cycles loaded for it).
-  localparam integer ES = OPD - 3;          // stage 2: the routing stage's enable
-  localparam integer EB = OPD + LM - 3;     // stage OPD + LM - 2: the bypass enable
+  // output drives C or R registers, not C or R multipliers)
   wire [LANES*64-1:0] a_lane, b_lane, byp_lane;
   genvar lr, lc;
   generate
     for (lc = 0; lc < C; lc = lc + 1) begin : g_opc
       for (lr = 0; lr < R; lr = lr + 1) begin : g_opr
-        localparam integer LI = lc*R + lr;
         reg [63:0] a_q, b_q, byp_q;
-        reg        opd_en_q, byp_en_q;
         always @(posedge clk) begin
-          opd_en_q <= p_valid_sr[ES] && !p_byp_sr[ES] && p_mask_sr[ES*LANES + LI];
-          byp_en_q <= p_valid_sr[EB] && p_byp_sr[EB] && p_mask_sr[EB*LANES + LI];
-          if (opd_en_q) begin
-            a_q <= a_mux[lr*64 +: 64];
-            b_q <= b_mux[lc*64 +: 64];
-          end
-          if (byp_en_q) byp_q <= byp_pick(LI, p_diagbp, p_rtbp, d_rd);
+          a_q   <= a_mux[lr*64 +: 64];
+          b_q   <= b_mux[lc*64 +: 64];
+          byp_q <= byp_mux[(lc*R + lr)*64 +: 64];
         end
-        assign a_lane[LI*64 +: 64]   = a_q;
-        assign b_lane[LI*64 +: 64]   = b_q;
-        assign byp_lane[LI*64 +: 64] = byp_q;
+        assign a_lane[(lc*R + lr)*64 +: 64]   = a_q;
+        assign b_lane[(lc*R + lr)*64 +: 64]   = b_q;
+        assign byp_lane[(lc*R + lr)*64 +: 64] = byp_q;
       end
     end
   endgenerate
