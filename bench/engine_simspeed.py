@@ -21,6 +21,11 @@ Two comparisons:
     python -m bench.engine_simspeed --lanes 36 --rounds 5
     python -m bench.engine_simspeed --harness-base 685035b --lanes 1
     python -m bench.engine_simspeed --floor        # the loop alone: the harness clock, a counter
+    python -m bench.engine_simspeed --base edeb6a2 --lanes 6 --job slam   # issue 14's request
+
+``--job slam`` runs issue 14's SLAM request instead (N = 613, n = 8, Civera's zero dv columns
+skipped through DV_COLS, the Coprocessor's default): both revisions need an engine with
+DV_COLS (2.0 or later, so not 17f3502).
 
 Trees are assembled under build/simspeed_engine/run<pid>/ (git archive of the revision),
 removed at the end; the models go to the usual build cache (one build per tree contents and
@@ -51,6 +56,7 @@ RTL_BASE = "17f3502"
 HARNESS_BASE = "685035b"
 # per LANES: (n, N) of the job, and OUT_WORDS (the Coprocessor defaults)
 JOBS = {36: (64, 13), 6: (16, 133), 1: (8, 49)}
+SLAM_JOB = (8, 613)  # issue 14's SLAM request, its zero dv columns skipped
 OUT_WORDS = 4
 
 
@@ -64,12 +70,12 @@ class Side:
     cycles: int = 0
     idle_ns: float = float("nan")
 
-    def start(self, lanes: int, out_words: int, idle_cycles: int) -> None:
+    def start(self, lanes: int, out_words: int, idle_cycles: int, skip: bool = False) -> None:
         env = dict(os.environ, PYTHONPATH=str(self.tree))
         self.proc = subprocess.Popen(
             [sys.executable, str(WORKER), "--lanes", str(lanes), "--max-n", "64",
              "--max-state", "613", "--out-words", str(out_words),
-             "--idle-cycles", str(idle_cycles)],
+             "--idle-cycles", str(idle_cycles)] + (["--skip-zero-columns"] if skip else []),
             cwd=self.tree, env=env, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
         ready = json.loads(self._line())
         self.idle_ns = ready.get("idle_ns", float("nan"))
@@ -131,8 +137,8 @@ def _describe(rev: str | None) -> str:
 
 
 def compare(base: Side, new: Side, lanes: int, rounds: int, seed: int,
-            idle_cycles: int) -> dict:
-    n, N = JOBS[lanes]
+            idle_cycles: int, job: str = "dense") -> dict:
+    n, N = SLAM_JOB if job == "slam" else JOBS[lanes]
     rng = np.random.default_rng(seed)
     P, dydxv, dydhd, padd = bridge_job(rng, N, n)
     with tempfile.TemporaryDirectory() as tmp:
@@ -141,7 +147,7 @@ def compare(base: Side, new: Side, lanes: int, rounds: int, seed: int,
         for side in (base, new):
             side.ns_per_cycle.clear()
             side.hashes.clear()
-            side.start(lanes, OUT_WORDS, idle_cycles)
+            side.start(lanes, OUT_WORDS, idle_cycles, skip=(job == "slam"))
         try:
             for side in (base, new):
                 side.run(job_path)  # warm-up (page faults, first-call costs)
@@ -154,7 +160,8 @@ def compare(base: Side, new: Side, lanes: int, rounds: int, seed: int,
                 side.stop()
     best_base, best_new = min(base.ns_per_cycle), min(new.ns_per_cycle)
     identical = base.hashes == new.hashes and len(new.hashes) == 1
-    print(f"LANES {lanes:2d}, n = {n}, N = {N} ({new.cycles} engine cycles): "
+    what = " (SLAM request, zero dv columns skipped)" if job == "slam" else ""
+    print(f"LANES {lanes:2d}, n = {n}, N = {N}{what} ({new.cycles} engine cycles): "
           f"{base.name} {best_base:7.1f} ns/cycle, {new.name} {best_new:7.1f} ns/cycle "
           f"(best of {rounds}; medians {np.median(base.ns_per_cycle):.1f} / "
           f"{np.median(new.ns_per_cycle):.1f}) -> {best_base / best_new:.2f}x; "
@@ -194,6 +201,9 @@ def main(argv=None) -> int:
     parser.add_argument("--seed", type=int, default=2013)
     parser.add_argument("--idle-cycles", type=int, default=200_000,
                         help="also time this many idle cycles of each model (0: no)")
+    parser.add_argument("--job", choices=("dense", "slam"), default="dense",
+                        help="dense: the per-LANES job above; slam: N = 613, n = 8 with "
+                             "DV_COLS (both revisions need it)")
     parser.add_argument("--floor", action="store_true",
                         help="only time the simulation loop around a counter")
     args = parser.parse_args(argv)
@@ -219,7 +229,7 @@ def main(argv=None) -> int:
     print(what)
     t0 = time.perf_counter()
     try:
-        rows = [compare(base, new, lanes, args.rounds, args.seed, args.idle_cycles)
+        rows = [compare(base, new, lanes, args.rounds, args.seed, args.idle_cycles, args.job)
                 for lanes in lanes_list]
     finally:
         shutil.rmtree(WORK / f"run{os.getpid()}", ignore_errors=True)

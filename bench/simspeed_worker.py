@@ -35,6 +35,9 @@ def main() -> int:
     for name in ("--lanes", "--max-n", "--max-state", "--out-words"):
         parser.add_argument(name, type=int, required=True)
     parser.add_argument("--idle-cycles", type=int, default=0)
+    parser.add_argument("--skip-zero-columns", action="store_true",
+                        help="the job's all-zero dv columns skipped (DV_COLS), as the "
+                             "Coprocessor's default does")
     args = parser.parse_args()
     import fpga_sim
     from fpga_sim.coprocessor import Coprocessor
@@ -42,9 +45,12 @@ def main() -> int:
 
     limits = Limits(max_n=args.max_n, max_state=args.max_state)
     extra = {}
-    if "skip_zero_columns" in inspect.signature(Coprocessor).parameters:
-        # the same dense job on both sides: an engine before 2.0 has no DV_COLS packing
-        extra["skip_zero_columns"] = False
+    has_skip = "skip_zero_columns" in inspect.signature(Coprocessor).parameters
+    if args.skip_zero_columns and not has_skip:
+        raise SystemExit("this tree's Coprocessor has no skip_zero_columns (no DV_COLS)")
+    if has_skip:
+        # dense unless asked: an engine before 2.0 has no DV_COLS packing
+        extra["skip_zero_columns"] = args.skip_zero_columns
     with Coprocessor(lanes=args.lanes, limits=limits, out_words=args.out_words,
                      timeout_s=600.0, log=lambda m: print(m, file=sys.stderr), **extra) as cop:
         ready = {"ready": True, "fpga_sim": fpga_sim.__file__}
