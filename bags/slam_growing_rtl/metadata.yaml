@@ -2,9 +2,9 @@ rosbag2_bagfile_information:
   version: 9
   storage_identifier: mcap
   duration:
-    nanoseconds: 63841556218
+    nanoseconds: 8682568167
   starting_time:
-    nanoseconds_since_epoch: 1797318460831729945
+    nanoseconds_since_epoch: 1797345217721535696
   message_count: 20
   topics_with_message_count:
     - topic_metadata:
@@ -27,7 +27,7 @@ rosbag2_bagfile_information:
               sec: 9223372036
               nsec: 854775807
             avoid_ros_namespace_conventions: false
-        type_description_hash: RIHS01_c0ccc151370a865e1db31451000216e39e3fa01ce50b2a922478e03effe87719
+        type_description_hash: RIHS01_9220bfaafc69af32c310e5a115fd28d80a160626a37119779ae3389901c5a4c9
       message_count: 20
   compression_format: ""
   compression_mode: ""
@@ -36,9 +36,9 @@ rosbag2_bagfile_information:
   files:
     - path: slam_growing_rtl_0.mcap
       starting_time:
-        nanoseconds_since_epoch: 1797318460831729945
+        nanoseconds_since_epoch: 1797345217721535696
       duration:
-        nanoseconds: 63841556218
+        nanoseconds: 8682568167
       message_count: 20
   custom_data:
     cov_accel.backend: rtl

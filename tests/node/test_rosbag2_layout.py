@@ -266,10 +266,10 @@ def test_committed_bag_is_rosbag2s(bag: Path):
     assert list(topic) == ["topic_metadata", "message_count"]
     assert list(topic["topic_metadata"]) == ["name", "type", "serialization_format",
                                              "offered_qos_profiles", "type_description_hash"]
-    # recorded before dv_cols / dv_cols_skipped were appended to AccelTiming: the installed
-    # interfaces cut back to the bag's fields give its schema text and type hash
-    hashes = _check_mcap(bag / f"{bag.name}_0.mcap", {bag_io.EVENT_TOPIC: EVENT_TYPE},
-                         older=True)
+    # recorded in the installed layout (schema text and type hash), so `ros2 bag play`
+    # decodes them: remake them with cov_accel_make_bags when an interface changes (older
+    # layouts still read: test_old_layout_still_reads, test_written_bag_round_trip)
+    hashes = _check_mcap(bag / f"{bag.name}_0.mcap", {bag_io.EVENT_TOPIC: EVENT_TYPE})
     assert topic["topic_metadata"]["type_description_hash"] == hashes[bag_io.EVENT_TOPIC]
     (record,) = [r for r in read_sections(bag / f"{bag.name}_0.mcap")[0]
                  if type(r).__name__ == "Metadata" and r.name == "rosbag2"]

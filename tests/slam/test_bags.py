@@ -1,9 +1,8 @@
 """The committed bags: rosbag2 layout, read by rosbags and by mcap (independent readers),
 every recorded call complete and valid; replay refuses what it must not read.
 
-The committed bags were recorded before ``dv_cols`` / ``dv_cols_skipped`` were appended to
-``AccelTiming``: every reader must still take them (tests/node/test_rosbag2_layout.py checks
-their schema text and type hash against the installed interfaces cut back to that layout)."""
+The committed bags are recorded in the installed layout (tests/node/test_rosbag2_layout.py
+checks their schema text and type hash); bags of older ``AccelTiming`` layouts still read."""
 
 import re
 from pathlib import Path
@@ -40,8 +39,8 @@ def test_layout_and_metadata(bag: Path):
     meta = topic["topic_metadata"]
     assert meta["name"] == EVENT_TOPIC and meta["type"] == EVENT_TYPE
     assert meta["serialization_format"] == "cdr"
-    # the hash of the layout recorded (older than the installed one: see the docstring),
-    # the same in metadata.yaml as in the MCAP channel rosbag2 reads at play
+    # the hash of the layout recorded, the same in metadata.yaml as in the MCAP channel
+    # rosbag2 reads at play
     assert re.fullmatch(r"RIHS01_[0-9a-f]{64}", meta["type_description_hash"])
     from mcap.reader import make_reader
 
