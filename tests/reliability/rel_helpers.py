@@ -35,6 +35,14 @@ def proc_stat(pid: int) -> dict:
             "rss_kb": rss_kb, "fds": fds}
 
 
+def sample_rss(pid: int, peak: list, stop, period_s: float = 0.05) -> None:
+    """Append ``pid``'s RSS (kB) to ``peak`` every ``period_s`` until ``stop`` (a
+    threading.Event) is set: a thread's target, for a peak-memory bound during a load."""
+    while not stop.is_set():
+        peak.append(proc_stat(pid)["rss_kb"])
+        stop.wait(period_s)
+
+
 def wait_busy(pid: int, ticks: int = 2, timeout_s: float = 30.0) -> bool:
     """Wait until ``pid`` has used ``ticks`` more clock ticks of CPU (it is computing);
     False if that does not happen in time. The simulator idles blocked on its socket,

@@ -32,7 +32,7 @@ import numpy as np
 import pytest
 from cov_accel_msgs.srv import ComputeCovariance
 from node_harness import bits_equal, connect, ros_context_on
-from rel_helpers import SMALL_RTL, proc_stat, report
+from rel_helpers import SMALL_RTL, proc_stat, report, sample_rss
 
 from cov_accel_node.client import MAX_IN_FLIGHT, CovAccelClient, ServiceTimeout
 from cov_accel_node.conversions import fill_request, response_matrix
@@ -214,11 +214,6 @@ def test_burst_of_requests_from_one_client(node, ros_context, bursts):
         second_lost: list[str] = []
         stop = threading.Event()
 
-        def sample():
-            while not stop.is_set():
-                peak.append(proc_stat(node.pid)["rss_kb"])
-                stop.wait(0.05)
-
         def second_client():
             request, golden = jobs[3]
             while not stop.is_set():
@@ -232,7 +227,7 @@ def test_burst_of_requests_from_one_client(node, ros_context, bursts):
                 latencies.append(latency)
                 stop.wait(0.1)
 
-        threads = [threading.Thread(target=sample, daemon=True),
+        threads = [threading.Thread(target=sample_rss, args=(node.pid, peak, stop), daemon=True),
                    threading.Thread(target=second_client, daemon=True)]
         for t in threads:
             t.start()

@@ -34,7 +34,7 @@ from cov_accel_msgs.srv import ComputeCovariance
 from node_harness import bits_equal, connect
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rel_helpers import proc_stat, report
+from rel_helpers import proc_stat, report, sample_rss
 
 from cov_accel_node.client import DISCOVERY_SETTLE_S, ServiceTimeout
 from cov_accel_node.conversions import fill_request, response_matrix
@@ -128,11 +128,6 @@ def test_raw_burst_every_request_answered_or_refused(nodes, ros_context, case):
         second_results: list[tuple[str, float]] = []  # (computed | busy | lost, latency)
         wrong: list[str] = []
 
-        def sample():
-            while not stop.is_set():
-                peak.append(proc_stat(node.pid)["rss_kb"])
-                stop.wait(0.05)
-
         def second_client():
             request, golden = jobs[3]
             while not stop.is_set():
@@ -151,7 +146,7 @@ def test_raw_burst_every_request_answered_or_refused(nodes, ros_context, case):
                     wrong.append(f"second client refused: {response.message}")
                 stop.wait(0.1)
 
-        threads = [threading.Thread(target=sample, daemon=True),
+        threads = [threading.Thread(target=sample_rss, args=(node.pid, peak, stop), daemon=True),
                    threading.Thread(target=second_client, daemon=True)]
         for t in threads:
             t.start()
