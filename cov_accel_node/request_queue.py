@@ -26,6 +26,8 @@ from rclpy.callback_groups import CallbackGroup
 from rclpy.guard_condition import GuardCondition
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
+from cov_accel_node.answer_sender import RESEND_FOR_S, send_answer
+
 WAIT_TIMEOUT_NS = 500_000_000  # the intake thread looks at its stop flag this often
 STOPPING = ("the node is stopping (SIGINT or SIGTERM): this request was not computed; "
             "send it again when the node is back.")
@@ -35,6 +37,7 @@ STOPPING = ("the node is stopping (SIGINT or SIGTERM): this request was not comp
 # computed answers never reached the client). rclpy has no wait-for-acknowledgement for
 # a service's answers, hence a time.
 STOP_LINGER_S = 3.0
+STOP_RESEND_S = 1.0  # at a stop, how long an answer waits for its client's discovery
 
 
 class IntakeGroup(CallbackGroup):
@@ -179,12 +182,22 @@ class RequestQueue:
             self._send(item.header, item.request_id, response)
 
     def _send(self, header, request_id: int, response) -> None:
+        # a client not yet discovered gets its answer when it is (answer_sender); at a
+        # stop the node does not wait that long for one
+        resend_for_s = STOP_RESEND_S if self._stopping else RESEND_FOR_S
         try:
-            self.service.send_response(response, header)
+            attempts = send_answer(self.service, response, header, resend_for_s)
             self._last_send = time.monotonic()
-        except Exception as exc:  # the node is going down, or the client has gone
+        except TimeoutError as exc:
+            self.log(f"could not send the answer to request {request_id}: {exc}", error=True)
+            return
+        except Exception as exc:  # the node is going down
             self.log(f"could not send the answer to request {request_id}: {exc!r}",
                      error=True)
+            return
+        if attempts > 1:
+            self.log(f"the answer to request {request_id} was sent on attempt {attempts}: "
+                     f"its client had not been discovered yet", warning=True)
 
     # -- shutdown --------------------------------------------------------------------
     def stop(self, timeout_s: float = 30.0) -> int:

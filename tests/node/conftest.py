@@ -7,7 +7,14 @@ context use that ROS domain, with localhost-only discovery.
 from __future__ import annotations
 
 import pytest
-from node_harness import node_starter, ros_context  # noqa: F401 - a shared fixture
+
+# shared fixtures and the report hook of a failed test
+from node_harness import (  # noqa: F401
+    _node_report_mark,
+    node_starter,
+    pytest_runtest_makereport,
+    ros_context,
+)
 
 
 @pytest.fixture(scope="module")

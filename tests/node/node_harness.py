@@ -25,6 +25,8 @@ os.environ.pop("ROS_STATIC_PEERS", None)
 from cov_accel_node.client import CovAccelClient  # noqa: E402
 
 STARTUP_TIMEOUT_S = float(os.environ.get("COV_ACCEL_TEST_STARTUP_S", "600"))
+REPORT_TAIL_LINES = 80  # of each node's output, in the report of a failed test
+STARTED: list[NodeProcess] = []  # every node process of this pytest session, in order
 
 
 def node_command() -> list[str]:
@@ -95,6 +97,7 @@ class NodeProcess:
         self.proc = subprocess.Popen(args, cwd=self.workdir, env=env, stdout=self._output,
                                      stderr=subprocess.STDOUT, start_new_session=True)
         self.known_descendants: set[int] = set()
+        STARTED.append(self)
 
     @property
     def pid(self) -> int:
@@ -140,6 +143,33 @@ class NodeProcess:
                     pass
         if not self._output.closed:
             self._output.close()
+
+
+@pytest.fixture(autouse=True)
+def _node_report_mark(request):
+    """Remembers which nodes existed when the test began (for ``pytest_runtest_makereport``)."""
+    request.node.nodes_before = len(STARTED)
+    yield
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_makereport(item, call):
+    """A failed test's report gains the tail of the output of each node it started or
+    that was still running (a DDS timeout says nothing on its own of what the node did)."""
+    outcome = yield
+    report = outcome.get_result()
+    if report.when != "call" or not report.failed:
+        return
+    before = getattr(item, "nodes_before", len(STARTED))
+    for k, node in enumerate(STARTED):
+        if k < before and node.proc.poll() is not None:
+            continue
+        try:
+            lines = node.output().splitlines()[-REPORT_TAIL_LINES:]
+        except OSError as exc:
+            lines = [f"(output unreadable: {exc})"]
+        report.sections.append((f"node {node.service} (pid {node.pid}), last "
+                                f"{len(lines)} lines", "\n".join(lines)))
 
 
 @contextmanager

@@ -129,12 +129,25 @@ def test_timing_topic_and_introspection(golden, ros_context):
             client.executor.spin_once(timeout_sec=0.1)
         rng = np.random.default_rng(3)
         job = random_scenario(rng, 0, 1)
-        response, _, _ = client.compute(job.P, job.dydxv, job.dydhd, job.padd, frame_id="cam0")
-        assert response.success
-        deadline = time.monotonic() + 10
-        while (not timings or len(events) < 2) and time.monotonic() < deadline:
-            client.executor.spin_once(timeout_sec=0.1)
-        mine = [t for t in timings if t.request_id == response.timing.request_id]
+        # The subscriptions see the node's writers before the writers see them: a volatile
+        # message sent in between is not delivered (DDS). So up to three requests, until one
+        # arrives whole: its timing message and both of its service events.
+        for _attempt in range(3):
+            first_event = len(events)
+            response, _, _ = client.compute(job.P, job.dydxv, job.dydhd, job.padd,
+                                            frame_id="cam0")
+            assert response.success
+            deadline = time.monotonic() + 10
+            while time.monotonic() < deadline:
+                mine = [t for t in timings if t.request_id == response.timing.request_id]
+                kinds = {e.info.event_type for e in events[first_event:]}
+                if mine and {ServiceEventInfo.REQUEST_RECEIVED,
+                             ServiceEventInfo.RESPONSE_SENT} <= kinds:
+                    break
+                client.executor.spin_once(timeout_sec=0.1)
+            else:
+                continue
+            break
         assert mine, f"no AccelTiming for request {response.timing.request_id}: {timings}"
         assert mine[0].header.frame_id == "cam0"
         assert mine[0].service_wall_s == response.timing.service_wall_s
@@ -143,7 +156,6 @@ def test_timing_topic_and_introspection(golden, ros_context):
             assert getattr(mine[0], name) == getattr(response.timing, name), name
         assert (mine[0].dv_cols, mine[0].dv_cols_skipped) == (ALL_COLS, 0)
         assert mine[0].link_time_s > 0 and mine[0].clock_source.startswith("profile ")
-        kinds = {e.info.event_type for e in events}
         assert ServiceEventInfo.REQUEST_RECEIVED in kinds
         assert ServiceEventInfo.RESPONSE_SENT in kinds
         received = [e for e in events if e.info.event_type == ServiceEventInfo.REQUEST_RECEIVED]

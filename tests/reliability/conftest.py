@@ -27,7 +27,13 @@ for helper_dir in (HERE.parent / "node", HERE.parent / "bridge"):
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.pop("ROS_STATIC_PEERS", None)
 
-from node_harness import node_starter, ros_context  # noqa: E402, F401 - a shared fixture
+# shared fixtures and the report hook of a failed test
+from node_harness import (  # noqa: E402, F401
+    _node_report_mark,
+    node_starter,
+    pytest_runtest_makereport,
+    ros_context,
+)
 from rel_helpers import FIGURES  # noqa: E402
 
 # ----------------------------------------------------------------- ROS domain / node
