@@ -92,7 +92,13 @@ class NodeProcess:
             else "/cov_accel/compute_covariance"
         env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id),
                    ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONUNBUFFERED="1")
-        self.output_path = self.workdir / f"node_{backend}_{namespace or 'root'}.log"
+        # a second node of the same backend and namespace (a restart) gets its own file
+        stem = f"node_{backend}_{namespace or 'root'}"
+        self.output_path = self.workdir / f"{stem}.log"
+        for k in range(2, 1000):
+            if not self.output_path.exists():
+                break
+            self.output_path = self.workdir / f"{stem}-{k}.log"
         self._output = open(self.output_path, "w")  # noqa: SIM115
         self.proc = subprocess.Popen(args, cwd=self.workdir, env=env, stdout=self._output,
                                      stderr=subprocess.STDOUT, start_new_session=True)

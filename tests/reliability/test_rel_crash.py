@@ -138,6 +138,9 @@ def test_node_restarted_mid_replay(start_node, ros_context, tmp_path, domain_id)
     failed_at = [int(p.split(":")[0].split()[1]) for p in problems]
     assert max(failed_at) < summary["requests"], "the last request failed"
     status = second.stop(signal.SIGINT)
+    # each node's output in its own file: the killed node's is kept for the report
+    assert first.output_path != second.output_path
+    assert f"serving {first.service}" in first.output()
     report(f"node restarted mid-replay: {summary['requests']} requests, {summary['answered']} "
            f"answered and matching, {summary['failed']} failed while no node ran (records "
            f"{failed_at}), old node's log kept {len(kept)} records, new node's {len(later)}")
