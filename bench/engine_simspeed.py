@@ -19,8 +19,10 @@ Two comparisons:
 
     python -m bench.engine_simspeed                            # RTL, LANES 36, 6, 1
     python -m bench.engine_simspeed --lanes 36 --rounds 5
+    python -m bench.engine_simspeed --lanes 36 --stack main   # also main as a whole, same run
     python -m bench.engine_simspeed --harness-base 685035b --lanes 1
     python -m bench.engine_simspeed --floor        # the loop alone: the harness clock, a counter
+                                                   # (its main loop, and the delay loop before)
     python -m bench.engine_simspeed --base edeb6a2 --lanes 6 --job slam   # issue 14's request
 
 ``--job slam`` runs issue 14's SLAM request instead (N = 613, n = 8, Civera's zero dv columns
@@ -68,6 +70,7 @@ class Side:
     ns_per_cycle: list[float] = field(default_factory=list)
     hashes: set[str] = field(default_factory=set)
     cycles: int = 0
+    sim_cycles: int = 0  # the driver's count: the job's cycles plus its register accesses
     idle_ns: float = float("nan")
 
     def start(self, lanes: int, out_words: int, idle_cycles: int, skip: bool = False) -> None:
@@ -98,6 +101,7 @@ class Side:
         self.ns_per_cycle.append(reply["sim_cpu_s"] / reply["sim_cycles"] * 1e9)
         self.hashes.add(reply["hash"])
         self.cycles = reply["cycles"]
+        self.sim_cycles = reply["sim_cycles"]
         return reply
 
     def stop(self) -> None:
@@ -136,57 +140,78 @@ def _describe(rev: str | None) -> str:
     return _git("rev-parse", "--short", rev).decode().strip()
 
 
-def compare(base: Side, new: Side, lanes: int, rounds: int, seed: int,
-            idle_cycles: int, job: str = "dense") -> dict:
+def compare(bases: list[Side], new: Side, lanes: int, rounds: int, seed: int,
+            idle_cycles: int, job: str = "dense") -> list[dict]:
+    """Every side runs the job in turn, ``rounds`` times; one row per base against ``new``."""
     n, N = SLAM_JOB if job == "slam" else JOBS[lanes]
     rng = np.random.default_rng(seed)
     P, dydxv, dydhd, padd = bridge_job(rng, N, n)
+    sides = [*bases, new]
     with tempfile.TemporaryDirectory() as tmp:
         job_path = Path(tmp) / "job.npz"
         np.savez(job_path, P=P, dydxv=dydxv, dydhd=dydhd, padd=padd)
-        for side in (base, new):
+        for side in sides:
             side.ns_per_cycle.clear()
             side.hashes.clear()
             side.start(lanes, OUT_WORDS, idle_cycles, skip=(job == "slam"))
         try:
-            for side in (base, new):
+            for side in sides:
                 side.run(job_path)  # warm-up (page faults, first-call costs)
                 side.ns_per_cycle.clear()
             for _ in range(rounds):
-                for side in (base, new):
+                for side in sides:
                     side.run(job_path)
         finally:
-            for side in (base, new):
+            for side in sides:
                 side.stop()
-    best_base, best_new = min(base.ns_per_cycle), min(new.ns_per_cycle)
-    identical = base.hashes == new.hashes and len(new.hashes) == 1
+    best_new = min(new.ns_per_cycle)
     what = " (SLAM request, zero dv columns skipped)" if job == "slam" else ""
-    print(f"LANES {lanes:2d}, n = {n}, N = {N}{what} ({new.cycles} engine cycles): "
-          f"{base.name} {best_base:7.1f} ns/cycle, {new.name} {best_new:7.1f} ns/cycle "
-          f"(best of {rounds}; medians {np.median(base.ns_per_cycle):.1f} / "
-          f"{np.median(new.ns_per_cycle):.1f}) -> {best_base / best_new:.2f}x; "
-          f"{1e9 / best_new / 1e6:.2f} M cycles per CPU second; outputs "
-          f"{'identical' if identical else 'DIFFER'} ({', '.join(sorted(new.hashes))})",
-          flush=True)
-    if idle_cycles:
-        print(f"          idle engine ({idle_cycles} cycles, nothing else running): "
-              f"{base.name} {base.idle_ns:.1f} ns/cycle, {new.name} {new.idle_ns:.1f} "
-              f"ns/cycle -> {base.idle_ns / new.idle_ns:.2f}x", flush=True)
-    return {"lanes": lanes, "n": n, "N": N, "base_ns": best_base, "new_ns": best_new,
-            "ratio": best_base / best_new, "identical": identical,
-            "base_idle": base.idle_ns, "new_idle": new.idle_ns}
+    print(f"LANES {lanes:2d}, n = {n}, N = {N}{what} ({new.cycles} engine cycles, "
+          f"{new.sim_cycles} simulated): {new.name} {best_new:7.1f} ns/cycle (best of {rounds}; "
+          f"median {np.median(new.ns_per_cycle):.1f}), {1e9 / best_new / 1e6:.2f} M cycles per "
+          f"CPU second", flush=True)
+    rows = []
+    for base in bases:
+        best_base = min(base.ns_per_cycle)
+        identical = base.hashes == new.hashes and len(new.hashes) == 1
+        print(f"          {base.name} {best_base:7.1f} ns/cycle (median "
+              f"{np.median(base.ns_per_cycle):.1f}; {base.sim_cycles} simulated cycles) -> "
+              f"{best_base / best_new:.2f}x; outputs {'identical' if identical else 'DIFFER'} "
+              f"({', '.join(sorted(base.hashes | new.hashes))})", flush=True)
+        if idle_cycles:
+            print(f"          idle engine ({idle_cycles} cycles, nothing else running): "
+                  f"{base.name} {base.idle_ns:.1f} ns/cycle, {new.name} {new.idle_ns:.1f} "
+                  f"ns/cycle -> {base.idle_ns / new.idle_ns:.2f}x", flush=True)
+        rows.append({"lanes": lanes, "n": n, "N": N, "base": base.name, "base_ns": best_base,
+                     "new_ns": best_new, "ratio": best_base / best_new, "identical": identical,
+                     "base_idle": base.idle_ns, "new_idle": new.idle_ns})
+    return rows
 
 
-def loop_floor(cycles: int) -> float:
-    """CPU ns per cycle of the harness's clock around a counter (bench/simspeed_floor.v)."""
+def loop_floor(cycles: int, timing_clock: bool = False) -> float:
+    """CPU ns per cycle of the harness's clock around a counter (bench/simspeed_floor.v):
+    its main loop's clock, or (``timing_clock``) the Verilog delay loop it had before."""
     sys.path.insert(0, str(WORKER.parent))
     from simspeed_worker import idle_ns
 
-    from fpga_sim.build import DEFAULT_VERILATOR_ARGS, HARNESS_ARGS, BuildSpec, build
+    from fpga_sim.build import (
+        DEFAULT_VERILATOR_ARGS,
+        HARNESS_ARGS,
+        HARNESS_MAIN,
+        BuildSpec,
+        build,
+    )
 
-    spec = BuildSpec(toplevel="simspeed_floor", sources=(WORKER.parent / "simspeed_floor.v",),
-                     public_ports=("rst", "clk_period_ps", "count"),
-                     verilator_args=DEFAULT_VERILATOR_ARGS + HARNESS_ARGS)
+    ports = ("clk", "rst", "clk_period_ps", "count")
+    source = (WORKER.parent / "simspeed_floor.v",)
+    if timing_clock:
+        spec = BuildSpec(toplevel="simspeed_floor", sources=source, public_ports=ports,
+                         verilator_args=DEFAULT_VERILATOR_ARGS + HARNESS_ARGS
+                         + ("--timing", "-DSIMSPEED_TIMING_CLOCK"))
+    else:
+        spec = BuildSpec(toplevel="simspeed_floor", sources=source, public_ports=ports,
+                         verilator_args=DEFAULT_VERILATOR_ARGS + HARNESS_ARGS,
+                         main_cpp=HARNESS_MAIN)
     return idle_ns(build(spec, log=lambda m: None), cycles)
 
 
@@ -196,6 +221,9 @@ def main(argv=None) -> int:
     parser.add_argument("--base", default=RTL_BASE, help="git revision of the base rtl/")
     parser.add_argument("--harness-base", metavar="REV", default=None,
                         help="compare fpga_sim/ of REV with this tree's instead (same rtl/)")
+    parser.add_argument("--stack", metavar="REV", action="append", default=[],
+                        help="RTL comparison: also run REV as a whole (its fpga_sim/ and rtl/), "
+                             "e.g. main, alternated with the others (repeatable)")
     parser.add_argument("--lanes", default="36,6,1", help="comma-separated LANES")
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--seed", type=int, default=2013)
@@ -209,38 +237,48 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     if args.floor:
         cycles = args.idle_cycles or 200_000
-        print(f"the harness clock around a 32-bit counter: {loop_floor(cycles):.1f} CPU ns "
-              f"per cycle (best of 3 x {cycles} cycles)")
+        floors: dict[bool, list[float]] = {}
+        for _ in range(args.rounds):  # alternated, best of --rounds
+            for timing in (True, False):
+                floors.setdefault(timing, []).append(loop_floor(cycles, timing))
+        print(f"the harness clock around a 32-bit counter, best of {args.rounds} x 3 x "
+              f"{cycles} cycles: {min(floors[False]):.1f} CPU ns per cycle (its main loop's "
+              f"clock; {min(floors[True]):.1f} with the Verilog delay loop and cocotb's main "
+              f"loop, --timing)")
         return 0
     lanes_list = [int(v) for v in args.lanes.split(",")]
     if any(lanes not in JOBS for lanes in lanes_list):
         parser.error(f"--lanes must be among {sorted(JOBS)}")
     if args.harness_base is None:
-        base = Side(f"rtl {_describe(args.base)}", _tree("base", None, args.base))
+        bases = [Side(f"rtl {_describe(args.base)}", _tree("base", None, args.base))]
         what = f"RTL: {_describe(args.base)} against the {_describe(None)}, this tree's harness"
+        for k, rev in enumerate(args.stack):
+            bases.append(Side(f"{_describe(rev)} (its stack and rtl)",
+                              _tree(f"stack{k}", rev, rev)))
+            what += f"; and {_describe(rev)} as a whole (its fpga_sim/ and rtl/)"
+        new = Side("this tree", _tree("new", None, None))
     else:
         rev = args.harness_base
-        base = Side(f"stack {_describe(rev)}", _tree("base", rev, rev))
+        bases = [Side(f"stack {_describe(rev)}", _tree("base", rev, rev))]
         new = Side("this stack", _tree("new", None, rev))
         what = (f"sim stack (fpga_sim/): {_describe(rev)} against the {_describe(None)}, "
                 f"both with the rtl/ of {_describe(rev)}")
-    if args.harness_base is None:
-        new = Side("this tree", _tree("new", None, None))
     print(what)
     t0 = time.perf_counter()
     try:
-        rows = [compare(base, new, lanes, args.rounds, args.seed, args.idle_cycles, args.job)
-                for lanes in lanes_list]
+        rows = [row for lanes in lanes_list
+                for row in compare(bases, new, lanes, args.rounds, args.seed, args.idle_cycles,
+                                   args.job)]
     finally:
         shutil.rmtree(WORK / f"run{os.getpid()}", ignore_errors=True)
     load = ", ".join(f"{v:.1f}" for v in os.getloadavg())
     print(f"({time.perf_counter() - t0:.0f} s, builds included; load average {load} on "
           f"{os.cpu_count()} cores; CPU time of the simulator processes)")
-    print("| LANES | job | base ns/cycle | new ns/cycle | ratio | idle base / new ns/cycle "
-          "| identical |")
-    print("|---|---|---|---|---|---|---|")
+    print("| LANES | job | base | base ns/cycle | new ns/cycle | ratio | idle base / new "
+          "ns/cycle | identical |")
+    print("|---|---|---|---|---|---|---|---|")
     for r in rows:
-        print(f"| {r['lanes']} | n = {r['n']}, N = {r['N']} | {r['base_ns']:.1f} | "
+        print(f"| {r['lanes']} | n = {r['n']}, N = {r['N']} | {r['base']} | {r['base_ns']:.1f} | "
               f"{r['new_ns']:.1f} | {r['ratio']:.2f}x | {r['base_idle']:.1f} / "
               f"{r['new_idle']:.1f} | {r['identical']} |")
     return 0 if all(r["identical"] for r in rows) else 1
