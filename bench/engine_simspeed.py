@@ -20,6 +20,7 @@ Two comparisons:
     python -m bench.engine_simspeed                            # RTL, LANES 36, 6, 1
     python -m bench.engine_simspeed --lanes 36 --rounds 5
     python -m bench.engine_simspeed --lanes 36 --stack main   # also main as a whole, same run
+    python -m bench.engine_simspeed --harness-base HEAD --lanes 6 --job slam --pgo   # PGO's gain
     python -m bench.engine_simspeed --harness-base 685035b --lanes 1
     python -m bench.engine_simspeed --floor        # the loop alone: the harness clock, a counter
                                                    # (its main loop, and the delay loop before)
@@ -49,6 +50,7 @@ from pathlib import Path
 
 import numpy as np
 
+from fpga_sim.build import PGO_ENV
 from fpga_sim.scenarios import bridge_job
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -72,9 +74,10 @@ class Side:
     cycles: int = 0
     sim_cycles: int = 0  # the driver's count: the job's cycles plus its register accesses
     idle_ns: float = float("nan")
+    env: dict[str, str] = field(default_factory=dict)  # extra environment of its worker
 
     def start(self, lanes: int, out_words: int, idle_cycles: int, skip: bool = False) -> None:
-        env = dict(os.environ, PYTHONPATH=str(self.tree))
+        env = dict(os.environ, PYTHONPATH=str(self.tree), **self.env)
         self.proc = subprocess.Popen(
             [sys.executable, str(WORKER), "--lanes", str(lanes), "--max-n", "64",
              "--max-state", "613", "--out-words", str(out_words),
@@ -232,6 +235,9 @@ def main(argv=None) -> int:
     parser.add_argument("--job", choices=("dense", "slam"), default="dense",
                         help="dense: the per-LANES job above; slam: N = 613, n = 8 with "
                              "DV_COLS (both revisions need it)")
+    parser.add_argument("--pgo", action="store_true",
+                        help="this tree's model with profile-guided optimisation "
+                             "(COV_ACCEL_SIM_PGO=1 for its worker only)")
     parser.add_argument("--floor", action="store_true",
                         help="only time the simulation loop around a counter")
     args = parser.parse_args(argv)
@@ -263,6 +269,9 @@ def main(argv=None) -> int:
         new = Side("this stack", _tree("new", None, rev))
         what = (f"sim stack (fpga_sim/): {_describe(rev)} against the {_describe(None)}, "
                 f"both with the rtl/ of {_describe(rev)}")
+    if args.pgo:
+        new.name += " (PGO)"
+        new.env[PGO_ENV] = "1"
     print(what)
     t0 = time.perf_counter()
     try:

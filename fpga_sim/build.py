@@ -11,7 +11,9 @@ Lean on purpose (docs/design.md §6): no ``--public-flat-rw`` (the runner adds i
 remove it and make only the top module's ports visible to VPI through a control
 file), no tracing, ``--x-assign fast``. The sim harness gets its own main loop
 (``fpga_sim/hdl/cov_sim_main.cpp`` in place of cocotb's ``verilator.cpp``), which raises
-its clock and skips the VPI work of the cycles in which cocotb has nothing due.
+its clock and skips the VPI work of the cycles in which cocotb has nothing due. With
+``$COV_ACCEL_SIM_PGO=1`` a harness model is also optimised with its own profile (trained
+by ``fpga_sim.build_pgo_train``; a second compile, so opt-in).
 
 Command::
 
@@ -29,6 +31,7 @@ import fcntl
 import functools
 import hashlib
 import importlib.metadata
+import importlib.util
 import json
 import os
 import platform
@@ -92,6 +95,17 @@ DEFAULT_VERILATOR_ARGS = ("-O3", "--x-assign", "fast", "--x-initial", "fast", "-
 # same build time; the key includes the CPU's flags, so a shared cache stays safe)
 DEFAULT_OPT = os.environ.get("COV_ACCEL_SIM_OPT", "-O3 -march=native")
 KEEP_BUILDS = 16  # builds kept in the cache beyond a day without use
+# Profile-guided optimisation of the harness model, opt-in ($COV_ACCEL_SIM_PGO=1): the model
+# is compiled with -fprofile-generate, trained by PGO_TRAINER (a cocotb module running two
+# jobs on it), and its instrumented objects compiled again with the counts. About 1.13x fewer
+# CPU ns per simulated cycle (the SLAM request at LANES 6, trained on other jobs;
+# bench/README.md), for a second compile of the model in every build: off by default, as CI
+# builds several models.
+PGO_ENV = "COV_ACCEL_SIM_PGO"
+PGO_TRAINER = "fpga_sim.build_pgo_train"
+PGO_DONE_ENV = "COV_SIM_PGO_DONE"  # build_pgo_train.DONE_ENV (not imported: it needs cocotb)
+PGO_GENERATE = " -fprofile-generate -fprofile-update=single"
+PGO_USE = " -fprofile-use -fprofile-partial-training -Wno-missing-profile"
 
 Log = Callable[[str], None]
 
@@ -141,6 +155,8 @@ class BuildSpec:
     opt: str = DEFAULT_OPT
     # the simulator's main loop in place of cocotb's verilator.cpp (it defines COV_SIM_TOP)
     main_cpp: Path | None = None
+    # profile-guided optimisation: the cocotb module that trains the instrumented model
+    pgo_trainer: str | None = None
 
     def key(self) -> str:
         h = hashlib.sha256()
@@ -154,6 +170,8 @@ class BuildSpec:
             feed("source:" + path.name, path.read_bytes())
         if self.main_cpp is not None:
             feed("main:" + self.main_cpp.name, self.main_cpp.read_bytes())
+        if self.pgo_trainer is not None:
+            feed("pgo:" + self.pgo_trainer, _module_source(self.pgo_trainer).read_bytes())
         for folder in self.includes:
             for path in sorted(folder.glob("*.vh")) + sorted(folder.glob("*.svh")):
                 feed("include:" + path.name, path.read_bytes())
@@ -175,6 +193,13 @@ class BuiltModel:
     cached: bool  # True when it was found in the cache (nothing was built)
     seconds: float  # time spent in build_model()
     parameters: Mapping[str, int]
+
+
+def _module_source(name: str) -> Path:
+    spec = importlib.util.find_spec(name)  # without importing it (a cocotb module)
+    if spec is None or spec.origin is None:
+        raise FileNotFoundError(f"no source for module {name}")
+    return Path(spec.origin)
 
 
 def _tool_versions() -> dict[str, str]:
@@ -227,7 +252,8 @@ def engine_spec(config: EngineConfig = EngineConfig(), *, harness: bool = False)
                          includes=(RTL_DIR,), parameters=params, public_ports=HARNESS_PORTS,
                          verilator_args=args,
                          cpp_sources=(HARNESS_DIR / "cov_sim_dma.cpp",),
-                         ldflags=HARNESS_LDFLAGS, main_cpp=HARNESS_MAIN)
+                         ldflags=HARNESS_LDFLAGS, main_cpp=HARNESS_MAIN,
+                         pgo_trainer=PGO_TRAINER if os.environ.get(PGO_ENV) == "1" else None)
     return BuildSpec(toplevel=ENGINE_TOP, sources=sources, includes=(RTL_DIR,),
                      parameters=params, public_ports=ENGINE_PORTS)
 
@@ -241,10 +267,12 @@ def _control_file(spec: BuildSpec) -> str:
 
 def _lean_runner(opt: str, cancel: threading.Event | None = None,
                  cpp_sources: tuple[Path, ...] = (), ldflags: str = "",
-                 main_cpp: Path | None = None, toplevel: str = ""):
+                 main_cpp: Path | None = None, toplevel: str = "", fast_extra: str = ""):
     """A cocotb Verilator runner without ``--public-flat-rw``, with a chosen -O, whose
     commands end when ``cancel`` is set (plus ``cpp_sources``, ``ldflags`` and a main loop
-    of our own, ``main_cpp``, which the runner's own command does not take)."""
+    of our own, ``main_cpp``, which the runner's own command does not take). ``fast_extra``
+    is added to the flags of the model's fast code only (OPT_FAST); the make command is kept
+    as ``make_command`` (profile-guided optimisation runs it again)."""
     from cocotb_tools.runner import Verilator
 
     class LeanVerilator(Verilator):
@@ -271,7 +299,7 @@ def _lean_runner(opt: str, cancel: threading.Event | None = None,
             make = list(cmds[1])
             if "-j" in make:
                 make[make.index("-j") + 1] = str(min(2, os.cpu_count() or 1))
-            make += [f"OPT_FAST={opt}", f"OPT_SLOW={opt}", "OPT_GLOBAL=-O1",
+            make += [f"OPT_FAST={opt}{fast_extra}", f"OPT_SLOW={opt}", "OPT_GLOBAL=-O1",
                      # The PyPI wheel's verilated.mk leaves this empty, so a model big
                      # enough to be split into several files (precompiled header) fails
                      # with "Vtop__pch.h.fast: linker input file not found".
@@ -279,6 +307,7 @@ def _lean_runner(opt: str, cancel: threading.Event | None = None,
             if "--timing" in verilate:
                 # the wheel's verilated.mk also leaves the coroutine flags empty
                 make += ["CFG_CXXFLAGS_STD=-std=gnu++20", "CFG_CXXFLAGS_COROUTINES=-fcoroutines"]
+            self.make_command = make
             return [verilate, make]
 
     return LeanVerilator()
@@ -377,8 +406,10 @@ def _run_build(spec: BuildSpec, directory: Path, log: Log,
         f"(log: {log_file})")
     from cocotb_tools.runner import VerilatorControlFile
 
-    runner = _lean_runner(spec.opt, cancel, spec.cpp_sources, spec.ldflags, spec.main_cpp,
-                          spec.toplevel)
+    pgo = spec.pgo_trainer is not None
+    runner = _lean_runner(spec.opt, cancel, spec.cpp_sources,
+                          spec.ldflags + (" -fprofile-generate" if pgo else ""), spec.main_cpp,
+                          spec.toplevel, fast_extra=PGO_GENERATE if pgo else "")
     runner.log.setLevel("WARNING")
     error: list[BaseException] = []
 
@@ -395,6 +426,11 @@ def _run_build(spec: BuildSpec, directory: Path, log: Log,
     thread.start()
     follow_build_log(log_file, thread, log)
     thread.join()
+    if not error and pgo:
+        try:
+            _optimise_with_profile(spec, directory, runner, log_file, log, cancel)
+        except RuntimeError as exc:  # BuildCancelled too
+            error.append(exc)
     if error and isinstance(error[0], BuildCancelled):
         shutil.rmtree(directory, ignore_errors=True)
         log(f"[build] {spec.toplevel} cancelled")
@@ -403,6 +439,39 @@ def _run_build(spec: BuildSpec, directory: Path, log: Log,
         tail = "\n".join(log_file.read_text(errors="replace").splitlines()[-30:])
         raise RuntimeError(f"building {spec.toplevel} failed ({error[0]}); "
                            f"last lines of {log_file}:\n{tail}")
+
+
+def _optimise_with_profile(spec: BuildSpec, directory: Path, runner, log_file: Path, log: Log,
+                           cancel: threading.Event | None) -> None:
+    """Train the instrumented model (``spec.pgo_trainer``), then compile its instrumented
+    objects again with the counts it wrote (the runtime and the slow code are not
+    instrumented and stay as they are)."""
+    from fpga_sim.simulator import simulator_env  # (simulator imports this module's types)
+
+    log(f"[build] training the instrumented model ({spec.pgo_trainer})")
+    done = directory / "pgo_trained"
+    model = BuiltModel(spec.toplevel, directory, directory / spec.toplevel, "", False, 0.0,
+                       dict(spec.parameters))
+    env = simulator_env(model, spec.pgo_trainer, extra={
+        PGO_DONE_ENV: str(done), "COCOTB_LOG_LEVEL": "WARNING",
+        "COCOTB_RESULTS_FILE": str(directory / "pgo_results.xml")})
+    with open(log_file, "a") as out:
+        code = run_cancellable([str(model.executable)], directory, env, out, cancel)
+    profiles = list(directory.glob("*.gcda"))
+    if code != 0 or not done.is_file() or not profiles:
+        raise RuntimeError(f"the training run of the instrumented model failed (exit code "
+                           f"{code}, {len(profiles)} profiles)")
+    for path in ([directory / f"{p.stem}.o" for p in profiles] + list(directory.glob("*.fast.gch"))
+                 + [directory / "Vtop__ALL.a", model.executable]):
+        with contextlib.suppress(FileNotFoundError):
+            path.unlink()
+    log("[build] compiling the model again with its profile")
+    make = [f"OPT_FAST={spec.opt}{PGO_USE}" if a.startswith("OPT_FAST=") else a
+            for a in runner.make_command]
+    with open(log_file, "a") as out:
+        code = run_cancellable(make, directory, runner.env, out, cancel)
+    if code != 0:
+        raise RuntimeError(f"the profile-guided compile failed (exit code {code})")
 
 
 def build_engine(config: EngineConfig = EngineConfig(), *, harness: bool = False,

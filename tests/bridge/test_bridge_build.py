@@ -126,3 +126,34 @@ def test_cancel_ends_a_running_build_and_its_processes(tmp_path):
     # cancelled before it starts: nothing runs at all
     with pytest.raises(vbuild.BuildCancelled):
         vbuild.build(spec, cache=cache, log=lambda m: None, cancel=cancel)
+
+
+def test_profile_guided_build_is_opt_in_and_keyed(monkeypatch):
+    config = vbuild.EngineConfig(lanes=6, max_n=16, max_state=133)
+    monkeypatch.delenv(vbuild.PGO_ENV, raising=False)
+    plain = vbuild.engine_spec(config, harness=True)
+    monkeypatch.setenv(vbuild.PGO_ENV, "1")
+    pgo = vbuild.engine_spec(config, harness=True)
+    assert plain.pgo_trainer is None and pgo.pgo_trainer == vbuild.PGO_TRAINER
+    assert pgo.key() != plain.key()
+    assert vbuild.engine_spec(config, harness=False).pgo_trainer is None  # harness only
+
+
+@pytest.mark.slow  # an instrumented build, a training run and a second compile (~2 min)
+def test_profile_guided_model_computes_the_same(monkeypatch, small_cop, rng):
+    """The PGO model (trained on its own jobs) gives the regular model's results, bit for
+    bit, in the same simulated cycles."""
+    from bridge_jobs import SMALL_LIMITS, assert_bit_identical, random_job
+
+    from fpga_sim.coprocessor import Coprocessor
+
+    monkeypatch.setenv(vbuild.PGO_ENV, "1")
+    jobs = [random_job(rng, 20, 16), random_job(rng, 3, 5, per_feature_padd=True)]
+    with Coprocessor(lanes=6, limits=SMALL_LIMITS, timeout_s=60.0, log=lambda m: None) as cop:
+        assert cop.model.key == vbuild.engine_spec(
+            vbuild.EngineConfig(lanes=6, max_n=16, max_state=133), harness=True).key()
+        assert "-fprofile-use" in (cop.model.directory / "build.log").read_text()
+        for job in jobs:
+            r, ref = cop.compute(*job), small_cop.compute(*job)
+            assert_bit_identical(r.covariance, job)
+            assert (r.sim_cycles, r.total_cycles) == (ref.sim_cycles, ref.total_cycles)
