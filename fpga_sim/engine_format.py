@@ -27,6 +27,10 @@ ENGINE_VERSION = 0x00020000  # 2.0: IN_WORDS, the input order that overlaps inpu
 ENGINE_MAGIC = 0x434F5645  # "COVE"
 OPERAND_PIPELINE_DEPTH = 4  # op -> multiplier issue, GEOMETRY[31:24] (rtl/README.md)
 ACC_LOOP_EXTRA = 1  # the lanes' adder input register: interleave G = FP_ADD_LATENCY + 1
+# cycles from a group's start to the next group's start besides its tiles: the tile
+# generator fills the next group (one tile a cycle) only after the current one started,
+# then flags it ready and registers its fit in the result buffer (cov_engine_sched)
+GEN_EXTRA = 2
 
 # -- register map (byte offsets) ------------------------------------------------------------
 CTRL, STATUS, ERR_CODE = 0x000, 0x004, 0x008
@@ -220,12 +224,18 @@ def compute_model(n: int, N: int, lanes: int, lm: int, la: int, k: int = CAMERA_
     ``exact`` False when the results computed before the input's end would not fit the
     result tile buffer (the output is held until then): the counter is larger then.
     None: all input in before the first group (the compute-bound figure). ``packed``: the
-    stream carries only the ``k`` DV_COLS columns of each dv_k (DV_PACKED)."""
+    stream carries only the ``k`` DV_COLS columns of each dv_k (DV_PACKED).
+
+    A group starts at the earliest ``GEN_EXTRA`` cycles plus its tile count after the
+    previous group's start (the tile generator); this binds only for one-step groups
+    (``k`` = 1: the L groups, and the F groups without a diagonal tile), where
+    rtl/README.md's closed formula, written for K >= 2, gives too few cycles."""
     G = la + ACC_LOOP_EXTRA if g is None else g
     PD = opd + lm + G
     t = 0
     last_op = -10 ** 9
     prev = None
+    prev_start = -10 ** 9
     muls = 0
     issue = 0
     groups = tile_groups(n, N, lanes, G, k, with_tiles=True)
@@ -242,6 +252,8 @@ def compute_model(n: int, N: int, lanes: int, lm: int, la: int, k: int = CAMERA_
         start = t
         if name in ("D", "F") and prev != name:
             start = max(t, last_op + PD + 1)
+        # the generator: binds only for one-step groups (K = 1), S G < G + GEN_EXTRA
+        start = max(start, prev_start + len(g) + GEN_EXTRA)
         if rdy - t0 > start:
             waited += rdy - t0 - start
             start = rdy - t0
@@ -250,6 +262,7 @@ def compute_model(n: int, N: int, lanes: int, lm: int, la: int, k: int = CAMERA_
             exact = exact and held <= depth
         last_op = start + (steps - 1) * G + len(g) - 1
         t = start + steps * G
+        prev_start = start
         issue += steps * G
         mul_steps = 3 if name in ("T", "D") else k
         muls += mul_steps * sum(g)
