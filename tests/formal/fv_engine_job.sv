@@ -19,6 +19,8 @@
 //              done only after its last result has left); DONE in the cycle after it
 //   a_noerr    no input error on the correct packet (irq never before the output)
 //   a_count    OUT_COUNT read after the job: 99 (every result word counted once)
+//   a_compute  COMPUTE_LO read after it (tasks with COMPUTE >= 0, no stalls): the
+//              cycle model's COMPUTE (from the .sby task, the formula in test_formal.py)
 //   a_bound    the job finishes in a bounded time: BUSY cycles, not counting the
 //              cycles the environment stalls (an input gap: tready && !tvalid; output
 //              back-pressure: tvalid && !tready), are at most BOUND (from the .sby task,
@@ -28,6 +30,7 @@ module fv_engine_job #(
   parameter integer OUT_WORDS = 4,
   parameter integer COLS      = 3,           // DV_COLS (K = popcount) of the job
   parameter integer BOUND     = 200,
+  parameter integer COMPUTE   = -1,          // the COMPUTE counter of the job; -1: not read
   // the environment's budget: the most cycles in which the host holds back an input
   // beat (an input gap: tvalid low while it streams) and in which the sink stalls a
   // beat (tvalid && !tready), placed freely; -1: no limit. Once a budget is spent the
@@ -85,9 +88,9 @@ module fv_engine_job #(
   (* anyconst *) reg cfg_pf;            // per-feature Padd
 
   // host: 5 register writes (N_FEAT, N_STATE, PADD_MODE, DV_COLS, CTRL = START), the
-  // stream, then (after DONE) the OUT_COUNT read
+  // stream, then (after DONE) the OUT_COUNT read and (COMPUTE >= 0) the COMPUTE_LO read
   localparam [2:0] H_CFG = 3'd0, H_STREAM = 3'd1, H_WAIT = 3'd2, H_READ = 3'd3,
-                   H_DONE = 3'd4;
+                   H_DONE = 3'd4, H_READC = 3'd5;
   reg [2:0] hs;
   reg [2:0] wi;
   reg [8:0] sent;
@@ -102,8 +105,8 @@ module fv_engine_job #(
     endcase
     awvalid  = (hs == H_CFG) && !bvalid && !rst;
     wvalid   = awvalid;
-    araddr   = 12'h03C;
-    arvalid  = (hs == H_READ) && !rst;
+    araddr   = (hs == H_READC) ? 12'h028 : 12'h03C;
+    arvalid  = ((hs == H_READ) || (hs == H_READC)) && !rst;
     s_tvalid = (hs == H_STREAM) && (tvalid_free || !ig_free) && !i_burst && !rst;
     s_tlast  = (left <= 9'd4);
     s_tkeep  = (left >= 9'd4) ? 32'hFFFF_FFFF : (left == 9'd3) ? 32'h00FF_FFFF :
@@ -116,6 +119,7 @@ module fv_engine_job #(
   reg [7:0]  beats;       // output beats handed over
   reg        out_done;    // the tlast beat was handed over
   reg [9:0]  act;         // busy cycles the environment did not stall
+  reg [1:0]  resps;       // read responses seen (the host reads only after DONE)
   always @(posedge clk) begin
     if (rst) begin
       hs <= H_CFG;
@@ -124,6 +128,7 @@ module fv_engine_job #(
       beats <= 8'd0;
       out_done <= 1'b0;
       act <= 10'd0;
+      resps <= 2'd0;
       igaps <= 9'd0;
       ostalls <= 9'd0;
       cyc <= 9'd0;
@@ -141,9 +146,11 @@ module fv_engine_job #(
           if (s_tlast) hs <= H_WAIT;
         end
         H_WAIT: if (irq) hs <= H_READ;
-        H_READ: if (arvalid && arready) hs <= H_DONE;
+        H_READ: if (arvalid && arready) hs <= (COMPUTE >= 0) ? H_READC : H_DONE;
+        H_READC: if (arvalid && arready) hs <= H_DONE;
         default: ;
       endcase
+      if (rvalid && (resps != 2'd3)) resps <= resps + 2'd1;
       if (m_fire) beats <= beats + 8'd1;
       if (m_fire && m_tlast) out_done <= 1'b1;
       if (busy && !(s_tready && !s_tvalid) && !(m_tvalid && !m_ready) && (act != 10'h3FF))
@@ -161,7 +168,8 @@ module fv_engine_job #(
   reg [OUT_WORDS*64-1:0] p_data;
   reg [OWB-1:0]       p_keep;
   reg                 p_last;
-  reg v_beats, v_last, v_keep, v_after, v_hold, v_done, v_done_now, v_noerr, v_count, v_bound;
+  reg v_beats, v_last, v_keep, v_after, v_hold, v_done, v_done_now, v_noerr, v_count, v_compute,
+      v_bound;
   wire chk = f_past && !rst && !rst_q;
   always @(posedge clk) begin
     rst_q       <= rst;
@@ -173,7 +181,7 @@ module fv_engine_job #(
     if (rst) begin
       seen_busy <= 1'b0;
       {v_beats, v_last, v_keep, v_after, v_hold, v_done, v_done_now, v_noerr, v_count,
-       v_bound} <= 10'd0;
+       v_compute, v_bound} <= 11'd0;
     end else begin
       if (busy) seen_busy <= 1'b1;
       if (chk) begin
@@ -187,7 +195,8 @@ module fv_engine_job #(
         if ((irq || (seen_busy && !busy)) && !out_done) v_done <= 1'b1;
         if (p_fire_last && !(irq && !busy)) v_done_now <= 1'b1;
         if ((hs == H_STREAM) && irq) v_noerr <= 1'b1;
-        if (rvalid && (hs == H_DONE) && (rdata != E_OUT)) v_count <= 1'b1;
+        if (rvalid && (resps == 2'd0) && (rdata != E_OUT)) v_count <= 1'b1;
+        if (rvalid && (resps == 2'd1) && (rdata != COMPUTE)) v_compute <= 1'b1;
         if (act > BOUND) v_bound <= 1'b1;
       end
     end
@@ -202,6 +211,7 @@ module fv_engine_job #(
     if (f_past) a_done_now: assert (!v_done_now);
     if (f_past) a_noerr: assert (!v_noerr);
     if (f_past) a_count: assert (!v_count);
+    if (f_past) a_compute: assert (!v_compute);
     if (f_past) a_bound: assert (!v_bound);
   end
 endmodule

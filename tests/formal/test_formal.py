@@ -26,11 +26,11 @@ LANES 2 too), the hold mutation of the whole job's first beats (engine_job.sby
 l6_first: a real counterexample) and the hold proof's sensitivity to the hold mutations.
 Slow: the gearbox at OUT_WORDS 2 (depth 10) and 4 (depth 12), the tile buffer at LANES 2
 (depth 8) and LANES 6 / OUT_WORDS 2 (depth 8), the short input of up to 24 words (depth
-44), the hold proof at LANES 6, and the whole
-job at LANES 6 (engine_job.sby: output beats, tlast, tkeep, hold, done after the last
-beat, OUT_COUNT and the completion bound; l6_first up to 6 output stalls over the first
-beats, l6 without stalls, l6_ob66 / l6_ib30 with a 24-cycle output / input burst, l6_lat
-at the synthesised FP latencies) with its mutations. The whole-engine BMCs cut the FP
+44), the hold proof at LANES 6, and the whole job (engine_job.sby: output beats, tlast,
+tkeep, hold, done after the last beat, OUT_COUNT and the completion bound; at LANES 6
+l6_first up to 6 output stalls over the first beats, l6 without stalls, l6_ob66 / l6_ib30
+with a 24-cycle output / input burst, l6_lat at the synthesised FP latencies; l1 at
+LANES 1 with one dv column) with its mutations. The whole-engine BMCs cut the FP
 datapath (cutpoint: data RAMs and lanes give free values), reset only in the first
 cycle, and keep their checks in sticky flags so that the solver is called at the last
 step only (``skip``). CI checks that each whole-job task's BOUND is the formula of
@@ -92,11 +92,12 @@ CHECKS = {
     "engine_job_l6_ob66": ("engine_job.sby", "l6_ob66"),
     "engine_job_l6_ib30": ("engine_job.sby", "l6_ib30"),
     "engine_job_l6_lat": ("engine_job.sby", "l6_lat"),
-    # (engine_job.sby l6_oburst did not finish and l1 fails a_bound: see its header)
+    "engine_job_l1": ("engine_job.sby", "l1"),
+    # (engine_job.sby l6_oburst did not finish: see its header)
 }
 SLOW = {"opack_w2", "opack_w4", "obuf_l2", "obuf_l6", "engine_short24", "engine_hold_l6",
         "engine_job_l6_first", "engine_job_l6", "engine_job_l6_ob66", "engine_job_l6_ib30",
-        "engine_job_l6_lat"}
+        "engine_job_l6_lat", "engine_job_l1"}
 
 MUTATIONS = {
     "skid.sby": (
@@ -268,6 +269,14 @@ MUTATIONS = {
         Mutation("engine_job_slow", "cov_engine.v",
                  r"wire sched_go = \(state_q == S_RUN\) \|\|",
                  "wire sched_go = (state_q == S_RUN) || 1'b0 &&", "l6", ("a_bound",)),
+        # COMPUTE misses the first group's start cycle: one less than the cycle model
+        Mutation("engine_job_compute", "cov_engine.v",
+                 r"comp_inc_q <= comp_q \|\| grp_start;", "comp_inc_q <= comp_q;", "l6",
+                 ("a_compute",)),
+        # the same as engine_job_slow at LANES 1, K = 1 (one-step groups, generator-bound)
+        Mutation("engine_job_slow_l1", "cov_engine.v",
+                 r"wire sched_go = \(state_q == S_RUN\) \|\|",
+                 "wire sched_go = (state_q == S_RUN) || 1'b0 &&", "l1", ("a_bound",)),
     ),
 }
 
@@ -415,32 +424,36 @@ def ci_runs(sby_env, tmp_path_factory):
         return {name: f.result() for name, f in futures.items()}
 
 
-@pytest.mark.parametrize("name", _check_ids(False))
-def test_properties_hold(ci_runs, name):
-    res = ci_runs[name]
+def check_passed(name: str, res: SbyResult) -> None:
     print(f"{name}: {res.status} in {res.seconds:.1f} s")
     assert res.status == "PASS", res.log[-4000:]
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("name", _check_ids(True))
-def test_properties_hold_deep(sby_env, tmp_path, name):
-    sby, task = CHECKS[name]
-    res = run_sby(sby_env, tmp_path, sby, task, timeout=TIMEOUT_SLOW_S)
-    print(f"{name}: {res.status} in {res.seconds:.1f} s")
-    assert res.status == "PASS", res.log[-4000:]
-
-
-@pytest.mark.parametrize("name", _mutation_ids())
-def test_mutation_caught(ci_runs, name):
-    _, m = _mutation(name)
-    res = ci_runs[name]
+def check_caught(m: Mutation, res: SbyResult) -> None:
+    """A real counterexample (sby FAIL) on one of the assertions the mutation targets."""
     if res.status == "MUTATION_STALE":
         pytest.fail(res.log)
     print(f"{m.name}: {res.status}, failed {sorted(set(res.failed))} at step "
           f"{res.steps} in {res.seconds:.1f} s")
     assert res.status == "FAIL", f"{m.name} not caught:\n{res.log[-4000:]}"
     assert set(res.failed) & set(m.expect), (m.name, res.failed, m.expect)
+
+
+@pytest.mark.parametrize("name", _check_ids(False))
+def test_properties_hold(ci_runs, name):
+    check_passed(name, ci_runs[name])
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", _check_ids(True))
+def test_properties_hold_deep(sby_env, tmp_path, name):
+    sby, task = CHECKS[name]
+    check_passed(name, run_sby(sby_env, tmp_path, sby, task, timeout=TIMEOUT_SLOW_S))
+
+
+@pytest.mark.parametrize("name", _mutation_ids())
+def test_mutation_caught(ci_runs, name):
+    check_caught(_mutation(name)[1], ci_runs[name])
 
 
 @pytest.mark.parametrize("name", HOLD_PROOF_MUTATIONS)
@@ -460,13 +473,7 @@ def test_hold_proof_sensitive(ci_runs, name):
 @pytest.mark.parametrize("name", _mutation_ids(slow=True))
 def test_mutation_caught_deep(sby_env, tmp_path, name):
     sby, m = _mutation(name)
-    res = run_sby(sby_env, tmp_path, sby, m.task, m, timeout=TIMEOUT_SLOW_S)
-    if res.status == "MUTATION_STALE":
-        pytest.fail(res.log)
-    print(f"{m.name}: {res.status}, failed {sorted(set(res.failed))} at step "
-          f"{res.steps} in {res.seconds:.1f} s")
-    assert res.status == "FAIL", f"{m.name} not caught:\n{res.log[-4000:]}"
-    assert set(res.failed) & set(m.expect), (m.name, res.failed, m.expect)
+    check_caught(m, run_sby(sby_env, tmp_path, sby, m.task, m, timeout=TIMEOUT_SLOW_S))
 
 
 # -- the completion bound of engine_job.sby ---------------------------------------------------
@@ -480,26 +487,34 @@ JOB_N, JOB_STATE = 1, 13        # the job of fv_engine_job.sv
 BOUND_SLACK = 8                 # cycles: START to the first beat, the last beat's hand-over
 
 
+def job_model(lanes: int, dv_cols: int, lm: int, la: int) -> dict:
+    """rtl/README.md's cycle model of the job with the input overlap, a beat in every
+    cycle (``compute_model(..., in_words=4, packed=True)``; the same for both Padd
+    modes at n = 1)."""
+    from fpga_sim.engine_format import compute_model
+    k = bin(dv_cols).count("1")
+    return compute_model(JOB_N, JOB_STATE, lanes, lm, la, k=k, in_words=4, packed=True)
+
+
 def completion_bound(lanes: int, out_words: int, dv_cols: int, lm: int, la: int) -> int:
     """The bound fv_engine_job.sv asserts: a started job's busy cycles, without the
     cycles its environment stalls, are at most
 
         start + COMPUTE + ceil(EXPECT_OUT / OUT_WORDS) + BOUND_SLACK
 
-    start and COMPUTE from rtl/README.md's cycle model with the input overlap
-    (``compute_model(..., in_words=4, packed=True)``: the first group's start after the
-    first input beat, and the compute cycles from it), the output beats at most once
-    more (all of the output after the compute)."""
-    from fpga_sim.engine_format import compute_model, out_beats
-    k = bin(dv_cols).count("1")
-    m = compute_model(JOB_N, JOB_STATE, lanes, lm, la, k=k, in_words=4, packed=True)
+    start and COMPUTE from job_model (the first group's start after the first input
+    beat, and the compute cycles from it), the output beats at most once more (all of
+    the output after the compute)."""
+    from fpga_sim.engine_format import out_beats
+    m = job_model(lanes, dv_cols, lm, la)
     return m["start"] + m["compute"] + out_beats(JOB_STATE, JOB_N, out_words) + BOUND_SLACK
 
 
 @pytest.mark.parametrize("task", list(JOB_TASKS))
 def test_job_bound_is_the_formula(task):
     """engine_job.sby's chparam for the task sets BOUND, LANES, OUT_WORDS and COLS to the
-    values above, BOUND by the formula; its depth leaves the bound reachable."""
+    values above, BOUND by the formula, and a task without stalls COMPUTE to the cycle
+    model's (a_compute: the counter equals it); its depth leaves the bound reachable."""
     text = (HERE / "engine_job.sby").read_text()
     cp = re.search(rf"^{task}: chparam (.*) fv_engine_job$", text, re.M)
     assert cp, f"no chparam line for task {task}"
@@ -508,8 +523,11 @@ def test_job_bound_is_the_formula(task):
     got.pop("IB_AT", None)
     got.pop("OB_AT", None)
     lanes, ow, cols, lm, la = JOB_TASKS[task]
-    assert got == {"LANES": lanes, "OUT_WORDS": ow, "COLS": cols,
-                   "BOUND": completion_bound(lanes, ow, cols, lm, la)}, got
+    want = {"LANES": lanes, "OUT_WORDS": ow, "COLS": cols,
+            "BOUND": completion_bound(lanes, ow, cols, lm, la)}
+    if not any(env.values()):
+        want["COMPUTE"] = job_model(lanes, cols, lm, la)["compute"]
+    assert got == want, got
     # the task's fp_latency.vh: a "task:" line of [files], else the one for all tasks
     files = text.split("[files]", 1)[1]
     lat_file = (re.search(rf"^{task}: (\S*fp_latency\.vh)$", files, re.M)
