@@ -15,7 +15,9 @@
 //   rready, s_tdata, s_tkeep, s_tvalid, s_tlast, m_ready (names as here, widths of the
 //   engine's ports)
 // and uses the outputs: awready, wready, bvalid, bresp, arready, rvalid, rdata, rresp,
-// s_tready, m_tdata, m_tkeep, m_tvalid, m_tlast, irq, busy.
+// s_tready, m_tdata, m_tkeep, m_tvalid, m_tlast, irq, busy, and the host models' common
+// signals declared here: w_fire / in_fire (a register write / an input beat taken) and
+// chk (high from the second cycle after the last reset cycle: the checks' enable).
   wire                      awready, wready, bvalid, arready, rvalid;
   wire [31:0]               rdata;
   wire [1:0]                bresp, rresp;
@@ -44,6 +46,12 @@
 
   reg f_past = 1'b0;
   always @(posedge clk) f_past <= 1'b1;
+
+  wire w_fire  = awvalid && awready;
+  wire in_fire = s_tvalid && s_tready;
+  reg  rst_q   = 1'b1;
+  always @(posedge clk) rst_q <= rst;
+  wire chk     = f_past && !rst && !rst_q;
   initial assume (rst);
   generate
     if (E_RESET_ONCE) begin : g_reset_once

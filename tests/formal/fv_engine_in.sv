@@ -62,8 +62,6 @@ module fv_engine_in #(
     s_tvalid = (hs == H_STREAM) && tvalid_free && !rst;
     s_tlast  = (sent == len - 5'd1);
   end
-  wire w_fire  = awvalid && awready;
-  wire in_fire = s_tvalid && s_tready;
   always @(posedge clk) begin
     if (rst) begin
       hs <= H_CFG;
@@ -93,7 +91,7 @@ module fv_engine_in #(
   end
 
   always @(posedge clk) begin
-    if (f_past && !rst && !$past(rst)) begin
+    if (chk) begin
       // START accepted: from the next cycle on every word is taken at once
       if ((hs == H_STREAM) && $past(hs == H_STREAM)) a_take: assert (s_tready && busy);
       if (hs == H_WAIT) a_short_rdy: assert (!s_tready);

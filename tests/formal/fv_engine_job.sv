@@ -112,8 +112,6 @@ module fv_engine_job #(
     s_tkeep  = (left >= 9'd4) ? 32'hFFFF_FFFF : (left == 9'd3) ? 32'h00FF_FFFF :
                (left == 9'd2) ? 32'h0000_FFFF : 32'h0000_00FF;
   end
-  wire w_fire  = awvalid && awready;
-  wire in_fire = s_tvalid && s_tready;
   wire m_fire  = m_tvalid && m_ready;
 
   reg [7:0]  beats;       // output beats handed over
@@ -162,7 +160,6 @@ module fv_engine_job #(
   // Each check sets a sticky flag when it is violated and the flags are asserted in
   // every cycle: the .sby file skips the solver calls of the cycles before the job can
   // have ended, and a violation in any earlier cycle is still seen.
-  reg                 rst_q = 1'b1;
   reg                 seen_busy;
   reg                 p_stall, p_fire_last;
   reg [OUT_WORDS*64-1:0] p_data;
@@ -170,9 +167,7 @@ module fv_engine_job #(
   reg                 p_last;
   reg v_beats, v_last, v_keep, v_after, v_hold, v_done, v_done_now, v_noerr, v_count, v_compute,
       v_bound;
-  wire chk = f_past && !rst && !rst_q;
   always @(posedge clk) begin
-    rst_q       <= rst;
     p_stall     <= m_tvalid && !m_ready;
     p_fire_last <= m_fire && m_tlast;
     p_data      <= m_tdata;

@@ -79,8 +79,6 @@ module fv_engine_long #(
     s_tkeep  = (left >= 9'd4) ? 32'hFFFF_FFFF : (left == 9'd3) ? 32'h00FF_FFFF :
                (left == 9'd2) ? 32'h0000_FFFF : 32'h0000_00FF;
   end
-  wire w_fire  = awvalid && awready;
-  wire in_fire = s_tvalid && s_tready;
   wire r_fire  = arvalid && arready;
   always @(posedge clk) begin
     if (rst) begin
@@ -117,9 +115,6 @@ module fv_engine_long #(
   reg v_take, v_long_rdy, v_long, v_code, v_count, v_noout, v_idle;
   reg hs_was_stream = 1'b0;
   always @(posedge clk) hs_was_stream <= (hs == H_STREAM);
-  reg rst_q = 1'b1;
-  always @(posedge clk) rst_q <= rst;
-  wire chk = f_past && !rst && !rst_q;
   always @(posedge clk) begin
     if (rst) begin
       {v_take, v_long_rdy, v_long, v_code, v_count, v_noout, v_idle} <= 7'd0;
