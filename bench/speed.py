@@ -7,8 +7,8 @@
    simulation, assembly) against ``conventional_augment`` (Civera's J P J', numpy/BLAS)
    on the same request. Target: below it.
 2. A SLAM request, N = 613, n = 8 with Civera's zero dv columns 7..12, on the LANES = 6
-   engine (not a placed-and-routed profile: the default profile, ``ecp5-85f-l1``, has
-   LANES 1 and needs about 5x the cycles), the zero columns skipped (DV_COLS): round trip
+   engine (the default profile's, ``ecp5-85f-l6``, placed and routed; LANES 1 would need
+   about 5x the cycles), the zero columns skipped (DV_COLS): round trip
    against ``conventional_augment``, target below it and at most 33 ms (one 30 Hz frame).
 3. The SLAM demo (``cov_accel_node.slam``, its EKF and the node's request handler and rtl
    backend in this process: the demo's ``--direct``) at ``--rate 30`` with the map full

@@ -170,13 +170,14 @@ def test_profile_warnings_at_start():
     here = profiles.rtl_hash()
     other = dataclasses.replace(profiles.default(), rtl_sha256="cd" * 32)
     warnings = []
-    with Coprocessor(lanes=6, limits=SMALL_LIMITS, profile=other, log=lambda m: None,
+    lanes = 6 if other.lanes != 6 else 1  # another configuration than the profile's
+    with Coprocessor(lanes=lanes, limits=SMALL_LIMITS, profile=other, log=lambda m: None,
                      warn=warnings.append) as cop:
         r = cop.compute(*random_job(np.random.default_rng(3), 0, 2))
         assert r.clock_hz == other.clock_hz
     assert len(warnings) == 2, warnings
     assert here[:12] in warnings[0] and "cdcdcdcdcdcd" in warnings[0]
-    assert "LANES 6 (profile" in warnings[1] and "MAX_N 16 (profile" in warnings[1]
+    assert f"LANES {lanes} (profile" in warnings[1] and "MAX_N 16 (profile" in warnings[1]
 
 
 def test_lanes36_profile_up_to_n64():

@@ -107,6 +107,19 @@ def kill_simulators(node) -> None:
             pass
 
 
+def cpu_ticks(pids) -> int:
+    """User + system CPU of ``pids`` in clock ticks (from /proc; gone ones count 0)."""
+    total = 0
+    for pid in pids:
+        try:
+            with open(f"/proc/{pid}/stat") as f:
+                fields = f.read().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        total += int(fields[11]) + int(fields[12])  # utime, stime
+    return total
+
+
 def test_survives_simulator_death(rtl):
     """Kill the idle simulator: the next request is answered (an error sentence, or
     a result if the coprocessor restarts it first) and the one after succeeds."""
@@ -134,8 +147,14 @@ def test_simulator_killed_mid_job(rtl):
     node, client = rtl
     job = random_scenario(np.random.default_rng(77), 100, 64)
     request = fill_request(ComputeCovariance.Request(), job.P, job.dydxv, job.dydhd, job.padd)
+    simulators = descendants(node.pid)
+    before = cpu_ticks(simulators)
     future = client.call_async(request)
-    client.executor.spin_until_future_complete(future, timeout_sec=0.6)
+    # kill once the simulators have computed for 50 ms of CPU (they sleep while idle): the
+    # job is under way then, however fast the default profile's engine is
+    deadline = time.monotonic() + 60
+    while cpu_ticks(simulators) - before < 5 and time.monotonic() < deadline:
+        client.executor.spin_until_future_complete(future, timeout_sec=0.01)
     kill_simulators(node)
     client.executor.spin_until_future_complete(future, timeout_sec=180)
     assert future.done()
