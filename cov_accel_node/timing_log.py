@@ -56,6 +56,7 @@ from __future__ import annotations
 
 import argparse
 import errno
+import math
 import mmap
 import os
 import sys
@@ -436,12 +437,14 @@ def _print_table(path: str) -> None:
     for t in rows:
         # dv_cols 0: a failed request, or a record older than the field ("-")
         cols, skip = (f"0x{t.dv_cols:04x}", str(t.dv_cols_skipped)) if t.dv_cols else ("-", "-")
+        # NaN: validation was off, nothing was compared (AccelTiming.msg)
+        err = "-" if math.isnan(t.max_abs_error) else f"{t.max_abs_error:.2e}"
         print(f"{t.request_id:>5} {t.backend:<12} {'y' if t.success else 'n':<3} "
               f"{t.state_dim_in:>4} {t.num_features:>3} {t.total_cycles:>10} "
               f"{cols:>7} {skip:>4} "
               f"{t.fpga_time_s * 1e3:>9.3f} {t.link_time_s * 1e3:>9.3f} "
               f"{t.device_time_s * 1e3:>9.3f} {t.backend_wall_s * 1e3:>10.3f} "
-              f"{t.service_wall_s * 1e3:>10.3f} {t.max_abs_error:>9.2e}")
+              f"{t.service_wall_s * 1e3:>10.3f} {err:>9}")
     sources = sorted({t.clock_source for t in rows if t.clock_source})
     for source in sources:
         print(f"clock: {source}")

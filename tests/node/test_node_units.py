@@ -411,3 +411,20 @@ def test_upgrade_cdr_aligns_the_appended_fields():
     assert (back.clock_source, back.link_time_s, back.device_time_s) == ("x", 1.0, 2.0)
     assert (back.dv_cols, back.dv_cols_skipped) == (0, 0) and back.request_id == 5
     assert deserialize_message(new, AccelTiming).dv_cols == fmt.CIVERA_COLS
+
+
+def test_log_table_marks_unchecked_error(tmp_path, capsys):
+    """The log's table prints a NaN max_abs_error (validation off: nothing compared) as
+    '-', a measured one as a number."""
+    path = tmp_path / "log.mcap"
+    checked, unchecked = _timing(1), _timing(2)
+    checked.max_abs_error, unchecked.max_abs_error = 3.5e-19, float("nan")
+    with TimingLog(path) as log:
+        log.write(checked)
+        log.write(unchecked)
+    from cov_accel_node.timing_log import main as timing_log_main
+
+    assert timing_log_main([str(path)]) == 0
+    rows = [line.split() for line in capsys.readouterr().out.splitlines()
+            if line.split()[:1] in (["1"], ["2"])]
+    assert [row[-1] for row in rows] == ["3.50e-19", "-"]
