@@ -61,7 +61,10 @@ from fpga_sim.engine_format import out_words as expect_out
 from fpga_sim.engine_format import output_words as expected_words
 from fpga_sim.golden import block_augment
 
-DEFAULT_JOBS = "0:1:s,1:2:f,5:3:s,0:7:f,1:16:s,5:16:f,5:7:s,0:2:s,1:7:sz,5:3:fz,1:7:szp,5:3:fzp"
+# ... "1": one dv column (DV_COLS 0x1, K = 1: the tile generator binds the group starts;
+# a feature whose dv is all zero gets it from the Coprocessor)
+DEFAULT_JOBS = ("0:1:s,1:2:f,5:3:s,0:7:f,1:16:s,5:16:f,5:7:s,0:2:s,1:7:sz,5:3:fz,1:7:szp,"
+                "5:3:fzp,0:1:s1p,1:3:f1,5:2:s1p")
 
 
 # ---------------------------------------------------------------------------
@@ -245,11 +248,12 @@ class Tb:
 
 def parse_jobs(spec: str):
     """"m:n:mode,...": mode s = shared Padd, f = per feature, z = DV_COLS marks Civera's
-    zero dv columns 7..12 (skipped), p = and the stream leaves them out (DV_PACKED)."""
+    zero dv columns 7..12 (skipped), 1 = only column 0 (the others zero and skipped),
+    p = and the stream leaves the skipped ones out (DV_PACKED)."""
     jobs = []
     for item in spec.split(","):
         m, n, mode = item.split(":")
-        cols = CIVERA_COLS if "z" in mode else ALL_COLS
+        cols = 0x1 if "1" in mode else CIVERA_COLS if "z" in mode else ALL_COLS
         jobs.append((int(m), int(n), "f" in mode, cols | (reg.DV_PACKED if "p" in mode else 0)))
     return jobs
 
@@ -295,6 +299,8 @@ async def jobs_bit_exact(dut):
             dut._log.info("skip m=%d n=%d (above this build's maximum)", m, n)
             continue
         P, dv, dd, padd = make_job(rng, m, n, pf)
+        skipped = [c for c in range(13) if not (cols >> c) & 1]
+        dv[:, :, skipped] = 0.0  # a skipped column must be zero to be bit-exact
         _, cnt = await tb.run_job(P, dv, dd, padd, dv_cols=cols)
         k = bin(cols & ALL_COLS).count("1")
         model = tb.model(n, N, k, pf, bool(cols & reg.DV_PACKED))
@@ -517,6 +523,8 @@ async def bench_jobs(dut):
     for m, n, pf, cols in parse_jobs(os.environ.get("COV_BENCH_JOBS", "0:64:s,20:16:s")):
         N = 13 + 6 * m
         P, dv, dd, padd = make_job(rng, m, n, pf)
+        skipped = [c for c in range(13) if not (cols >> c) & 1]
+        dv[:, :, skipped] = 0.0  # a skipped column must be zero to be bit-exact
         _, cnt = await tb.run_job(P, dv, dd, padd, dv_cols=cols)
         k = bin(cols & ALL_COLS).count("1")
         model = tb.model(n, N, k, pf, bool(cols & reg.DV_PACKED))
