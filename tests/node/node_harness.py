@@ -59,6 +59,23 @@ def descendants(pid: int) -> set[int]:
     return found
 
 
+def proc_stat(pid: int) -> dict:
+    """state, utime + stime (clock ticks), RSS (kB), open fds of a live process."""
+    with open(f"/proc/{pid}/stat") as f:
+        fields = f.read().rsplit(")", 1)[1].split()
+    rss_kb = 0
+    with open(f"/proc/{pid}/status") as f:
+        for line in f:
+            if line.startswith("VmRSS:"):
+                rss_kb = int(line.split()[1])
+    try:
+        fds = len(os.listdir(f"/proc/{pid}/fd"))
+    except OSError:
+        fds = -1
+    return {"state": fields[0], "cpu_ticks": int(fields[11]) + int(fields[12]),
+            "rss_kb": rss_kb, "fds": fds}
+
+
 def alive(pid: int) -> bool:
     try:
         with open(f"/proc/{pid}/stat") as f:

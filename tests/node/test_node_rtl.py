@@ -14,7 +14,7 @@ import time
 
 import numpy as np
 import pytest
-from node_harness import alive, bits_equal, connect, descendants
+from node_harness import alive, bits_equal, connect, descendants, proc_stat
 
 from cov_accel_node.timing_log import read_timings
 from fpga_sim import block_augment, conventional_augment, profiles
@@ -108,15 +108,13 @@ def kill_simulators(node) -> None:
 
 
 def cpu_ticks(pids) -> int:
-    """User + system CPU of ``pids`` in clock ticks (from /proc; gone ones count 0)."""
+    """User + system CPU of ``pids`` in clock ticks (gone ones count 0)."""
     total = 0
     for pid in pids:
         try:
-            with open(f"/proc/{pid}/stat") as f:
-                fields = f.read().rsplit(")", 1)[1].split()
+            total += proc_stat(pid)["cpu_ticks"]
         except OSError:
             continue
-        total += int(fields[11]) + int(fields[12])  # utime, stime
     return total
 
 

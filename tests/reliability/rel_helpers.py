@@ -12,28 +12,14 @@ import subprocess
 import time
 from pathlib import Path
 
+# shared with the node tests (conftest.py puts tests/node on the path)
+from node_harness import proc_stat
+
 # the small engine configuration the bridge tests also build (shared build cache)
 SMALL_RTL = {"lanes": 6, "max_n": 16, "max_state": 133}
 
 
 # ----------------------------------------------------------------- /proc sampling
-
-def proc_stat(pid: int) -> dict:
-    """state, utime + stime (clock ticks), RSS (kB), open fds of a live process."""
-    with open(f"/proc/{pid}/stat") as f:
-        fields = f.read().rsplit(")", 1)[1].split()
-    rss_kb = 0
-    with open(f"/proc/{pid}/status") as f:
-        for line in f:
-            if line.startswith("VmRSS:"):
-                rss_kb = int(line.split()[1])
-    try:
-        fds = len(os.listdir(f"/proc/{pid}/fd"))
-    except OSError:
-        fds = -1
-    return {"state": fields[0], "cpu_ticks": int(fields[11]) + int(fields[12]),
-            "rss_kb": rss_kb, "fds": fds}
-
 
 def sample_rss(pid: int, peak: list, stop, period_s: float = 0.05) -> None:
     """Append ``pid``'s RSS (kB) to ``peak`` every ``period_s`` until ``stop`` (a
