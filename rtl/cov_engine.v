@@ -759,13 +759,19 @@ module cov_engine #(
   end
 
   // per-lane registers: lane (r, c) = c*R + r gets A[r] and B[c] (each routing
-  // output drives C or R registers, not C or R multipliers)
+  // output drives C or R registers, not C or R multipliers). The copies of one
+  // operand hold the same value, so Yosys's opt_merge would fold them into one
+  // register and then share the multipliers' identical first-stage logic (unpack,
+  // leading-zero windows) across lanes: one cell driving lanes far apart on the
+  // die (the LANES = 6 critical path of f061ffb, 9.4 ns, 8 ns of it routing).
+  // keep on the process keeps each lane's register and the logic behind it its own.
   wire [LANES*64-1:0] a_lane, b_lane, byp_lane;
   genvar lr, lc;
   generate
     for (lc = 0; lc < C; lc = lc + 1) begin : g_opc
       for (lr = 0; lr < R; lr = lr + 1) begin : g_opr
         reg [63:0] a_q, b_q, byp_q;
+        (* keep *)
         always @(posedge clk) begin
           a_q   <= a_mux[lr*64 +: 64];
           b_q   <= b_mux[lc*64 +: 64];

@@ -95,10 +95,16 @@ module cov_engine_lanes #(
   generate
     for (l = 0; l < LANES; l = l + 1) begin : g_lane
       // the adder-input stage control of this lane
+      // (first_q and byp_q load the same value in every lane: keep stops
+      // Yosys's opt_merge from folding them back into one register that drives
+      // every lane's 64-bit selects)
       reg  mask_q, first_q, byp_q;
       always @(posedge clk) begin
         if (rst) mask_q <= 1'b0;
         else     mask_q <= mask_pre[l];
+      end
+      (* keep *)
+      always @(posedge clk) begin
         first_q <= first_pre;
         byp_q   <= byp_pre;
       end
