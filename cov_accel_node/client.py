@@ -17,7 +17,7 @@ from cov_accel_msgs.srv import ComputeCovariance
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from cov_accel_node.conversions import fill_request, response_matrix
+from cov_accel_node.conversions import fill_request, new_message, response_matrix
 
 SERVICE = "/cov_accel/compute_covariance"
 
@@ -129,7 +129,8 @@ class CovAccelClient:
 
     def compute(self, P, dydxv, dydhd, padd, timeout_s: float = 60.0, frame_id: str = ""):
         """Send one job given as numpy arrays; return ``(response, matrix or None, s)``."""
-        request = fill_request(ComputeCovariance.Request(), P, dydxv, dydhd, padd, frame_id)
+        request = fill_request(new_message(ComputeCovariance.Request), P, dydxv, dydhd, padd,
+                               frame_id)
         response, elapsed = self.call(request, timeout_s)
         matrix = response_matrix(response) if response.success else None
         return response, matrix, elapsed
@@ -167,7 +168,7 @@ class DirectCaller:
 
     def call_request(self, request):
         self._ids += 1
-        response = ComputeCovariance.Response()
+        response = new_message(ComputeCovariance.Response)  # takes the answer's buffer
         start = time.perf_counter()
         timing = self.handler.handle(request, response, self._ids)
         latency = time.perf_counter() - start

@@ -29,6 +29,14 @@ def backing_array(values) -> array.array | None:
     return None
 
 
+def float64_matrix(rows: int, cols: int) -> np.ndarray:
+    """A zeroed (rows, cols) float64 array whose buffer is a whole ``array.array('d')``
+    (``backing_array`` finds it): ``to_float64_array`` hands it to a message without a
+    copy."""
+    return np.frombuffer(array.array("d", [0.0]) * (rows * cols),
+                         dtype=np.float64).reshape(rows, cols)
+
+
 def to_float64_array(values) -> array.array:
     """An ``array.array('d')`` holding ``values`` (any array-like) in C order; the
     array itself, without a copy, when ``values`` is a view of a whole one
@@ -47,6 +55,15 @@ def as_numpy(values) -> np.ndarray:
     if isinstance(values, array.array) and values.typecode == "d":
         return np.frombuffer(values, dtype=np.float64) if len(values) else np.empty(0)
     return np.asarray(values, dtype=np.float64).reshape(-1)
+
+
+def new_message(msg_type):
+    """A new ``msg_type`` whose float64[] fields keep the ``array.array('d')`` they are
+    given. The generated setters copy it (``array.array('d', value)``: 0.1-0.5 ms for
+    a 3 MB covariance) unless the message checks its fields (``check_fields=True``,
+    otherwise off unless ROS_PYTHON_CHECK_FIELDS=1), which takes an array.array of
+    type 'd' as it is; the other checks are a type test per field."""
+    return msg_type(check_fields=True)
 
 
 def fill_request(request, P, dydxv, dydhd, padd, frame_id: str = ""):

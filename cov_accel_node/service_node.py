@@ -47,6 +47,7 @@ from rclpy.service_introspection import ServiceIntrospectionState
 from rclpy.signals import SignalHandlerOptions
 
 from cov_accel_node.backends import BACKENDS, make_backend
+from cov_accel_node.conversions import new_message
 from cov_accel_node.diagnostics import RESTART_WINDOW_S, CoprocessorDiagnostics, RequestStats
 from cov_accel_node.handler import RequestHandler
 from cov_accel_node.request_queue import IntakeGroup, RequestQueue
@@ -333,7 +334,7 @@ class CovAccelNode(Node):
 
     def _answer(self, request, request_id: int):
         """Compute one request; its response (never raises)."""
-        response = ComputeCovariance.Response()
+        response = new_message(ComputeCovariance.Response)  # takes the answer's buffer
         try:
             timing = self.handler.handle(request, response, request_id)
             timing.header.stamp = self.get_clock().now().to_msg()
@@ -351,7 +352,7 @@ class CovAccelNode(Node):
 
     def _refuse(self, request, request_id: int, message: str):
         """The answer to a request that is not computed (queue full, node stopping)."""
-        response = ComputeCovariance.Response()
+        response = new_message(ComputeCovariance.Response)
         try:
             timing = self.handler.refuse(request, response, request_id, message)
             timing.header.stamp = self.get_clock().now().to_msg()

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from cov_accel_node.conversions import float64_matrix
 from cov_accel_node.slam.camera import Camera
 from cov_accel_node.slam.inverse_depth import direction, inverse_depth_features
 from cov_accel_node.slam.quaternion import quat_from_rotvec, quat_mult
@@ -31,6 +32,31 @@ def numeric_jacobian(fun, x, step=1e-7) -> np.ndarray:
         e[i] = h
         cols.append((np.asarray(fun(x + e)) - np.asarray(fun(x - e))) / (2 * h))
     return np.stack(cols, axis=1)
+
+
+def kept_block(P: np.ndarray, runs: list[tuple[int, int]]) -> np.ndarray:
+    """P's rows and columns of the index runs ``runs`` ((start, stop), in order), in a
+    new matrix whose buffer a ROS float64[] field takes as it is (``float64_matrix``:
+    the next request sends it without a copy). One slice copy per pair of runs: the
+    fancy-indexed gather ``P[np.ix_(keep, keep)]`` took 1-2 ms at N = 613."""
+    offsets = np.cumsum([0] + [b - a for a, b in runs]).tolist()
+    out = float64_matrix(offsets[-1], offsets[-1])
+    for (a, b), o in zip(runs, offsets, strict=False):
+        rows, dst = P[a:b], out[o:o + b - a]
+        for (c, d), q in zip(runs, offsets, strict=False):
+            dst[:, q:q + d - c] = rows[:, c:d]
+    return out
+
+
+SYMMETRIZE_PANEL = 128  # rows per step of MonoSlam._symmetrize (128 x 613 doubles: in L2)
+
+
+def _prior_of(answer: np.ndarray, prior: np.ndarray, buffer: np.ndarray) -> bool:
+    """True when ``buffer`` (a ``prediction_buffer`` of ``prior``) fits ``answer`` and the
+    answer's top-left block is ``prior`` bit for bit."""
+    N = prior.shape[0]
+    return (buffer.shape == answer.shape
+            and np.array_equal(answer[:N, :N].view(np.uint64), prior.view(np.uint64)))
 
 
 @dataclass
@@ -74,6 +100,8 @@ class MonoSlam:
         self.P = P
         self.features: list[MapFeature] = []
         self.frame = 0
+        self._prepared = None  # (prior, buffer) of prediction_buffer, for predict
+        self._product = None  # update's K (P H')' buffer
 
     @property
     def state_dim(self) -> int:
@@ -95,6 +123,19 @@ class MonoSlam:
         G = numeric_jacobian(lambda imp: self._fv(xv, imp), np.zeros(6))
         return xv, F, G
 
+    def prediction_buffer(self, new_features: int) -> tuple[np.ndarray, np.ndarray]:
+        """(P, buffer) for the ``predict`` after the answer to this P's request: a new
+        (N + 6 new_features)^2 matrix with P symmetrised in its top-left block. A function
+        of P alone: ``run_slam`` makes it while the request is out, and ``adopt`` hands
+        it to ``predict``, which then writes only the answer's new rows and columns (the
+        top-left block of a right answer is P, bit for bit; predict compares)."""
+        P = self.P
+        N, D = P.shape[0], P.shape[0] + FEATURE_DIM * new_features
+        buffer = np.empty((D, D))
+        np.add(P, P.T, out=buffer[:N, :N])
+        buffer[:N, :N] *= 0.5
+        return P, buffer
+
     def predict(self, jacobians=None) -> None:
         """P_vv <- F P_vv F' + G Q G', P_vy <- F P_vy, x_v <- fv(x_v). ``jacobians``: a
         ``motion_jacobians`` result computed ahead (used only if it is of this x_v).
@@ -102,7 +143,10 @@ class MonoSlam:
         Leaves the old P as it was (a new array; the prior may be the service's answer,
         still being checked): the symmetrised copy is made first and the camera rows
         written into it, bit for bit what updating P in place and symmetrising it gives
-        ((b + b) * 0.5 == b for the mirrored P_vy)."""
+        ((b + b) * 0.5 == b for the mirrored P_vy). The copy is the ``prediction_buffer``
+        ``adopt`` was given when the answer's top-left block is that buffer's prior bit
+        for bit: its symmetrised copy is there already, and only the answer's new rows
+        are symmetrised into it (the whole matrix otherwise)."""
         xv = self.x[:CAMERA_STATE]
         if jacobians is None or not np.array_equal(jacobians[0], xv):
             jacobians = self.motion_jacobians(xv)
@@ -113,8 +157,17 @@ class MonoSlam:
         c = CAMERA_STATE
         P_vv = F @ P[:c, :c] @ F.T + G @ Q @ G.T
         P_vy = F @ P[:c, c:]
-        out = P + P.T
-        out *= 0.5
+        prepared, self._prepared = self._prepared, None
+        if prepared is not None and _prior_of(P, *prepared):
+            prior, out = prepared
+            N = prior.shape[0]
+            rows = out[N:]
+            np.add(P[N:], P[:, N:].T, out=rows)
+            rows *= 0.5
+            out[:N, N:] = rows[:, :N].T
+        else:
+            out = P + P.T
+            out *= 0.5
         out[:c, :c] = (P_vv + P_vv.T) * 0.5
         out[:c, c:] = P_vy
         out[c:, :c] = P_vy.T
@@ -156,17 +209,61 @@ class MonoSlam:
         return values[:, -1], jac
 
     def _measured(self, xv, candidates):
-        """(feature index, state index, h, 2 x 19 Jacobian) of the candidates in their order,
-        the measurement model evaluated a batch at a time (a call per candidate cost most of
-        the update; one batch of all of them, many more than the gating uses, cost as
-        much): a batch of twice the observations an update takes, the next only if the
-        gating asks for more."""
+        """Per batch of candidates, in their order: (feature indices, state indices, h,
+        2 x 19 Jacobians), the measurement model evaluated a batch at a time (a call per
+        candidate cost most of the update; one batch of all of them, many more than the
+        gating uses, cost as much): a batch of twice the observations an update takes, the
+        next only if the gating asks for more."""
         batch = max(2 * self.cfg.update_features, 1)
         for first in range(0, len(candidates), batch):
-            chunk = candidates[first:first + batch]
-            starts = CAMERA_STATE + FEATURE_DIM * np.asarray(chunk)
+            chunk = np.asarray(candidates[first:first + batch])
+            starts = CAMERA_STATE + FEATURE_DIM * chunk
             hs, jacs = self._h_and_jacobians(xv, self.x[starts[:, None] + np.arange(6)])
-            yield from zip(chunk, starts.tolist(), hs, jacs, strict=True)
+            yield chunk, starts, hs, jacs
+
+    def _gate(self, xv, candidates, seen_uv, where) -> list:
+        """The observations the update uses: the candidates in their order whose
+        prediction is finite and in the image and whose noisy measurement passes the
+        chi-square gate, at most ``update_features`` of them; (state indices, 2 x 19
+        Jacobian, innovation) each.
+
+        A batch at a time (a loop of small numpy calls per candidate cost a millisecond
+        a frame), with the random stream of that loop: one measurement noise draw per
+        candidate that is finite and in the image, up to the last one used. The batch
+        draws for all its eligible candidates, then the generator is set back and
+        advanced by the draws the loop would have made (one draw of k pairs is k draws
+        of one pair, bit for bit)."""
+        wanted = self.cfg.update_features
+        R_pix = self.cam.std_pxl ** 2
+        camera = np.arange(CAMERA_STATE)
+        used = []
+        for chunk, starts, hs, jacs in self._measured(xv, candidates):
+            ok = np.isfinite(hs).all(axis=1) & np.isfinite(jacs).all(axis=(1, 2))
+            ok[ok] = self.cam.in_image(hs[ok])
+            eligible = np.flatnonzero(ok)
+            if not eligible.size:
+                continue
+            ids = [self.features[i].point_id for i in chunk[eligible].tolist()]
+            state = self.rng.bit_generator.state
+            noise = self.rng.normal(0, self.cam.std_pxl, (eligible.size, 2))
+            nu = seen_uv[[where[pid] for pid in ids]] + noise - hs[eligible]
+            idx = np.concatenate([np.broadcast_to(camera, (eligible.size, CAMERA_STATE)),
+                                  starts[eligible, None] + np.arange(FEATURE_DIM)], axis=1)
+            H = jacs[eligible]
+            S = H @ self.P[idx[:, :, None], idx[:, None, :]] @ np.swapaxes(H, 1, 2)
+            S += np.eye(2) * R_pix
+            chi2 = np.einsum("bi,bi->b", nu, np.linalg.solve(S, nu[:, :, None])[:, :, 0])
+            # chi-square 2 dof, 99.9 % (as the loop's test: a NaN passes)
+            passed = np.flatnonzero(~(chi2 > 13.8))[:wanted - len(used)]
+            # the loop stops drawing after the last observation it needs
+            drawn = eligible.size if len(used) + passed.size < wanted else int(passed[-1]) + 1
+            if drawn < eligible.size:
+                self.rng.bit_generator.state = state
+                self.rng.normal(0, self.cam.std_pxl, (drawn, 2))
+            used.extend((idx[j], H[j], nu[j]) for j in passed.tolist())
+            if len(used) >= wanted:
+                break
+        return used
 
     def update(self, seen_ids: np.ndarray, seen_uv: np.ndarray) -> int:
         """EKF update with re-observed map features; returns how many were used."""
@@ -177,23 +274,8 @@ class MonoSlam:
         if self.cfg.update_features <= 0 or not candidates:
             return 0
         self.rng.shuffle(candidates)
-        xv = self.x[:CAMERA_STATE]
         R_pix = self.cam.std_pxl ** 2
-        used = []  # (state indices, 2 x 19 Jacobian, innovation)
-        for i, s, h, Hs in self._measured(xv, candidates):
-            if len(used) >= self.cfg.update_features:
-                break
-            if not (np.isfinite(h).all() and np.isfinite(Hs).all()):
-                continue
-            if not self.cam.in_image(h[None])[0]:
-                continue
-            z = seen_uv[where[self.features[i].point_id]] + self.rng.normal(0, self.cam.std_pxl, 2)
-            idx = np.r_[0:CAMERA_STATE, s:s + 6]
-            nu = z - h
-            S = Hs @ self.P[np.ix_(idx, idx)] @ Hs.T + np.eye(2) * R_pix
-            if nu @ np.linalg.solve(S, nu) > 13.8:  # chi-square 2 dof, 99.9 %
-                continue
-            used.append((idx, Hs, nu))
+        used = self._gate(self.x[:CAMERA_STATE], candidates, seen_uv, where)
         if not used:
             return 0
         # P H' column block by column block, using the sparsity of H (19 non-zero columns)
@@ -203,7 +285,11 @@ class MonoSlam:
         nu = np.concatenate([u for _, _, u in used])
         K = np.linalg.solve(S, PHt.T).T  # P H' S^-1
         self.x = self.x + K @ nu
-        self.P -= K @ PHt.T  # in place, as predict() updates it
+        # in place, as predict() updates it; the product into a buffer kept from frame to
+        # frame (a new 3 MB array a frame costs its page faults)
+        if self._product is None or self._product.shape != self.P.shape:
+            self._product = np.empty(self.P.shape)
+        self.P -= np.matmul(K, PHt.T, out=self._product)
         self._normalise_quaternion()
         self._symmetrize()
         return len(used)
@@ -217,9 +303,20 @@ class MonoSlam:
         self.P[:, 3:7] = self.P[:, 3:7] @ Jn.T
 
     def _symmetrize(self) -> None:
-        P = self.P + self.P.T  # exactly symmetric: a + b == b + a
-        P *= 0.5  # (a + b) * 0.5 == (a + b) / 2, without a second temporary
-        self.P = P
+        """P <- (P + P') * 0.5 in place, a panel of rows and its column panel at a time:
+        each pair (a + b) * 0.5 written to both places, bit for bit the new matrix
+        ``(P + P.T) * 0.5`` (a + b == b + a) without allocating one (its fresh pages cost
+        more than the arithmetic at N = 613)."""
+        P = self.P
+        size = P.shape[0]
+        panel = np.empty((min(SYMMETRIZE_PANEL, size), size))
+        for i in range(0, size, SYMMETRIZE_PANEL):
+            rows = P[i:i + SYMMETRIZE_PANEL, i:]
+            mean = panel[:rows.shape[0], :rows.shape[1]]
+            np.add(rows, P[i:, i:i + SYMMETRIZE_PANEL].T, out=mean)
+            mean *= 0.5
+            rows[...] = mean
+            P[i:, i:i + SYMMETRIZE_PANEL] = mean.T
 
     def delete_features(self, count: int) -> int:
         """Delete ``count`` features, least recently seen (then oldest) first."""
@@ -228,12 +325,17 @@ class MonoSlam:
         doomed = sorted(order[:count])
         if not doomed:
             return 0
-        keep = np.ones(self.state_dim, dtype=bool)
+        # the state indices kept: runs between the doomed features' blocks
+        runs, start = [], 0
         for i in doomed:
             s = CAMERA_STATE + FEATURE_DIM * i
-            keep[s:s + 6] = False
-        self.x = self.x[keep]
-        self.P = np.ascontiguousarray(self.P[np.ix_(keep, keep)])
+            if s > start:
+                runs.append((start, s))
+            start = s + FEATURE_DIM
+        if start < self.state_dim:
+            runs.append((start, self.state_dim))
+        self.x = np.concatenate([self.x[a:b] for a, b in runs])
+        self.P = kept_block(self.P, runs)
         gone = set(doomed)
         self.features = [f for i, f in enumerate(self.features) if i not in gone]
         return len(doomed)
@@ -265,7 +367,10 @@ class MonoSlam:
                                                  self.cam.rho0)
         return y, dydxv, dydhd, self.cam.padd()
 
-    def adopt(self, ids, y, P_new) -> None:
+    def adopt(self, ids, y, P_new, prepared=None) -> None:
+        """Take the answer ``P_new`` for the new features ``ids`` (states ``y``);
+        ``prepared``: the ``prediction_buffer`` of the request's prior, for ``predict``."""
         self.x = np.concatenate([self.x, y.reshape(-1)])
         self.P = P_new
+        self._prepared = prepared
         self.features.extend(MapFeature(int(pid), self.frame, self.frame) for pid in ids)

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cov_accel_node.conversions import as_numpy, fill_request, response_matrix
+from cov_accel_node.conversions import as_numpy, fill_request, new_message, response_matrix
 from cov_accel_node.slam.ekf import MonoSlam, SlamConfig
 from cov_accel_node.slam.world import World
 from fpga_sim.shapes import CAMERA_STATE
@@ -65,7 +65,7 @@ class Answer:
 def make_request(P, dydxv, dydhd, padd, frame_id: str = ""):
     from cov_accel_msgs.srv import ComputeCovariance
 
-    return fill_request(ComputeCovariance.Request(), P, dydxv, dydhd, padd, frame_id)
+    return fill_request(new_message(ComputeCovariance.Request), P, dydxv, dydhd, padd, frame_id)
 
 
 def answer_of(response, latency_s: float) -> Answer:
@@ -285,8 +285,11 @@ def run_slam(config: SlamConfig, caller, rate_hz: float = 0.0, check_golden: boo
                     N = slam.state_dim
                     request = make_request(slam.P, dydxv, dydhd, padd, frame_id=f"frame {frame}")
                     stats["requests"] += 1
-                    # while the request is out: the previous answer's checks, and what the
-                    # next frame needs that does not depend on this answer
+                    # while the request is out: the copy of the prior the next prediction
+                    # writes into, the previous answer's checks, and what the next frame
+                    # needs that does not depend on this answer
+                    prepared = (checks.submit(slam.prediction_buffer, len(ids)) if overlap
+                                else None)
                     submit_checks()
                     if frame + 1 < config.frames:
                         lookahead = checks.submit(_look_ahead, world, slam,
@@ -316,7 +319,8 @@ def run_slam(config: SlamConfig, caller, rate_hz: float = 0.0, check_golden: boo
                     unchecked = (request, response, golden,
                                  f"frame {frame:4d}: N {N:4d} + n {len(ids):2d} -> "
                                  f"{N + 6 * len(ids):4d}, {latency * 1e3:8.1f} ms")
-                    slam.adopt(ids, y, answer.covariance)
+                    slam.adopt(ids, y, answer.covariance,
+                               prepared.result() if prepared is not None else None)
                     stats["features_initialised"] += len(ids)
                     stats["max_new_features"] = max(stats["max_new_features"], len(ids))
                     stats["max_state_dim"] = max(stats["max_state_dim"], slam.state_dim)
