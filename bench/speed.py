@@ -39,6 +39,7 @@ import time
 
 import numpy as np
 
+from cov_accel_node.heap import keep_freed_memory
 from fpga_sim.coprocessor import Coprocessor
 from fpga_sim.golden import block_augment
 from fpga_sim.reference import conventional_augment
@@ -170,6 +171,7 @@ def main(argv=None) -> int:
     parser.add_argument("--skip", default="", help="comma-separated cases to leave out: "
                         "dense36, slam6, demo")
     args = parser.parse_args(argv)
+    keep_freed_memory()  # as the demo: its 3 MB temporaries without fresh pages
     skip = set(filter(None, args.skip.split(",")))
     rng = np.random.default_rng(args.seed)
     how = "Coprocessor(skip_zero_columns=True)"

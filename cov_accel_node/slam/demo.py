@@ -46,6 +46,7 @@ from pathlib import Path
 
 from cov_accel_node.backends import rtl_available
 from cov_accel_node.client import SERVICE, CovAccelClient, DirectCaller
+from cov_accel_node.heap import keep_freed_memory
 from cov_accel_node.node_process import NodeProcess, connect
 from cov_accel_node.slam.ekf import SlamConfig
 from cov_accel_node.slam.map_output import MapOutput
@@ -147,6 +148,7 @@ def _finish_png(output: MapOutput, args, stats: dict) -> None:
 
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
+    keep_freed_memory()  # the frame's 3 MB temporaries without fresh pages (heap.py)
     config = config_from_args(args)
     if args.record and Path(args.record).exists():
         raise SystemExit(f"--record {args.record}: it exists; a bag is never written over "

@@ -25,28 +25,32 @@ BIT_EXACT_BACKENDS = ("rtl", "golden")
 
 def own_jpj(P, dydxv, dydhd, padd) -> np.ndarray:
     """The client's own augmentation: J blkdiag(P, Padd_1..Padd_n) J' with BLAS products,
-    J = [[I_N, 0], [dv (6n x 13) 0, blkdiag(dd_k)]].
+    J = [[I_N, 0], [R]], R = [dv (6n x 13) 0, blkdiag(dd_k)] the new rows.
 
     Block by block, so that the identity rows of J are not multiplied out (that product,
-    O(N^3), was most of a full-map frame's host time): the top-left block I P I' is P;
-    the new rows J[N:] big J' and the top-right block big[:N] J[N:]' are two BLAS
-    products each (the top-right is computed, not mirrored: the answer's upper part is
-    checked on its own)."""
+    O(N^3), was most of a full-map frame's host time): the top-left block I P I' is P,
+    the new rows R big J' are (R big)[:, :N] and (R big) R', the top-right block
+    big[:N] R' is computed, not mirrored (the answer's upper part is checked on its own).
+    The products skip the columns of R that are zero in every new row (all but the dv
+    columns that take part and the 3n dd columns: multiplying them out cost 10 ms at
+    N = 613): the same sums without their zero terms."""
     N, n = P.shape[0], dydxv.shape[0]
     padd = np.broadcast_to(np.asarray(padd, dtype=np.float64).reshape(-1, 3, 3), (n, 3, 3))
-    J = np.zeros((N + 6 * n, N + 3 * n))
-    J[:N, :N] = np.eye(N)
-    J[N:, :CAMERA_STATE] = dydxv.reshape(6 * n, CAMERA_STATE)
+    R = np.zeros((6 * n, N + 3 * n))
+    R[:, :CAMERA_STATE] = dydxv.reshape(6 * n, CAMERA_STATE)
     big = np.zeros((N + 3 * n, N + 3 * n))
     big[:N, :N] = P
     for k in range(n):
-        J[N + 6 * k:N + 6 * k + 6, N + 3 * k:N + 3 * k + 3] = dydhd[k]
+        R[6 * k:6 * k + 6, N + 3 * k:N + 3 * k + 3] = dydhd[k]
         big[N + 3 * k:N + 3 * k + 3, N + 3 * k:N + 3 * k + 3] = padd[k]
-    new_rows = J[N:]  # (6n, N + 3n)
+    cols = np.flatnonzero(np.any(R != 0.0, axis=0))  # R's support
+    Rs = R[:, cols]
+    R_big = Rs @ big[cols]  # (6n, N + 3n)
     out = np.empty((N + 6 * n, N + 6 * n))
     out[:N, :N] = P
-    out[:N, N:] = big[:N] @ new_rows.T
-    out[N:] = (new_rows @ big) @ J.T
+    out[:N, N:] = big[:N, cols] @ Rs.T
+    out[N:, :N] = R_big[:, :N]
+    out[N:, N:] = R_big[:, cols] @ Rs.T
     return out
 
 
