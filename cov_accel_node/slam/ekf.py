@@ -77,6 +77,19 @@ class SlamConfig:
     camera: Camera = field(default_factory=Camera)
 
 
+@dataclass(frozen=True)
+class MeasurementsAhead:
+    """The first batch of the next update's measurement model, evaluated while the
+    request is out (``MonoSlam.measurements_ahead``): at state ``x`` (the state after the
+    adoption, camera predicted), the update's candidates in the order its shuffle gives
+    (``candidates``), h (b, 2) and the 2 x 19 Jacobians ``H`` (b, 2, 19) of the first b."""
+
+    x: np.ndarray
+    candidates: list[int]
+    h: np.ndarray
+    H: np.ndarray
+
+
 @dataclass
 class MapFeature:
     point_id: int
@@ -208,20 +221,49 @@ class MonoSlam:
         jac = np.swapaxes(values[:, :k] - values[:, k:2 * k], 1, 2) / (2 * steps[:, None, :])
         return values[:, -1], jac
 
-    def _measured(self, xv, candidates):
+    def measurements_ahead(self, x: np.ndarray, point_ids: list[int], seen_ids: np.ndarray,
+                           rng_state: dict) -> MeasurementsAhead:
+        """The next update's first batch of the measurement model, computed ahead: ``x``
+        the state the next frame starts from (after the adoption of the answer in
+        flight), ``point_ids`` its map features' world points, ``seen_ids`` the next
+        observation's, ``rng_state`` the filter's random generator state now (nothing
+        draws from it before that update). The camera is predicted as ``predict`` will
+        (``_fv``), the candidates shuffled as the update will (a copy of the generator),
+        and the update's first batch evaluated: the same call on the same values. Reads
+        nothing of the filter that the frame loop changes meanwhile."""
+        x = np.array(x, dtype=np.float64)
+        x[:CAMERA_STATE] = self._fv(x[:CAMERA_STATE])
+        seen = set(np.asarray(seen_ids).tolist())
+        candidates = [i for i, point in enumerate(point_ids) if point in seen]
+        generator = np.random.Generator(type(self.rng.bit_generator)())
+        generator.bit_generator.state = rng_state
+        generator.shuffle(candidates)
+        chunk = np.asarray(candidates[:self._batch()], dtype=np.int64)
+        starts = CAMERA_STATE + FEATURE_DIM * chunk
+        h, H = self._h_and_jacobians(x[:CAMERA_STATE], x[starts[:, None] + np.arange(6)])
+        return MeasurementsAhead(x, candidates, h, H)
+
+    def _batch(self) -> int:
+        return max(2 * self.cfg.update_features, 1)
+
+    def _measured(self, xv, candidates, ahead: MeasurementsAhead | None = None):
         """Per batch of candidates, in their order: (feature indices, state indices, h,
         2 x 19 Jacobians), the measurement model evaluated a batch at a time (a call per
         candidate cost most of the update; one batch of all of them, many more than the
         gating uses, cost as much): a batch of twice the observations an update takes, the
-        next only if the gating asks for more."""
-        batch = max(2 * self.cfg.update_features, 1)
+        next only if the gating asks for more. ``ahead``: the first batch evaluated
+        already (``measurements_ahead``, of this state and these candidates)."""
+        batch = self._batch()
         for first in range(0, len(candidates), batch):
             chunk = np.asarray(candidates[first:first + batch])
             starts = CAMERA_STATE + FEATURE_DIM * chunk
-            hs, jacs = self._h_and_jacobians(xv, self.x[starts[:, None] + np.arange(6)])
+            if first == 0 and ahead is not None:
+                hs, jacs = ahead.h, ahead.H
+            else:
+                hs, jacs = self._h_and_jacobians(xv, self.x[starts[:, None] + np.arange(6)])
             yield chunk, starts, hs, jacs
 
-    def _gate(self, xv, candidates, seen_uv, where) -> list:
+    def _gate(self, xv, candidates, seen_uv, where, ahead=None) -> list:
         """The observations the update uses: the candidates in their order whose
         prediction is finite and in the image and whose noisy measurement passes the
         chi-square gate, at most ``update_features`` of them; (state indices, 2 x 19
@@ -237,7 +279,7 @@ class MonoSlam:
         R_pix = self.cam.std_pxl ** 2
         camera = np.arange(CAMERA_STATE)
         used = []
-        for chunk, starts, hs, jacs in self._measured(xv, candidates):
+        for chunk, starts, hs, jacs in self._measured(xv, candidates, ahead):
             ok = np.isfinite(hs).all(axis=1) & np.isfinite(jacs).all(axis=(1, 2))
             ok[ok] = self.cam.in_image(hs[ok])
             eligible = np.flatnonzero(ok)
@@ -265,8 +307,11 @@ class MonoSlam:
                 break
         return used
 
-    def update(self, seen_ids: np.ndarray, seen_uv: np.ndarray) -> int:
-        """EKF update with re-observed map features; returns how many were used."""
+    def update(self, seen_ids: np.ndarray, seen_uv: np.ndarray,
+               ahead: MeasurementsAhead | None = None) -> int:
+        """EKF update with re-observed map features; returns how many were used.
+        ``ahead``: the measurement model evaluated while the request was out
+        (``measurements_ahead``), used when it is of this state and these candidates."""
         where = dict(zip(np.asarray(seen_ids).tolist(), range(len(seen_ids)), strict=True))
         candidates = [i for i, f in enumerate(self.features) if f.point_id in where]
         for i in candidates:
@@ -274,8 +319,12 @@ class MonoSlam:
         if self.cfg.update_features <= 0 or not candidates:
             return 0
         self.rng.shuffle(candidates)
+        if ahead is not None and not (
+                ahead.candidates == candidates
+                and np.array_equal(ahead.x.view(np.uint64), self.x.view(np.uint64))):
+            ahead = None
         R_pix = self.cam.std_pxl ** 2
-        used = self._gate(self.x[:CAMERA_STATE], candidates, seen_uv, where)
+        used = self._gate(self.x[:CAMERA_STATE], candidates, seen_uv, where, ahead)
         if not used:
             return 0
         # P H' column block by column block, using the sparsity of H (19 non-zero columns)

@@ -190,11 +190,18 @@ class _InlineChecks:
         pass
 
 
-def _look_ahead(world: World, slam: MonoSlam, t: float, xv: np.ndarray):
-    """The next frame's observation (of the true pose at ``t``) and the motion model's
-    Jacobians at camera state ``xv`` (a copy: the filter's own state is not read from
-    this thread): neither depends on the answer in flight."""
-    return world.observe(world.pose(t), slam.cam), slam.motion_jacobians(xv)
+def _look_ahead(world: World, slam: MonoSlam, t: float, x: np.ndarray,
+                point_ids: list[int] | None, rng_state: dict):
+    """The next frame's observation (of the true pose at ``t``), the motion model's
+    Jacobians at its camera state and (``point_ids`` given) the first batch of its
+    update's measurement model, for the state ``x``, the map features' points
+    ``point_ids`` and the random state ``rng_state`` the next frame starts from (copies:
+    the filter's own are not read from this thread): none depends on the answer in
+    flight."""
+    seen = world.observe(world.pose(t), slam.cam)
+    ahead = (None if point_ids is None
+             else slam.measurements_ahead(x, point_ids, seen[0], rng_state))
+    return seen, slam.motion_jacobians(x[:CAMERA_STATE]), ahead
 
 
 def run_slam(config: SlamConfig, caller, rate_hz: float = 0.0, check_golden: bool = True,
@@ -273,7 +280,8 @@ def run_slam(config: SlamConfig, caller, rate_hz: float = 0.0, check_golden: boo
                 if frame > 0:
                     slam.predict(ahead[1] if ahead else None)
                 seen_ids, seen_uv = ahead[0] if ahead else world.observe(truth, slam.cam)
-                stats["updates_used"] += slam.update(seen_ids, seen_uv)
+                stats["updates_used"] += slam.update(seen_ids, seen_uv,
+                                                     ahead[2] if ahead else None)
                 wanted = config.features_per_frame
                 if frame == 0 and config.first_frame_features:
                     wanted = config.first_frame_features
@@ -296,9 +304,13 @@ def run_slam(config: SlamConfig, caller, rate_hz: float = 0.0, check_golden: boo
                                 else None)
                     submit_checks()
                     if frame + 1 < config.frames:
+                        # the state and map the next frame starts from, once adopted
+                        x_next = np.concatenate([slam.x, y.reshape(-1)])
+                        mapped = ([f.point_id for f in slam.features] + ids.tolist()
+                                  if overlap else None)
                         lookahead = checks.submit(_look_ahead, world, slam,
-                                                  (frame + 1) * config.dt,
-                                                  slam.x[:CAMERA_STATE].copy())
+                                                  (frame + 1) * config.dt, x_next, mapped,
+                                                  slam.rng.bit_generator.state)
                     try:
                         with service_blas():
                             response, latency = caller.call_request(request)
