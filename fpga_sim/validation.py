@@ -105,27 +105,28 @@ def _check_finite(name: str, array: np.ndarray) -> None:
         raise error
 
 
-SYMMETRY_BLOCK = 64  # rows per step of _covariance_stats (64 x 613 doubles: in L2)
+SYMMETRY_BLOCK = 128  # rows per step of _covariance_stats (128 x 613 doubles: in L2)
 
 
 def _covariance_stats(matrix: np.ndarray) -> tuple[float, float, float]:
-    """(max, min, max |matrix - matrix'|) of a square matrix in one sweep of row blocks:
-    each block's extremes, and its part of the upper triangle against the mirrored
-    column block. The temporaries stay in the cache, where the whole-matrix
-    ``matrix - matrix.T`` and its separate reductions made six passes over memory
-    (P of a full map is 3 MB). max / min are NaN or inf when a value is not finite
-    (the asymmetry then means nothing)."""
+    """(max, min, max |matrix - matrix'|) of a square matrix: the extremes in one
+    contiguous reduction each, the asymmetry in one sweep of row blocks, each block's
+    part of the upper triangle against the mirrored column block, into one buffer (the
+    whole-matrix ``matrix - matrix.T`` and its separate reductions made six passes over
+    memory, P of a full map is 3 MB; a new temporary per block cost its page faults).
+    max / min are NaN or inf when a value is not finite (the asymmetry then means
+    nothing)."""
     size = matrix.shape[0]
-    highs, lows = [], []
     asymmetry = 0.0
+    buffer = np.empty((min(SYMMETRY_BLOCK, size), size))
     with np.errstate(invalid="ignore", over="ignore"):  # inf - inf: reported as non-finite
+        high, low = float(matrix.max()), float(matrix.min())
         for i in range(0, size, SYMMETRY_BLOCK):
-            rows = matrix[i:i + SYMMETRY_BLOCK]
-            highs.append(rows.max())
-            lows.append(rows.min())
-            difference = rows[:, i:] - matrix[i:, i:i + SYMMETRY_BLOCK].T
-            asymmetry = max(asymmetry, float(np.abs(difference, out=difference).max()))
-    return float(np.max(highs)), float(np.min(lows)), asymmetry
+            rows = matrix[i:i + SYMMETRY_BLOCK, i:]
+            difference = buffer[:rows.shape[0], :rows.shape[1]]
+            np.subtract(rows, matrix[i:, i:i + SYMMETRY_BLOCK].T, out=difference)
+            asymmetry = max(asymmetry, float(difference.max()), -float(difference.min()))
+    return high, low, asymmetry
 
 
 def _check_covariance(name: str, matrix: np.ndarray, rtol: float,
