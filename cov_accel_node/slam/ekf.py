@@ -307,13 +307,26 @@ class MonoSlam:
                 break
         return used
 
+    def _seen_features(self, seen_ids: np.ndarray) -> tuple[list[int], dict[int, int]]:
+        """(indices of the map features seen, in map order; their point id -> index in
+        ``seen_ids``). By a search in the sorted ids: a dict of every id seen cost
+        0.5-0.8 ms a frame (about 5,000 points are in view)."""
+        points = np.fromiter((f.point_id for f in self.features), dtype=np.int64,
+                             count=len(self.features))
+        if not (seen_ids.size and points.size):
+            return [], {}
+        order = np.argsort(seen_ids, kind="stable")
+        at = order[np.searchsorted(seen_ids, points, sorter=order).clip(max=seen_ids.size - 1)]
+        found = seen_ids[at] == points
+        return (np.flatnonzero(found).tolist(),
+                dict(zip(points[found].tolist(), at[found].tolist(), strict=True)))
+
     def update(self, seen_ids: np.ndarray, seen_uv: np.ndarray,
                ahead: MeasurementsAhead | None = None) -> int:
         """EKF update with re-observed map features; returns how many were used.
         ``ahead``: the measurement model evaluated while the request was out
         (``measurements_ahead``), used when it is of this state and these candidates."""
-        where = dict(zip(np.asarray(seen_ids).tolist(), range(len(seen_ids)), strict=True))
-        candidates = [i for i, f in enumerate(self.features) if f.point_id in where]
+        candidates, where = self._seen_features(np.asarray(seen_ids))
         for i in candidates:
             self.features[i].last_seen = self.frame
         if self.cfg.update_features <= 0 or not candidates:

@@ -385,3 +385,15 @@ def test_keep_freed_memory_reuses_freed_arrays():
 
     assert worst_faults(True) < 50  # a page is 4 KB: 3.2 MB of fresh pages is ~780 faults
     assert worst_faults(False) > 500  # glibc's default gave it fresh pages
+
+
+def test_seen_features_are_the_dictionary_lookup(full_map_states):
+    slam, seen_ids, _ = full_map_states[-1]
+    rng = np.random.default_rng(9)
+    for ids in (seen_ids, rng.permutation(seen_ids), seen_ids[::3], seen_ids[:0],
+                np.array([slam.features[4].point_id, -5, slam.features[0].point_id])):
+        where = dict(zip(ids.tolist(), range(len(ids)), strict=True))
+        want = [i for i, f in enumerate(slam.features) if f.point_id in where]
+        got, at = slam._seen_features(np.asarray(ids))
+        assert got == want
+        assert at == {slam.features[i].point_id: where[slam.features[i].point_id] for i in want}
