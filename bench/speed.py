@@ -2,6 +2,7 @@
 
     python -m bench.speed                       # all three figures
     python -m bench.speed --repeats 9 --slam-frames 40
+    python -m bench.speed --skip dense36,slam6 --profile 30   # where the frame loop's CPU goes
 
 1. n = 64, N = 13 on a LANES = 36 engine: the Coprocessor round trip (validation, socket,
    simulation, assembly) against ``conventional_augment`` (Civera's J P J', numpy/BLAS)
@@ -32,7 +33,10 @@ upper bounds of what a quiet one gives, the ratios are the same-run comparison.
 from __future__ import annotations
 
 import argparse
+import cProfile
+import io
 import os
+import pstats
 import statistics
 import sys
 import time
@@ -114,8 +118,14 @@ def round_trip_case(title: str, cop: Coprocessor, job, repeats: int) -> dict:
             "host_s": host, "sim_cpu_s": sim_cpu, "sim_wait_s": sim_other, "ns_per_cycle": ns}
 
 
-def slam_demo_fps(frames: int, seed: int) -> dict:
-    """The demo at 30 Hz, rtl backend at LANES 6; fps over the frames with the map full."""
+def _full_map(N: int, n: int) -> bool:
+    return N + 6 * n >= SLAM_MAX_STATE - 6
+
+
+def slam_demo_fps(frames: int, seed: int, profile: int = 0) -> dict:
+    """The demo at 30 Hz, rtl backend at LANES 6; fps over the frames with the map full.
+    ``profile``: print that many functions of a cProfile of the frame loop's thread over
+    the full-map frames (its CPU clock: where the frame loop's CPU goes)."""
     from cov_accel_node.client import DirectCaller
     from cov_accel_node.slam.ekf import SlamConfig
     from cov_accel_node.slam.run import run_slam
@@ -124,18 +134,25 @@ def slam_demo_fps(frames: int, seed: int) -> dict:
     config = SlamConfig(frames=frames, features_per_frame=8, first_frame_features=64,
                         max_state=SLAM_MAX_STATE, seed=seed)
     answers: list[tuple[float, int, int, int]] = []  # (time, N, n, frame) per answer
+    profiler = cProfile.Profile(time.thread_time) if profile else None
 
     def on_answer(frame, request, response):
         answers.append((time.monotonic(), int(request.state_dim), int(request.num_features),
                         frame))
+        if profiler is not None and _full_map(*answers[-1][1:3]):
+            profiler.enable()  # from the first full-map answer (the frame loop's thread)
 
     # the rtl backend skips the zero columns (skip_zero_columns defaults to True)
     caller = DirectCaller("rtl", lanes=SLAM_LANES)
     try:
         stats = run_slam(config, caller, 30.0, True, None, on_answer)
     finally:
+        if profiler is not None:
+            profiler.disable()
         caller.close()
-    full = [a for a in answers if a[1] + 6 * a[2] >= SLAM_MAX_STATE - 6]
+    full = [a for a in answers if _full_map(a[1], a[2])]
+    if profiler is not None:
+        _print_profile(profiler, profile, max(len(full) - 1, 1))
     times = [a[0] for a in full]
     fps = (len(times) - 1) / (times[-1] - times[0]) if len(times) > 1 else float("nan")
     # where a full-map frame goes: this thread's CPU (the filter, and the request's host
@@ -162,6 +179,16 @@ def slam_demo_fps(frames: int, seed: int) -> dict:
             "check_cpu_s": check_cpu}
 
 
+def _print_profile(profiler: cProfile.Profile, count: int, frames: int) -> None:
+    """The ``count`` functions with the most cumulative CPU, per frame."""
+    out = io.StringIO()
+    stats = pstats.Stats(profiler, stream=out)
+    print(f"cProfile of the frame loop's thread, CPU clock, over {frames} full-map frames "
+          f"(totals; divide by {frames} for a frame; the profiler adds its own cost):")
+    stats.sort_stats("cumulative").print_stats(count)
+    print(out.getvalue().split("\n", 4)[-1].rstrip(), flush=True)
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m bench.speed", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -170,6 +197,9 @@ def main(argv=None) -> int:
     parser.add_argument("--seed", type=int, default=2014)
     parser.add_argument("--skip", default="", help="comma-separated cases to leave out: "
                         "dense36, slam6, demo")
+    parser.add_argument("--profile", type=int, default=0, metavar="N",
+                        help="print the N functions with the most CPU of the demo's frame "
+                        "loop (cProfile over the full-map frames; slows the demo down)")
     args = parser.parse_args(argv)
     keep_freed_memory()  # as the demo: its 3 MB temporaries without fresh pages
     skip = set(filter(None, args.skip.split(",")))
@@ -190,7 +220,7 @@ def main(argv=None) -> int:
                 f"2. SLAM request N = 613, n = 8, Civera's zero columns skipped ({how}), "
                 f"LANES {SLAM_LANES}", cop, bridge_job(rng, 613, 8), args.repeats)
     if "demo" not in skip:
-        out["demo"] = slam_demo_fps(args.slam_frames, args.seed)
+        out["demo"] = slam_demo_fps(args.slam_frames, args.seed, args.profile)
     if "demo" in out and "slam6" in out:
         # the frame loop waits for the simulator: on a quiet machine a full-map frame takes
         # at least their CPU in turn (the checks run on the other core meanwhile)

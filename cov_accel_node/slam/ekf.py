@@ -77,6 +77,19 @@ class SlamConfig:
     camera: Camera = field(default_factory=Camera)
 
 
+def prediction_buffer(P: np.ndarray, new_features: int) -> tuple[np.ndarray, np.ndarray]:
+    """(P, buffer) for the ``predict`` after the answer to a request with prior P: a new
+    (N + 6 new_features)^2 matrix with P symmetrised in its top-left block. A function of
+    P alone: ``run_slam`` makes it while the request is out, and ``MonoSlam.adopt``
+    hands it to ``predict``, which then writes only the answer's new rows and columns
+    (the top-left block of a right answer is P, bit for bit; predict compares)."""
+    N, D = P.shape[0], P.shape[0] + FEATURE_DIM * new_features
+    buffer = np.empty((D, D))
+    np.add(P, P.T, out=buffer[:N, :N])
+    buffer[:N, :N] *= 0.5
+    return P, buffer
+
+
 @dataclass(frozen=True)
 class MeasurementsAhead:
     """The first batch of the next update's measurement model, evaluated while the
@@ -135,19 +148,6 @@ class MonoSlam:
         F = numeric_jacobian(self._fv, xv)
         G = numeric_jacobian(lambda imp: self._fv(xv, imp), np.zeros(6))
         return xv, F, G
-
-    def prediction_buffer(self, new_features: int) -> tuple[np.ndarray, np.ndarray]:
-        """(P, buffer) for the ``predict`` after the answer to this P's request: a new
-        (N + 6 new_features)^2 matrix with P symmetrised in its top-left block. A function
-        of P alone: ``run_slam`` makes it while the request is out, and ``adopt`` hands
-        it to ``predict``, which then writes only the answer's new rows and columns (the
-        top-left block of a right answer is P, bit for bit; predict compares)."""
-        P = self.P
-        N, D = P.shape[0], P.shape[0] + FEATURE_DIM * new_features
-        buffer = np.empty((D, D))
-        np.add(P, P.T, out=buffer[:N, :N])
-        buffer[:N, :N] *= 0.5
-        return P, buffer
 
     def predict(self, jacobians=None) -> None:
         """P_vv <- F P_vv F' + G Q G', P_vy <- F P_vy, x_v <- fv(x_v). ``jacobians``: a

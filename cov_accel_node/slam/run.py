@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cov_accel_node.conversions import as_numpy, fill_request, new_message, response_matrix
-from cov_accel_node.slam.ekf import MonoSlam, SlamConfig
+from cov_accel_node.slam.ekf import MonoSlam, SlamConfig, prediction_buffer
 from cov_accel_node.slam.world import World
 from fpga_sim.shapes import CAMERA_STATE
 
@@ -300,7 +300,7 @@ def run_slam(config: SlamConfig, caller, rate_hz: float = 0.0, check_golden: boo
                     # while the request is out: the copy of the prior the next prediction
                     # writes into, the previous answer's checks, and what the next frame
                     # needs that does not depend on this answer
-                    prepared = (checks.submit(slam.prediction_buffer, len(ids)) if overlap
+                    prepared = (checks.submit(prediction_buffer, slam.P, len(ids)) if overlap
                                 else None)
                     submit_checks()
                     if frame + 1 < config.frames:

@@ -30,7 +30,7 @@ from cov_accel_node.client import DirectCaller
 from cov_accel_node.conversions import backing_array, new_message, to_float64_array
 from cov_accel_node.slam import ekf
 from cov_accel_node.slam.camera import Camera
-from cov_accel_node.slam.ekf import MonoSlam, SlamConfig, kept_block
+from cov_accel_node.slam.ekf import MonoSlam, SlamConfig, kept_block, prediction_buffer
 from cov_accel_node.slam.run import own_jpj, run_slam
 from cov_accel_node.slam.world import World
 from fpga_sim.shapes import CAMERA_STATE
@@ -202,7 +202,7 @@ def test_predict_into_the_prediction_buffer_is_predict(full_map_states):
     plain, fast = copy.deepcopy(slam), copy.deepcopy(slam)
     y = rng.standard_normal((4, 6))
     plain.adopt([], y, answer)
-    fast.adopt([], y, answer, fast.prediction_buffer(4))
+    fast.adopt([], y, answer, prediction_buffer(fast.P, 4))
     plain.predict()
     fast.predict()
     assert _same(fast.P, plain.P) and _same(fast.x, plain.x)
@@ -218,7 +218,7 @@ def test_predict_falls_back_when_the_answer_is_not_of_the_prior(full_map_states)
     plain, fast = copy.deepcopy(slam), copy.deepcopy(slam)
     y = rng.standard_normal((2, 6))
     plain.adopt([], y, answer)
-    fast.adopt([], y, answer, fast.prediction_buffer(2))
+    fast.adopt([], y, answer, prediction_buffer(fast.P, 2))
     plain.predict()
     fast.predict()
     assert _same(fast.P, plain.P)  # the whole answer symmetrised, as without the buffer
