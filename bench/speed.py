@@ -140,7 +140,8 @@ def slam_demo_fps(frames: int, seed: int, profile: int = 0) -> dict:
         answers.append((time.monotonic(), int(request.state_dim), int(request.num_features),
                         frame))
         if profiler is not None and _full_map(*answers[-1][1:3]):
-            profiler.enable()  # from the first full-map answer (the frame loop's thread)
+            # from the first full-map answer to the last answer (the frame loop's thread)
+            (profiler.disable if frame == frames - 1 else profiler.enable)()
 
     # the rtl backend skips the zero columns (skip_zero_columns defaults to True)
     caller = DirectCaller("rtl", lanes=SLAM_LANES)
@@ -148,7 +149,7 @@ def slam_demo_fps(frames: int, seed: int, profile: int = 0) -> dict:
         stats = run_slam(config, caller, 30.0, True, None, on_answer)
     finally:
         if profiler is not None:
-            profiler.disable()
+            profiler.disable()  # if the run ended early
         caller.close()
     full = [a for a in answers if _full_map(a[1], a[2])]
     if profiler is not None:
@@ -183,8 +184,9 @@ def _print_profile(profiler: cProfile.Profile, count: int, frames: int) -> None:
     """The ``count`` functions with the most cumulative CPU, per frame."""
     out = io.StringIO()
     stats = pstats.Stats(profiler, stream=out)
-    print(f"cProfile of the frame loop's thread, CPU clock, over {frames} full-map frames "
-          f"(totals; divide by {frames} for a frame; the profiler adds its own cost):")
+    print(f"cProfile of the frame loop's thread, CPU clock, from one full-map answer to the "
+          f"next, over {frames} frames (totals; divide by {frames} for a frame; the profiler "
+          f"adds its own cost):")
     stats.sort_stats("cumulative").print_stats(count)
     print(out.getvalue().split("\n", 4)[-1].rstrip(), flush=True)
 

@@ -274,12 +274,12 @@ def run_slam(config: SlamConfig, caller, rate_hz: float = 0.0, check_golden: boo
                 slam.frame = frame
                 frame_cpu = time.thread_time()
                 t = frame * config.dt
-                truth = world.pose(t)
                 ahead = lookahead.result() if lookahead is not None else None
                 lookahead = None
                 if frame > 0:
                     slam.predict(ahead[1] if ahead else None)
-                seen_ids, seen_uv = ahead[0] if ahead else world.observe(truth, slam.cam)
+                seen_ids, seen_uv = ahead[0] if ahead else world.observe(world.pose(t),
+                                                                          slam.cam)
                 stats["updates_used"] += slam.update(seen_ids, seen_uv,
                                                      ahead[2] if ahead else None)
                 wanted = config.features_per_frame
