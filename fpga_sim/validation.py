@@ -111,20 +111,27 @@ SYMMETRY_BLOCK = 128  # rows per step of _covariance_stats (128 x 613 doubles: i
 def _covariance_stats(matrix: np.ndarray) -> tuple[float, float, float]:
     """(max, min, max |matrix - matrix'|) of a square matrix: the extremes in one
     contiguous reduction each, the asymmetry in one sweep of row blocks, each block's
-    part of the upper triangle against the mirrored column block, into one buffer (the
-    whole-matrix ``matrix - matrix.T`` and its separate reductions made six passes over
-    memory, P of a full map is 3 MB; a new temporary per block cost its page faults).
-    max / min are NaN or inf when a value is not finite (the asymmetry then means
-    nothing)."""
+    part of the upper triangle against the mirrored column block: first compared (a
+    covariance is usually exactly symmetric, and then its block adds nothing), the
+    difference only where they differ, into one buffer (the whole-matrix
+    ``matrix - matrix.T`` and its separate reductions made six passes over memory, P of
+    a full map is 3 MB; a new temporary per block cost its page faults). max / min are
+    NaN or inf when a value is not finite (the asymmetry then means nothing)."""
     size = matrix.shape[0]
     asymmetry = 0.0
-    buffer = np.empty((min(SYMMETRY_BLOCK, size), size))
+    rows_per_block = min(SYMMETRY_BLOCK, size)
+    buffer = np.empty((rows_per_block, size))
+    same = np.empty((rows_per_block, size), dtype=bool)
     with np.errstate(invalid="ignore", over="ignore"):  # inf - inf: reported as non-finite
         high, low = float(matrix.max()), float(matrix.min())
         for i in range(0, size, SYMMETRY_BLOCK):
             rows = matrix[i:i + SYMMETRY_BLOCK, i:]
+            mirrored = matrix[i:, i:i + SYMMETRY_BLOCK].T
+            equal = same[:rows.shape[0], :rows.shape[1]]
+            if np.equal(rows, mirrored, out=equal).all():
+                continue  # x - x is 0 (and +0 - -0 too)
             difference = buffer[:rows.shape[0], :rows.shape[1]]
-            np.subtract(rows, matrix[i:, i:i + SYMMETRY_BLOCK].T, out=difference)
+            np.subtract(rows, mirrored, out=difference)
             asymmetry = max(asymmetry, float(difference.max()), -float(difference.min()))
     return high, low, asymmetry
 
