@@ -367,8 +367,9 @@ class MonoSlam:
     def _symmetrize(self) -> None:
         """P <- (P + P') * 0.5 in place, a panel of rows and its column panel at a time:
         each pair (a + b) * 0.5 written to both places, bit for bit the new matrix
-        ``(P + P.T) * 0.5`` (a + b == b + a) without allocating one (its fresh pages cost
-        more than the arithmetic at N = 613)."""
+        ``(P + P.T) * 0.5`` (a + b == b + a) without allocating one: a new 3 MB array
+        that malloc maps afresh costs 2-3 ms of page faults at N = 613, four times the
+        arithmetic (``cov_accel_node.heap``)."""
         P = self.P
         size = P.shape[0]
         panel = np.empty((min(SYMMETRIZE_PANEL, size), size))

@@ -216,7 +216,11 @@ def run_slam(config: SlamConfig, caller, rate_hz: float = 0.0, check_golden: boo
     answer run in a worker thread while frame k + 1's request is out (the service in
     another process uses the other core); the filter adopts an answer before its checks
     end, and a failed check still fails the run (``ok``), one frame later. Every answer
-    is checked either way; the summary waits for the last check."""
+    is checked either way; the summary waits for the last check. With the overlap the
+    worker also makes what the next frame needs that does not depend on the answer: the
+    prior's ``prediction_buffer`` and the look-ahead (observation, motion Jacobians and
+    the first batch of the update's measurement model); the filter is bit for bit the
+    one without."""
     world = World(config.seed)
     slam = MonoSlam(config, world)
     period = 1.0 / rate_hz if rate_hz and rate_hz > 0 else 0.0
