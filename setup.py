@@ -14,14 +14,15 @@ setup(
     packages=find_packages(include=["cov_accel_node", "cov_accel_node.*",
                                     "fpga_sim", "fpga_sim.*", "bench"]),
     package_data={"bench": ["synth.json"],
-                  "fpga_sim": ["hdl/*.v", "hdl/*.cpp", "profiles.json"]},
+                  "fpga_sim": ["hdl/*.v", "hdl/*.vh", "hdl/*.cpp", "profiles.json"]},
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
         (f"share/{PACKAGE}/config", ["config/cov_accel.yaml"]),
         (f"share/{PACKAGE}/launch", ["launch/cov_accel.launch.py"]),
         (f"share/{PACKAGE}/rtl", glob("rtl/*.v") + glob("rtl/*.vh")),
-        (f"share/{PACKAGE}/hdl", glob("fpga_sim/hdl/*.v") + glob("fpga_sim/hdl/*.cpp")),
+        (f"share/{PACKAGE}/hdl", glob("fpga_sim/hdl/*.v") + glob("fpga_sim/hdl/*.vh")
+         + glob("fpga_sim/hdl/*.cpp")),
     ],
     install_requires=["setuptools", "numpy"],
     zip_safe=False,

@@ -197,24 +197,10 @@ def loop_floor(cycles: int, timing_clock: bool = False) -> float:
     sys.path.insert(0, str(WORKER.parent))
     from simspeed_worker import idle_ns
 
-    from fpga_sim.build import (
-        DEFAULT_VERILATOR_ARGS,
-        HARNESS_ARGS,
-        HARNESS_MAIN,
-        BuildSpec,
-        build,
-    )
+    from fpga_sim.build import build, harness_clock_spec
 
-    ports = ("clk", "rst", "clk_period_ps", "count")
-    source = (WORKER.parent / "simspeed_floor.v",)
-    if timing_clock:
-        spec = BuildSpec(toplevel="simspeed_floor", sources=source, public_ports=ports,
-                         verilator_args=DEFAULT_VERILATOR_ARGS + HARNESS_ARGS
-                         + ("--timing", "-DSIMSPEED_TIMING_CLOCK"))
-    else:
-        spec = BuildSpec(toplevel="simspeed_floor", sources=source, public_ports=ports,
-                         verilator_args=DEFAULT_VERILATOR_ARGS + HARNESS_ARGS,
-                         main_cpp=HARNESS_MAIN)
+    spec = harness_clock_spec("simspeed_floor", (WORKER.parent / "simspeed_floor.v",),
+                              ("clk", "rst", "clk_period_ps", "count"), timing_clock=timing_clock)
     return idle_ns(build(spec, log=lambda m: None), cycles)
 
 

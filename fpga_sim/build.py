@@ -81,6 +81,9 @@ HARNESS_PORTS = ("clk", "rst", "irq", "busy", "clk_period_ps", "axil_*", "dma_*"
 # drains through ctypes: the executable exports those functions to the embedded Python.
 HARNESS_ARGS = ("--timescale", "1ps/1ps")
 HARNESS_MAIN = HARNESS_DIR / "cov_sim_main.cpp"
+# The Verilog of that clock (cov_sim_clock.vh), included by the harness and by the two models
+# that test and time the clock alone; with this define, the Verilog delay loop it replaced.
+TIMING_CLOCK_DEFINE = "COV_SIM_TIMING_CLOCK"
 HARNESS_LDFLAGS = "-Wl,--export-dynamic-symbol=cov_dma_*"
 
 # Bump when the recipe below changes in a way the key would not otherwise see.
@@ -249,13 +252,27 @@ def engine_spec(config: EngineConfig = EngineConfig(), *, harness: bool = False)
             args += ("-DCOV_SIM_ENGINE_64BIT_INPUT",)
         return BuildSpec(toplevel="cov_sim_harness",
                          sources=sources + (HARNESS_DIR / "cov_sim_harness.v",),
-                         includes=(RTL_DIR,), parameters=params, public_ports=HARNESS_PORTS,
+                         includes=(RTL_DIR, HARNESS_DIR), parameters=params,
+                         public_ports=HARNESS_PORTS,
                          verilator_args=args,
                          cpp_sources=(HARNESS_DIR / "cov_sim_dma.cpp",),
                          ldflags=HARNESS_LDFLAGS, main_cpp=HARNESS_MAIN,
                          pgo_trainer=PGO_TRAINER if os.environ.get(PGO_ENV) == "1" else None)
     return BuildSpec(toplevel=ENGINE_TOP, sources=sources, includes=(RTL_DIR,),
                      parameters=params, public_ports=ENGINE_PORTS)
+
+
+def harness_clock_spec(toplevel: str, sources: tuple[Path, ...], public_ports: tuple[str, ...],
+                       *, timing_clock: bool = False) -> BuildSpec:
+    """The build of a small model clocked as the harness is (it includes cov_sim_clock.vh):
+    by the harness's main loop, or (``timing_clock``) by the Verilog delay loop and cocotb's
+    own main loop (--timing) it had before. For the test and the benchmark of that clock."""
+    args = DEFAULT_VERILATOR_ARGS + HARNESS_ARGS
+    if timing_clock:
+        return BuildSpec(toplevel, sources, includes=(HARNESS_DIR,), public_ports=public_ports,
+                         verilator_args=args + ("--timing", f"-D{TIMING_CLOCK_DEFINE}"))
+    return BuildSpec(toplevel, sources, includes=(HARNESS_DIR,), public_ports=public_ports,
+                     verilator_args=args, main_cpp=HARNESS_MAIN)
 
 
 def _control_file(spec: BuildSpec) -> str:

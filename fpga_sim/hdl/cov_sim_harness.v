@@ -86,12 +86,7 @@ module cov_sim_harness #(
 
     // ---------------------------------------------------------------- clock
     // risen by the main loop (a public register), fallen here
-    reg clk;
-    initial clk = 1'b0;
-    /* verilator lint_off MULTIDRIVEN */
-    always @(posedge clk) clk <= 1'b0;
-    /* verilator lint_on MULTIDRIVEN */
-    assign clk_period_ps = CLK_PERIOD_PS;
+    `include "cov_sim_clock.vh"
 
     // ----------------------------------------------------------------- engine
     reg  [11:0] ax_addr_q;

@@ -1,7 +1,7 @@
 `default_nettype none
-// tests/bridge/test_bridge_main_loop.py: the sim harness's clock (fpga_sim/hdl/cov_sim_harness.v)
+// tests/bridge/test_bridge_main_loop.py: the sim harness's clock (fpga_sim/hdl/cov_sim_clock.vh)
 // around a counter and a toggle, to compare the harness's main loop (fpga_sim/hdl/cov_sim_main.cpp)
-// with cocotb's own main loop and a Verilog delay-loop clock (PROBE_TIMING_CLOCK, --timing).
+// with cocotb's own main loop and a Verilog delay-loop clock (COV_SIM_TIMING_CLOCK, --timing).
 module clock_probe #(
     parameter integer CLK_PERIOD_PS = 8000
 ) (
@@ -12,19 +12,7 @@ module clock_probe #(
     output reg         tick,
     output reg  [7:0]  phase
 );
-    reg clk;
-`ifdef PROBE_TIMING_CLOCK
-    initial begin
-        clk = 1'b0;
-        forever #(CLK_PERIOD_PS) clk = 1'b1;
-    end
-`else
-    initial clk = 1'b0;
-`endif
-    /* verilator lint_off MULTIDRIVEN */
-    always @(posedge clk) clk <= 1'b0;
-    /* verilator lint_on MULTIDRIVEN */
-    assign clk_period_ps = CLK_PERIOD_PS;
+    `include "cov_sim_clock.vh"
     always @(posedge clk) begin
         if (rst) begin
             count <= 32'd0;

@@ -17,25 +17,16 @@ from pathlib import Path
 
 import pytest
 
-from fpga_sim.build import DEFAULT_VERILATOR_ARGS, HARNESS_ARGS, HARNESS_MAIN, BuildSpec, build
+from fpga_sim.build import build, harness_clock_spec
 from fpga_sim.simulator import simulator_env
 
 HERE = Path(__file__).resolve().parent
 PORTS = ("clk", "rst", "every", "clk_period_ps", "count", "tick", "phase")
 
 
-def _spec(timing_clock: bool) -> BuildSpec:
-    sources = (HERE / "clock_probe.v",)
-    if timing_clock:
-        return BuildSpec("clock_probe", sources, public_ports=PORTS,
-                         verilator_args=DEFAULT_VERILATOR_ARGS + HARNESS_ARGS
-                         + ("--timing", "-DPROBE_TIMING_CLOCK"))
-    return BuildSpec("clock_probe", sources, public_ports=PORTS,
-                     verilator_args=DEFAULT_VERILATOR_ARGS + HARNESS_ARGS, main_cpp=HARNESS_MAIN)
-
-
 def _trace(tmp_path: Path, timing_clock: bool) -> dict:
-    model = build(_spec(timing_clock), log=lambda m: None)
+    model = build(harness_clock_spec("clock_probe", (HERE / "clock_probe.v",), PORTS,
+                                     timing_clock=timing_clock), log=lambda m: None)
     out = tmp_path / f"trace_{int(timing_clock)}.json"
     env = simulator_env(model, "cocotb_clock_probe", extra={
         "PROBE_OUT": str(out), "COCOTB_LOG_LEVEL": "WARNING",
