@@ -36,6 +36,7 @@ import json
 import os
 import platform
 import re
+import shlex
 import shutil
 import sys
 import threading
@@ -96,8 +97,17 @@ DEFAULT_VERILATOR_ARGS = ("-O3", "--x-assign", "fast", "--x-initial", "fast", "-
 # C++ optimisation of the generated model (OPT_FAST / OPT_SLOW); $COV_ACCEL_SIM_OPT overrides
 # (-O3 -march=native: about 20 % fewer CPU us per simulated cycle than -O1/-O2 here, the
 # same build time; the key includes the CPU's flags, so a shared cache stays safe)
-DEFAULT_OPT = os.environ.get("COV_ACCEL_SIM_OPT", "-O3 -march=native")
+OPT_ENV = "COV_ACCEL_SIM_OPT"
+DEFAULT_OPT = os.environ.get(OPT_ENV, "-O3 -march=native")
 KEEP_BUILDS = 16  # builds kept in the cache beyond a day without use
+# Verilator's multithreaded model, opt-in ($COV_ACCEL_SIM_THREADS=N: --threads N for the
+# engine's models; unset or 1: the single-threaded model). See docs/bridge.md for what it
+# measured; the flag is part of the build's key like any other.
+THREADS_ENV = "COV_ACCEL_SIM_THREADS"
+# Extra Verilator flags of the engine's models (split like a shell command, part of the key),
+# e.g. "--inline-mult 2000" or "-CFLAGS -flto -LDFLAGS -flto": for trying build levers
+# (bench.engine_simspeed --variant), not a setting anything in the project needs.
+EXTRA_ARGS_ENV = "COV_ACCEL_SIM_VERILATOR_ARGS"
 # Profile-guided optimisation of the harness model, opt-in ($COV_ACCEL_SIM_PGO=1): the model
 # is compiled with -fprofile-generate, trained by PGO_TRAINER (a cocotb module running two
 # jobs on it), and its instrumented objects compiled again with the counts. About 1.13x fewer
@@ -236,14 +246,31 @@ def rtl_sources(rtl_dir: Path = RTL_DIR) -> tuple[Path, ...]:
     return tuple(sorted(rtl_dir.glob("*.v")))
 
 
+def model_threads() -> int:
+    """The threads of the engine's model: $COV_ACCEL_SIM_THREADS, 1 when unset."""
+    value = os.environ.get(THREADS_ENV, "").strip() or "1"
+    if not value.isdigit() or int(value) < 1:
+        raise ValueError(f"${THREADS_ENV} must be a whole number >= 1, got {value!r}")
+    return int(value)
+
+
+def engine_verilator_args() -> tuple[str, ...]:
+    """The Verilator flags of the engine's models: the defaults, plus --threads and any
+    extra flags the environment asks for ($COV_ACCEL_SIM_THREADS, $COV_ACCEL_SIM_VERILATOR_ARGS)."""
+    threads = model_threads()
+    args = DEFAULT_VERILATOR_ARGS + (("--threads", str(threads)) if threads > 1 else ())
+    return args + tuple(shlex.split(os.environ.get(EXTRA_ARGS_ENV, "")))
+
+
 def engine_spec(config: EngineConfig = EngineConfig(), *, harness: bool = False) -> BuildSpec:
     """The build of the engine (or of the sim harness around it) for ``config``."""
     sources = rtl_sources()
     if not any(p.name == f"{ENGINE_TOP}.v" for p in sources):
         raise FileNotFoundError(f"{RTL_DIR / (ENGINE_TOP + '.v')} does not exist (yet)")
     params = config.parameters()
+    model_args = engine_verilator_args()
     if harness:
-        args = DEFAULT_VERILATOR_ARGS + HARNESS_ARGS
+        args = model_args + HARNESS_ARGS
         if not re.search(rb"parameter\s+integer\s+IN_WORDS\b",
                          (RTL_DIR / f"{ENGINE_TOP}.v").read_bytes()):
             if config.in_words != 1:
@@ -259,7 +286,7 @@ def engine_spec(config: EngineConfig = EngineConfig(), *, harness: bool = False)
                          ldflags=HARNESS_LDFLAGS, main_cpp=HARNESS_MAIN,
                          pgo_trainer=PGO_TRAINER if os.environ.get(PGO_ENV) == "1" else None)
     return BuildSpec(toplevel=ENGINE_TOP, sources=sources, includes=(RTL_DIR,),
-                     parameters=params, public_ports=ENGINE_PORTS)
+                     parameters=params, public_ports=ENGINE_PORTS, verilator_args=model_args)
 
 
 def harness_clock_spec(toplevel: str, sources: tuple[Path, ...], public_ports: tuple[str, ...],

@@ -9,6 +9,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from fpga_sim import build as vbuild
@@ -157,3 +158,62 @@ def test_profile_guided_model_computes_the_same(monkeypatch, small_cop, rng):
             r, ref = cop.compute(*job), small_cop.compute(*job)
             assert_bit_identical(r.covariance, job)
             assert (r.sim_cycles, r.total_cycles) == (ref.sim_cycles, ref.total_cycles)
+
+
+def test_model_threads_are_opt_in_and_keyed(monkeypatch):
+    """$COV_ACCEL_SIM_THREADS reaches Verilator's flags of both engine models (--threads N)
+    and the key; unset and 1 are the single-threaded model; nonsense is refused."""
+    config = vbuild.EngineConfig(lanes=6, max_n=16, max_state=133)
+    monkeypatch.delenv(vbuild.THREADS_ENV, raising=False)
+    monkeypatch.delenv(vbuild.EXTRA_ARGS_ENV, raising=False)
+    plain = {harness: vbuild.engine_spec(config, harness=harness) for harness in (True, False)}
+    assert all("--threads" not in spec.verilator_args for spec in plain.values())
+    monkeypatch.setenv(vbuild.THREADS_ENV, "1")
+    assert vbuild.engine_spec(config, harness=True).key() == plain[True].key()
+    monkeypatch.setenv(vbuild.THREADS_ENV, "2")
+    for harness, spec in plain.items():
+        threaded = vbuild.engine_spec(config, harness=harness)
+        args = threaded.verilator_args
+        assert args[args.index("--threads") + 1] == "2"
+        assert threaded.key() != spec.key()
+    for bad in ("0", "two", "-2"):
+        monkeypatch.setenv(vbuild.THREADS_ENV, bad)
+        with pytest.raises(ValueError, match=vbuild.THREADS_ENV):
+            vbuild.engine_spec(config, harness=True)
+
+
+def test_extra_verilator_args_reach_the_flags_and_the_key(monkeypatch):
+    config = vbuild.EngineConfig(lanes=6, max_n=16, max_state=133)
+    monkeypatch.delenv(vbuild.THREADS_ENV, raising=False)
+    monkeypatch.delenv(vbuild.EXTRA_ARGS_ENV, raising=False)
+    plain = vbuild.engine_spec(config, harness=True)
+    monkeypatch.setenv(vbuild.EXTRA_ARGS_ENV, '--inline-mult 0 -LDFLAGS "-O3 -flto"')
+    extra = vbuild.engine_spec(config, harness=True)
+    assert extra.verilator_args[-4:] == ("--inline-mult", "0", "-LDFLAGS", "-O3 -flto")
+    assert extra.key() != plain.key()
+
+
+@pytest.mark.slow  # a build of the small threaded model (~1 min)
+def test_threaded_model_computes_the_same(monkeypatch, small_cop, rng):
+    """The --threads 2 model gives the single-threaded model's results, bit for bit, in the
+    same simulated cycles, and it is the threaded build (two threads evaluate it)."""
+    from bridge_jobs import SMALL_LIMITS, assert_bit_identical, random_job
+
+    from fpga_sim.coprocessor import Coprocessor
+
+    monkeypatch.setenv(vbuild.THREADS_ENV, "2")
+    jobs = [random_job(rng, 20, 16), random_job(rng, 3, 5, per_feature_padd=True)]
+    with Coprocessor(lanes=6, limits=SMALL_LIMITS, timeout_s=60.0, log=lambda m: None) as cop:
+        assert cop.model.key == vbuild.engine_spec(
+            vbuild.EngineConfig(lanes=6, max_n=16, max_state=133), harness=True).key()
+        # Verilator's thread pool: one worker thread beside the simulator's own
+        assert _threads(cop.pids()[0]) == _threads(small_cop.pids()[0]) + 1
+        for job in jobs:
+            r, ref = cop.compute(*job), small_cop.compute(*job)
+            assert_bit_identical(r.covariance, job)
+            assert (r.sim_cycles, r.total_cycles) == (ref.sim_cycles, ref.total_cycles)
+            assert np.array_equal(r.covariance, ref.covariance)
+
+
+def _threads(pid: int) -> int:
+    return len(list(Path(f"/proc/{pid}/task").iterdir()))
