@@ -222,6 +222,12 @@ def compare(pairs: list[tuple[Side, Side]], lanes: int, rounds: int, seed: int,
     return rows
 
 
+def _idle_text(row: dict) -> str:
+    if np.isnan(row["base_idle"]):
+        return "-"
+    return f"{row['base_idle']:.1f} / {row['new_idle']:.1f}"
+
+
 def _variants(specs: list[str]) -> dict[str, dict[str, str]]:
     """``NAME:VAR=VALUE`` options, one variable each (a NAME again adds another)."""
     variants: dict[str, dict[str, str]] = {}
@@ -291,6 +297,9 @@ def main(argv=None) -> int:
     lanes_list = [int(v) for v in args.lanes.split(",")]
     if any(lanes not in JOBS for lanes in lanes_list):
         parser.error(f"--lanes must be among {sorted(JOBS)}")
+    if args.variant and (args.pgo or args.stack or args.harness_base is not None):
+        parser.error("--variant compares builds of this tree: give PGO as a variant "
+                     f"(pgo:{PGO_ENV}=1), and no --stack / --harness-base")
     if args.variant:
         try:
             variants = _variants(args.variant)
@@ -323,7 +332,7 @@ def main(argv=None) -> int:
             new.name += " (PGO)"
             new.env[PGO_ENV] = "1"
         pairs = [(base, new) for base in bases]
-    print(what)
+    print(f"{what} (load average {', '.join(f'{v:.1f}' for v in os.getloadavg())} at the start)")
     t0 = time.perf_counter()
     try:
         rows = [row for lanes in lanes_list
@@ -341,7 +350,7 @@ def main(argv=None) -> int:
         print(f"| {r['lanes']} | n = {r['n']}, N = {r['N']} | {r['base']} | {r['new']} | "
               f"{r['base_ns']:.1f} / {r['new_ns']:.1f} | {r['ratio']:.2f}x | "
               f"{r['base_wall']:.1f} / {r['new_wall']:.1f} | {r['wall_ratio']:.2f}x | "
-              f"{r['busy']} | {r['base_idle']:.1f} / {r['new_idle']:.1f} | {r['identical']} |")
+              f"{r['busy']} | {_idle_text(r)} | {r['identical']} |")
     return 0 if all(r["identical"] for r in rows) else 1
 
 
