@@ -13,7 +13,9 @@ file), no tracing, ``--x-assign fast``. The sim harness gets its own main loop
 (``fpga_sim/hdl/cov_sim_main.cpp`` in place of cocotb's ``verilator.cpp``), which raises
 its clock and skips the VPI work of the cycles in which cocotb has nothing due. With
 ``$COV_ACCEL_SIM_PGO=1`` a harness model is also optimised with its own profile (trained
-by ``fpga_sim.build_pgo_train``; a second compile, so opt-in).
+by ``fpga_sim.build_pgo_train``; a second compile, so opt-in). ``$COV_ACCEL_SIM_THREADS=N``
+builds the engine's models as Verilator's multithreaded model (opt-in: slower on this machine,
+docs/bridge.md).
 
 Command::
 

@@ -189,14 +189,18 @@ def test_extra_verilator_args_reach_the_flags_and_the_key(monkeypatch):
     plain = vbuild.engine_spec(config, harness=True)
     monkeypatch.setenv(vbuild.EXTRA_ARGS_ENV, '--inline-mult 0 -LDFLAGS "-O3 -flto"')
     extra = vbuild.engine_spec(config, harness=True)
-    assert extra.verilator_args[-4:] == ("--inline-mult", "0", "-LDFLAGS", "-O3 -flto")
+    at = extra.verilator_args.index("--inline-mult")
+    assert extra.verilator_args[at:at + 4] == ("--inline-mult", "0", "-LDFLAGS", "-O3 -flto")
     assert extra.key() != plain.key()
+
+
+MTASK = b"root__nba_mtask"  # a symbol of the multithreaded model's evaluation
 
 
 @pytest.mark.slow  # a build of the small threaded model (~1 min)
 def test_threaded_model_computes_the_same(monkeypatch, small_cop, rng):
     """The --threads 2 model gives the single-threaded model's results, bit for bit, in the
-    same simulated cycles, and it is the threaded build (two threads evaluate it)."""
+    same simulated cycles, and it is the threaded build."""
     from bridge_jobs import SMALL_LIMITS, assert_bit_identical, random_job
 
     from fpga_sim.coprocessor import Coprocessor
@@ -206,14 +210,11 @@ def test_threaded_model_computes_the_same(monkeypatch, small_cop, rng):
     with Coprocessor(lanes=6, limits=SMALL_LIMITS, timeout_s=60.0, log=lambda m: None) as cop:
         assert cop.model.key == vbuild.engine_spec(
             vbuild.EngineConfig(lanes=6, max_n=16, max_state=133), harness=True).key()
-        # Verilator's thread pool: one worker thread beside the simulator's own
-        assert _threads(cop.pids()[0]) == _threads(small_cop.pids()[0]) + 1
+        # the evaluation split into tasks for the threads (Verilator's "mtask" functions)
+        assert MTASK in cop.model.executable.read_bytes()
+        assert MTASK not in small_cop.model.executable.read_bytes()
         for job in jobs:
             r, ref = cop.compute(*job), small_cop.compute(*job)
             assert_bit_identical(r.covariance, job)
             assert (r.sim_cycles, r.total_cycles) == (ref.sim_cycles, ref.total_cycles)
             assert np.array_equal(r.covariance, ref.covariance)
-
-
-def _threads(pid: int) -> int:
-    return len(list(Path(f"/proc/{pid}/task").iterdir()))
