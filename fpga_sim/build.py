@@ -107,7 +107,7 @@ KEEP_BUILDS = 16  # builds kept in the cache beyond a day without use
 # measured; the flag is part of the build's key like any other.
 THREADS_ENV = "COV_ACCEL_SIM_THREADS"
 # Extra Verilator flags of the engine's models (split like a shell command, part of the key),
-# e.g. "--inline-mult 2000" or "-CFLAGS -flto -LDFLAGS -flto": for trying build levers
+# e.g. "--output-split 0" or "-CFLAGS -flto -LDFLAGS -flto": for trying build levers
 # (bench.engine_simspeed --variant), not a setting anything in the project needs.
 EXTRA_ARGS_ENV = "COV_ACCEL_SIM_VERILATOR_ARGS"
 # Profile-guided optimisation of the harness model, opt-in ($COV_ACCEL_SIM_PGO=1): the model
