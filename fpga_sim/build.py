@@ -13,7 +13,9 @@ file), no tracing, ``--x-assign fast``. The sim harness gets its own main loop
 (``fpga_sim/hdl/cov_sim_main.cpp`` in place of cocotb's ``verilator.cpp``), which raises
 its clock and skips the VPI work of the cycles in which cocotb has nothing due. With
 ``$COV_ACCEL_SIM_PGO=1`` a harness model is also optimised with its own profile (trained
-by ``fpga_sim.build_pgo_train``; a second compile, so opt-in).
+by ``fpga_sim.build_pgo_train``; a second compile, so opt-in). ``$COV_ACCEL_SIM_THREADS=N``
+builds the engine's models as Verilator's multithreaded model (opt-in: slower on this machine,
+docs/bridge.md).
 
 Command::
 
@@ -36,6 +38,7 @@ import json
 import os
 import platform
 import re
+import shlex
 import shutil
 import sys
 import threading
@@ -81,6 +84,9 @@ HARNESS_PORTS = ("clk", "rst", "irq", "busy", "clk_period_ps", "axil_*", "dma_*"
 # drains through ctypes: the executable exports those functions to the embedded Python.
 HARNESS_ARGS = ("--timescale", "1ps/1ps")
 HARNESS_MAIN = HARNESS_DIR / "cov_sim_main.cpp"
+# The Verilog of that clock (cov_sim_clock.vh), included by the harness and by the two models
+# that test and time the clock alone; with this define, the Verilog delay loop it replaced.
+TIMING_CLOCK_DEFINE = "COV_SIM_TIMING_CLOCK"
 HARNESS_LDFLAGS = "-Wl,--export-dynamic-symbol=cov_dma_*"
 
 # Bump when the recipe below changes in a way the key would not otherwise see.
@@ -93,8 +99,17 @@ DEFAULT_VERILATOR_ARGS = ("-O3", "--x-assign", "fast", "--x-initial", "fast", "-
 # C++ optimisation of the generated model (OPT_FAST / OPT_SLOW); $COV_ACCEL_SIM_OPT overrides
 # (-O3 -march=native: about 20 % fewer CPU us per simulated cycle than -O1/-O2 here, the
 # same build time; the key includes the CPU's flags, so a shared cache stays safe)
-DEFAULT_OPT = os.environ.get("COV_ACCEL_SIM_OPT", "-O3 -march=native")
+OPT_ENV = "COV_ACCEL_SIM_OPT"
+DEFAULT_OPT = os.environ.get(OPT_ENV, "-O3 -march=native")
 KEEP_BUILDS = 16  # builds kept in the cache beyond a day without use
+# Verilator's multithreaded model, opt-in ($COV_ACCEL_SIM_THREADS=N: --threads N for the
+# engine's models; unset or 1: the single-threaded model). See docs/bridge.md for what it
+# measured; the flag is part of the build's key like any other.
+THREADS_ENV = "COV_ACCEL_SIM_THREADS"
+# Extra Verilator flags of the engine's models (split like a shell command, part of the key),
+# e.g. "--output-split 0" or "-CFLAGS -flto -LDFLAGS -flto": for trying build levers
+# (bench.engine_simspeed --variant), not a setting anything in the project needs.
+EXTRA_ARGS_ENV = "COV_ACCEL_SIM_VERILATOR_ARGS"
 # Profile-guided optimisation of the harness model, opt-in ($COV_ACCEL_SIM_PGO=1): the model
 # is compiled with -fprofile-generate, trained by PGO_TRAINER (a cocotb module running two
 # jobs on it), and its instrumented objects compiled again with the counts. About 1.13x fewer
@@ -233,14 +248,31 @@ def rtl_sources(rtl_dir: Path = RTL_DIR) -> tuple[Path, ...]:
     return tuple(sorted(rtl_dir.glob("*.v")))
 
 
+def model_threads() -> int:
+    """The threads of the engine's model: $COV_ACCEL_SIM_THREADS, 1 when unset."""
+    value = os.environ.get(THREADS_ENV, "").strip() or "1"
+    if not value.isdigit() or int(value) < 1:
+        raise ValueError(f"${THREADS_ENV} must be a whole number >= 1, got {value!r}")
+    return int(value)
+
+
+def engine_verilator_args() -> tuple[str, ...]:
+    """The Verilator flags of the engine's models: the defaults, plus --threads and any
+    extra flags the environment asks for ($COV_ACCEL_SIM_THREADS, $COV_ACCEL_SIM_VERILATOR_ARGS)."""
+    threads = model_threads()
+    args = DEFAULT_VERILATOR_ARGS + (("--threads", str(threads)) if threads > 1 else ())
+    return args + tuple(shlex.split(os.environ.get(EXTRA_ARGS_ENV, "")))
+
+
 def engine_spec(config: EngineConfig = EngineConfig(), *, harness: bool = False) -> BuildSpec:
     """The build of the engine (or of the sim harness around it) for ``config``."""
     sources = rtl_sources()
     if not any(p.name == f"{ENGINE_TOP}.v" for p in sources):
         raise FileNotFoundError(f"{RTL_DIR / (ENGINE_TOP + '.v')} does not exist (yet)")
     params = config.parameters()
+    model_args = engine_verilator_args()
     if harness:
-        args = DEFAULT_VERILATOR_ARGS + HARNESS_ARGS
+        args = model_args + HARNESS_ARGS
         if not re.search(rb"parameter\s+integer\s+IN_WORDS\b",
                          (RTL_DIR / f"{ENGINE_TOP}.v").read_bytes()):
             if config.in_words != 1:
@@ -249,13 +281,27 @@ def engine_spec(config: EngineConfig = EngineConfig(), *, harness: bool = False)
             args += ("-DCOV_SIM_ENGINE_64BIT_INPUT",)
         return BuildSpec(toplevel="cov_sim_harness",
                          sources=sources + (HARNESS_DIR / "cov_sim_harness.v",),
-                         includes=(RTL_DIR,), parameters=params, public_ports=HARNESS_PORTS,
+                         includes=(RTL_DIR, HARNESS_DIR), parameters=params,
+                         public_ports=HARNESS_PORTS,
                          verilator_args=args,
                          cpp_sources=(HARNESS_DIR / "cov_sim_dma.cpp",),
                          ldflags=HARNESS_LDFLAGS, main_cpp=HARNESS_MAIN,
                          pgo_trainer=PGO_TRAINER if os.environ.get(PGO_ENV) == "1" else None)
     return BuildSpec(toplevel=ENGINE_TOP, sources=sources, includes=(RTL_DIR,),
-                     parameters=params, public_ports=ENGINE_PORTS)
+                     parameters=params, public_ports=ENGINE_PORTS, verilator_args=model_args)
+
+
+def harness_clock_spec(toplevel: str, sources: tuple[Path, ...], public_ports: tuple[str, ...],
+                       *, timing_clock: bool = False) -> BuildSpec:
+    """The build of a small model clocked as the harness is (it includes cov_sim_clock.vh):
+    by the harness's main loop, or (``timing_clock``) by the Verilog delay loop and cocotb's
+    own main loop (--timing) it had before. For the test and the benchmark of that clock."""
+    args = DEFAULT_VERILATOR_ARGS + HARNESS_ARGS
+    if timing_clock:
+        return BuildSpec(toplevel, sources, includes=(HARNESS_DIR,), public_ports=public_ports,
+                         verilator_args=args + ("--timing", f"-D{TIMING_CLOCK_DEFINE}"))
+    return BuildSpec(toplevel, sources, includes=(HARNESS_DIR,), public_ports=public_ports,
+                     verilator_args=args, main_cpp=HARNESS_MAIN)
 
 
 def _control_file(spec: BuildSpec) -> str:
