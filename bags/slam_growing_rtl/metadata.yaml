@@ -2,9 +2,9 @@ rosbag2_bagfile_information:
   version: 9
   storage_identifier: mcap
   duration:
-    nanoseconds: 1431802123
+    nanoseconds: 3320867102
   starting_time:
-    nanoseconds_since_epoch: 1797354127257615196
+    nanoseconds_since_epoch: 1798208327155739939
   message_count: 20
   topics_with_message_count:
     - topic_metadata:
@@ -36,9 +36,9 @@ rosbag2_bagfile_information:
   files:
     - path: slam_growing_rtl_0.mcap
       starting_time:
-        nanoseconds_since_epoch: 1797354127257615196
+        nanoseconds_since_epoch: 1798208327155739939
       duration:
-        nanoseconds: 1431802123
+        nanoseconds: 3320867102
       message_count: 20
   custom_data:
     cov_accel.backend: rtl

@@ -2,9 +2,9 @@ rosbag2_bagfile_information:
   version: 9
   storage_identifier: mcap
   duration:
-    nanoseconds: 679877895
+    nanoseconds: 1260526827
   starting_time:
-    nanoseconds_since_epoch: 1797354119525695164
+    nanoseconds_since_epoch: 1798208316281933197
   message_count: 100
   topics_with_message_count:
     - topic_metadata:
@@ -36,9 +36,9 @@ rosbag2_bagfile_information:
   files:
     - path: slam_short_rtl_0.mcap
       starting_time:
-        nanoseconds_since_epoch: 1797354119525695164
+        nanoseconds_since_epoch: 1798208316281933197
       duration:
-        nanoseconds: 679877895
+        nanoseconds: 1260526827
       message_count: 100
   custom_data:
     cov_accel.backend: rtl
