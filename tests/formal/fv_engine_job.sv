@@ -31,15 +31,16 @@ module fv_engine_job #(
   parameter integer COLS      = 3,           // DV_COLS (K = popcount) of the job
   parameter integer BOUND     = 200,
   parameter integer COMPUTE   = -1,          // the COMPUTE counter of the job; -1: not read
-  // the environment's budget: the most cycles in which the host holds back an input
-  // beat (an input gap: tvalid low while it streams) and in which the sink stalls a
-  // beat (tvalid && !tready), placed freely; -1: no limit. Once a budget is spent the
-  // host sends a beat in every cycle / the sink takes every beat.
+  // the environment's budget (fv_budget.sv): the most cycles in which the host holds
+  // back an input beat (an input gap: tvalid low while it streams) and in which the sink
+  // stalls a beat (tvalid && !tready), placed freely; -1: no limit. Once a budget is
+  // spent the host sends a beat in every cycle / the sink takes every beat.
   parameter integer IGAPS     = -1,
   parameter integer OSTALLS   = -1,
   // or one burst: the host holds back the input for IBURST cycles and the sink stalls
   // the output for OBURST cycles in a row (0: none), from cycle IB_AT / OB_AT on (-1:
-  // a free cycle); the budgets above then add nothing (give them 0)
+  // a free cycle); a burst's cycles are not taken from the budgets above (the tasks
+  // with a burst give them 0)
   parameter integer IBURST    = 0,
   parameter integer OBURST    = 0,
   parameter integer IB_AT     = -1,          // the bursts' first cycle; -1: free
@@ -72,16 +73,14 @@ module fv_engine_job #(
   reg         s_tvalid, s_tlast;
   reg  [31:0] s_tkeep;
   wire [255:0] s_tdata = tdata_free;
-  reg  [8:0]  igaps, ostalls;   // budget spent
-  wire        ig_free = (IGAPS < 0) || (igaps < IGAPS);
-  wire        os_free = (OSTALLS < 0) || (ostalls < OSTALLS);
+  wire        i_gap, o_stall;
   (* anyconst *) reg [8:0] ib_free, ob_free;
   wire [8:0]  ib_at = (IB_AT < 0) ? ib_free : IB_AT[8:0];   // the bursts' first cycles
   wire [8:0]  ob_at = (OB_AT < 0) ? ob_free : OB_AT[8:0];
   reg  [8:0]  cyc;                         // cycles since reset
   wire        i_burst = (IBURST > 0) && (cyc >= ib_at) && (cyc < ib_at + IBURST);
   wire        o_burst = (OBURST > 0) && (cyc >= ob_at) && (cyc < ob_at + OBURST);
-  wire        m_ready = (m_ready_free || !os_free) && !o_burst;
+  wire        m_ready = !o_stall && !o_burst;
   wire        bready = 1'b1, rready = 1'b1;
   `include "fv_engine_env.svh"
 
@@ -95,6 +94,11 @@ module fv_engine_job #(
   reg [2:0] wi;
   reg [8:0] sent;
   wire [8:0] left = E_IN[8:0] - sent;
+  // the environment's budgets (fv_budget.sv): i_gap / o_stall, a gap / stall they allow
+  fv_budget #(.BUDGET(IGAPS)) u_igaps (.clk(clk), .rst(rst), .hold_free(!tvalid_free),
+                                       .at(hs == H_STREAM), .hold(i_gap));
+  fv_budget #(.BUDGET(OSTALLS)) u_ostalls (.clk(clk), .rst(rst), .hold_free(!m_ready_free),
+                                           .at(m_tvalid), .hold(o_stall));
   always @* begin
     case (wi)
       3'd0: begin awaddr = 12'h010; wdata = 32'd1; end
@@ -107,7 +111,7 @@ module fv_engine_job #(
     wvalid   = awvalid;
     araddr   = (hs == H_READC) ? 12'h028 : 12'h03C;
     arvalid  = ((hs == H_READ) || (hs == H_READC)) && !rst;
-    s_tvalid = (hs == H_STREAM) && (tvalid_free || !ig_free) && !i_burst && !rst;
+    s_tvalid = (hs == H_STREAM) && !i_gap && !i_burst && !rst;
     s_tlast  = (left <= 9'd4);
     s_tkeep  = (left >= 9'd4) ? 32'hFFFF_FFFF : (left == 9'd3) ? 32'h00FF_FFFF :
                (left == 9'd2) ? 32'h0000_FFFF : 32'h0000_00FF;
@@ -127,13 +131,9 @@ module fv_engine_job #(
       out_done <= 1'b0;
       act <= 10'd0;
       resps <= 2'd0;
-      igaps <= 9'd0;
-      ostalls <= 9'd0;
       cyc <= 9'd0;
     end else begin
       if (cyc != 9'h1FF) cyc <= cyc + 9'd1;
-      if ((hs == H_STREAM) && !s_tvalid) igaps <= igaps + 9'd1;
-      if (m_tvalid && !m_ready) ostalls <= ostalls + 9'd1;
       case (hs)
         H_CFG: if (w_fire) begin
           wi <= wi + 3'd1;

@@ -60,8 +60,10 @@ module fv_engine_long #(
   reg [2:0] wi;          // write index
   reg [8:0] sent;        // words sent
   wire [8:0] left = len - sent;
-  reg  [7:0] igaps;      // gap cycles so far; once IGAPS are spent, a beat every cycle
-  wire       ig_free = (IGAPS < 0) || (igaps < IGAPS);
+  // the environment's budget (fv_budget.sv): i_gap, a gap it allows
+  wire       i_gap;
+  fv_budget #(.BUDGET(IGAPS)) u_igaps (.clk(clk), .rst(rst), .hold_free(!tvalid_free),
+                                       .at(hs == H_STREAM), .hold(i_gap));
   always @* begin
     case (wi)
       3'd0: begin awaddr = 12'h010; wdata = 32'd1; end
@@ -74,7 +76,7 @@ module fv_engine_long #(
     wvalid   = awvalid;
     araddr   = (hs == H_READ) ? 12'h004 : 12'h038;
     arvalid  = ((hs == H_READ) || (hs == H_READ2)) && !rst;
-    s_tvalid = (hs == H_STREAM) && (tvalid_free || !ig_free) && !rst;
+    s_tvalid = (hs == H_STREAM) && !i_gap && !rst;
     s_tlast  = (left <= 9'd4);
     s_tkeep  = (left >= 9'd4) ? 32'hFFFF_FFFF : (left == 9'd3) ? 32'h00FF_FFFF :
                (left == 9'd2) ? 32'h0000_FFFF : 32'h0000_00FF;
@@ -85,9 +87,7 @@ module fv_engine_long #(
       hs <= H_CFG;
       wi <= 3'd0;
       sent <= 9'd0;
-      igaps <= 8'd0;
     end else begin
-      if ((hs == H_STREAM) && !s_tvalid && (igaps != 8'hFF)) igaps <= igaps + 8'd1;
       case (hs)
         H_CFG: if (w_fire) begin
           wi <= wi + 3'd1;
