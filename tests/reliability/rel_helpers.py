@@ -1,7 +1,8 @@
 """Helpers of the reliability tests (imported by conftest.py and the test modules;
 a uniquely named module, since several test folders have a conftest.py):
-process sampling from /proc, a simulator served by the test itself, the figures
-printed at the end of the run."""
+process sampling from /proc, a simulator served by the test itself, a golden node
+with a timing log whose output the test reads (the log-fault and disk-fill tests),
+the figures printed at the end of the run."""
 
 from __future__ import annotations
 
@@ -9,11 +10,12 @@ import os
 import signal
 import socket
 import subprocess
+import threading
 import time
 from pathlib import Path
 
 # shared with the node tests (conftest.py puts tests/node on the path)
-from node_harness import proc_stat
+from node_harness import node_command, proc_stat
 
 # the small engine configuration the bridge tests also build (shared build cache)
 SMALL_RTL = {"lanes": 6, "max_n": 16, "max_state": 133}
@@ -122,6 +124,59 @@ class SimServer:
             os.killpg(self.proc.pid, signal.SIGKILL)
         self.proc.wait(10)
         self._log.close()
+
+
+# ----------------------------------------------------------------- a logging node
+
+class LoggingNode:
+    """A golden node with its timing log at ``timing_log``, in the namespace
+    ``/<namespace>_<test pid>`` of ``domain_id`` (localhost discovery), started in a
+    session of its own: the node's command line itself, or ``launcher(node_args)``, a
+    command that runs it (a shell that runs it in a mount namespace); its output (stdout and stderr)
+    is read through a pipe by a thread. ``service`` is what ``connect`` calls,
+    ``output()`` what it printed so far."""
+
+    def __init__(self, timing_log, namespace: str, domain_id: int, launcher=None,
+                 preexec_fn=None):
+        ns = f"/{namespace}_{os.getpid()}"
+        self.service = f"{ns}/cov_accel/compute_covariance"
+        args = node_command() + ["--ros-args", "-p", "backend:=golden",
+                                 "-p", f"timing_log:={timing_log}", "-r", f"__ns:={ns}"]
+        env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), PYTHONUNBUFFERED="1",
+                   ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+        self.proc = subprocess.Popen(launcher(args) if launcher else args, env=env,
+                                     stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                                     preexec_fn=preexec_fn, start_new_session=True)
+        self._lines: list[str] = []
+        self._reader = threading.Thread(target=self._read, daemon=True)
+        self._reader.start()
+
+    def _read(self) -> None:
+        for line in self.proc.stdout:
+            self._lines.append(line.decode(errors="replace"))
+
+    def output(self) -> str:
+        return "".join(self._lines)
+
+    def _stop(self, node_pid: int | None) -> int:
+        """SIGINT to ``node_pid`` (if given and the launcher still runs), then the
+        launcher's exit status; its whole session is killed after 30 s."""
+        if node_pid is not None and self.proc.poll() is None:
+            try:
+                os.kill(node_pid, signal.SIGINT)
+            except ProcessLookupError:
+                pass
+        try:
+            self.proc.wait(30)
+        except subprocess.TimeoutExpired:
+            os.killpg(self.proc.pid, signal.SIGKILL)
+            self.proc.wait(10)
+        self._reader.join(10)
+        return self.proc.returncode
+
+    def stop(self) -> int:
+        """SIGINT to the node (the launcher is the node here), its exit status."""
+        return self._stop(self.proc.pid)
 
 
 # ----------------------------------------------------------------- figures

@@ -26,10 +26,8 @@ import functools
 import json
 import os
 import shutil
-import signal
 import subprocess
 import sys
-import threading
 import time
 from pathlib import Path
 
@@ -38,8 +36,8 @@ import pytest
 from cov_accel_msgs.msg import AccelTiming
 from disk_fill_worker import timing
 from mcap_check import doctor_problems
-from node_harness import bits_equal, connect, descendants, node_command
-from rel_helpers import report
+from node_harness import bits_equal, connect, descendants
+from rel_helpers import LoggingNode, report
 
 from cov_accel_node.timing_log import TimingLog, iter_records, read_timings, recover
 from fpga_sim import block_augment
@@ -221,41 +219,24 @@ def test_partial_chunk_does_not_hide_later_records(tmp_path):
            "at it)")
 
 
-class TmpfsNode:
-    """A golden node in a user + mount namespace whose timing log is on a small tmpfs;
-    the test reaches the tmpfs through ``/proc/<node>/root``."""
+class TmpfsNode(LoggingNode):
+    """A golden node in a user + mount namespace whose timing log is on a small tmpfs
+    (rel_helpers.LoggingNode); the test reaches the tmpfs through ``/proc/<node>/root``."""
 
     def __init__(self, workdir: Path, namespace: str):
         self.mount = workdir / "fs"
         self.mount.mkdir()
         self.log_name = "timing.mcap"
-        self.service = f"/{namespace}_{os.getpid()}/cov_accel/compute_covariance"
-        args = node_command() + ["--ros-args", "-p", "backend:=golden",
-                                 "-p", f"timing_log:={self.mount / self.log_name}",
-                                 "-r", f"__ns:=/{namespace}_{os.getpid()}"]
-        env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN_ID), PYTHONUNBUFFERED="1",
-                   ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
         # sh (in the namespace) waits for the node and then copies the log out, since
         # the tmpfs goes with the namespace
         script = (f'mount -t tmpfs -o size={TMPFS_BYTES} tmpfs "{self.mount}" && '
                   f'{{ "$@"; status=$?; cp "{self.mount}/{self.log_name}" "{workdir}/"; '
                   f'exit $status; }}')
-        self.proc = subprocess.Popen(
-            ["unshare", "--user", "--map-root-user", "--mount", "sh", "-c", script, "sh",
-             *args], env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-            start_new_session=True)
+        super().__init__(self.mount / self.log_name, namespace, DOMAIN_ID,
+                         launcher=lambda args: ["unshare", "--user", "--map-root-user",
+                                                "--mount", "sh", "-c", script, "sh", *args])
         self.copied = workdir / self.log_name
-        self._lines: list[str] = []
-        self._reader = threading.Thread(target=self._read, daemon=True)
-        self._reader.start()
         self.node_pid = None
-
-    def _read(self) -> None:
-        for line in self.proc.stdout:
-            self._lines.append(line.decode(errors="replace"))
-
-    def output(self) -> str:
-        return "".join(self._lines)
 
     def find_node(self, timeout_s: float = 30) -> int:
         deadline = time.monotonic() + timeout_s
@@ -279,18 +260,8 @@ class TmpfsNode:
         return Path(f"/proc/{self.node_pid}/root") / str(self.mount).lstrip("/")
 
     def stop(self) -> int:
-        if self.node_pid is not None and self.proc.poll() is None:
-            try:
-                os.kill(self.node_pid, signal.SIGINT)
-            except ProcessLookupError:
-                pass
-        try:
-            self.proc.wait(30)
-        except subprocess.TimeoutExpired:
-            os.killpg(self.proc.pid, signal.SIGKILL)
-            self.proc.wait(10)
-        self._reader.join(10)
-        return self.proc.returncode
+        """SIGINT to the node (not to the shell, which copies the log out after it)."""
+        return self._stop(self.node_pid)
 
 
 def test_node_on_a_disk_that_fills_and_frees(tmpfs_allowed, ros_context, tmp_path):

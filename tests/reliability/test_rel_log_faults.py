@@ -13,15 +13,12 @@ from __future__ import annotations
 
 import os
 import resource
-import signal
-import subprocess
-import threading
 import time
 
 import numpy as np
 import pytest
-from node_harness import bits_equal, connect, node_command
-from rel_helpers import report
+from node_harness import bits_equal, connect
+from rel_helpers import LoggingNode, report
 
 from cov_accel_node.timing_log import read_timings, recover
 from fpga_sim import block_augment
@@ -30,51 +27,17 @@ from fpga_sim.scenarios import random_scenario
 DOMAIN_ID = 86
 
 
-class LimitedNode:
-    """A golden node with an optional file-size limit; output read through a pipe."""
+class LimitedNode(LoggingNode):
+    """A golden node with a timing log (rel_helpers.LoggingNode) and an optional
+    file-size limit."""
 
     def __init__(self, timing_log, fsize: int | None = None, domain_id: int = DOMAIN_ID,
                  namespace: str = "logfault"):
-        self.timing_log = timing_log
-        args = node_command() + ["--ros-args", "-p", "backend:=golden",
-                                 "-p", f"timing_log:={timing_log}",
-                                 "-r", f"__ns:=/{namespace}_{os.getpid()}"]
-        self.service = f"/{namespace}_{os.getpid()}/cov_accel/compute_covariance"
-
         def limit():
             if fsize is not None:
                 resource.setrlimit(resource.RLIMIT_FSIZE, (fsize, fsize))
 
-        env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), PYTHONUNBUFFERED="1",
-                   ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-        self.proc = subprocess.Popen(args, env=env, stdout=subprocess.PIPE,
-                                     stderr=subprocess.STDOUT, preexec_fn=limit,
-                                     start_new_session=True)
-        self._lines: list[str] = []
-        self._reader = threading.Thread(target=self._read, daemon=True)
-        self._reader.start()
-
-    def _read(self) -> None:
-        for line in self.proc.stdout:
-            self._lines.append(line.decode(errors="replace"))
-
-    @property
-    def pid(self) -> int:
-        return self.proc.pid
-
-    def output(self) -> str:
-        return "".join(self._lines)
-
-    def stop(self) -> int:
-        if self.proc.poll() is None:
-            self.proc.send_signal(signal.SIGINT)
-            try:
-                self.proc.wait(30)
-            except subprocess.TimeoutExpired:
-                os.killpg(self.proc.pid, signal.SIGKILL)
-                self.proc.wait(10)
-        self._reader.join(10)
-        return self.proc.returncode
+        super().__init__(timing_log, namespace, domain_id, preexec_fn=limit)
 
 
 @pytest.fixture
