@@ -33,8 +33,8 @@ from fpga_sim.coprocessor import Coprocessor
 from fpga_sim.scenarios import random_scenario
 
 # (name, N, n, dense)
-JOBS = (("dense n=64 N=13", 13, 64, True), ("Civera n=64 N=13", 13, 64, False),
-        ("Civera n=8 N=613", 613, 8, False))
+DENSE_64 = ("dense n=64 N=13", 13, 64, True)  # also issue 8's job (bench.main's targets)
+JOBS = (DENSE_64, ("Civera n=64 N=13", 13, 64, False), ("Civera n=8 N=613", 613, 8, False))
 
 
 def targets(name: str, lanes: int, out_words: int, compute: int, total: int) -> list[str]:
@@ -52,18 +52,22 @@ def targets(name: str, lanes: int, out_words: int, compute: int, total: int) -> 
     return out
 
 
-def run(lanes_list, configs, log=print) -> list[dict]:
+def run(lanes_list, configs, log=print, jobs=JOBS, limits: Limits | None = None) -> list[dict]:
+    """One row per job of ``jobs`` (default: the issue's three) on an engine of each
+    LANES and (IN_WORDS, OUT_WORDS) of ``configs``, MAX_N / MAX_STATE from ``limits``
+    (default 64 / 613)."""
+    limits = limits or Limits(max_n=64, max_state=613)
     rows = []
     for lanes in lanes_list:
         for in_w, out_w in configs:
             t0 = time.perf_counter()
-            cop = Coprocessor(lanes=lanes, limits=Limits(max_n=64, max_state=613),
+            cop = Coprocessor(lanes=lanes, limits=limits,
                               out_words=out_w, in_words=in_w, timeout_s=600.0,
                               build_log=lambda m: None, log=lambda m: None).start()
             log(f"LANES={lanes} IN_WORDS={in_w} OUT_WORDS={out_w}: ready in "
                 f"{time.perf_counter() - t0:.0f} s")
             try:
-                for name, N, n, dense in JOBS:
+                for name, N, n, dense in jobs:
                     rng = np.random.default_rng(1000 * N + n)
                     job = random_scenario(rng, (N - 13) // 6, n, dense=dense)
                     r = cop.compute(job.P, job.dydxv, job.dydhd, job.padd)

@@ -4,7 +4,8 @@ Measures the engine's cycle and multiplication counters (through the co-simulate
 coprocessor) for a sweep of n, N and LANES, the wall time of the CPU methods and
 of the co-simulated round trip on the same inputs, builds the comparison with the
 paper's Table 3, adds the hardware-cost estimates (``bench/synth.py``), checks the
-targets of project issue 8 (printing pass/miss for each), and writes
+targets of project issue 8 on the engine configuration and at the clock of the LANES 36
+hardware profile (printing pass/miss for each), and writes
 ``results.json``, ``results.md`` and PNG plots.
 
     cov_accel_bench                  # full run, writes bench/ (about 30-60 min here)
@@ -32,8 +33,9 @@ import sys
 import time
 from pathlib import Path
 
-from bench import engine_sweep, plots, report, walltime
+from bench import engine_cycles, engine_sweep, plots, report, walltime
 from bench.cpu_baselines import blas_info
+from fpga_sim import Limits
 from fpga_sim import profiles as hw_profiles
 
 BENCH_DIR = Path(__file__).resolve().parent
@@ -57,7 +59,7 @@ QUICK = {
     "cpu_repeats": 5, "cosim_repeats": 3,
 }
 RESULT_SECTIONS = ("meta", "engine_builds", "cycles", "multiplications", "walltime", "table3",
-                   "hardware", "devices", "targets")
+                   "hardware", "devices", "target_config", "targets")
 
 
 def default_out(quick: bool) -> Path:
@@ -111,6 +113,25 @@ def multiplications(cycles: list[dict], points: list[tuple[int, int]]) -> list[d
     return rows
 
 
+def target_config_run(log) -> dict:
+    """Issue 8's job (n = 64, N = 13, dense) on the engine configuration of the hardware
+    profile its targets are stated for (LANES 36, ``report.target_profile``): the
+    profile's IN_WORDS, OUT_WORDS, MAX_N and MAX_STATE, and its clock for the targets'
+    times (the sweep's engines differ: MAX_N 128, the default IN_WORDS)."""
+    p = report.target_profile()
+    if p is None:
+        log(f"no LANES={report.TARGET_LANES} hardware profile: issue 8's targets not measured")
+        return {"error": f"no LANES={report.TARGET_LANES} profile in fpga_sim/profiles.json"}
+    log(f"issue 8's targets on profile {p.describe()}")
+    rows = engine_cycles.run([p.lanes], [(p.in_words, p.out_words)], log,
+                             jobs=(engine_cycles.DENSE_64,),
+                             limits=Limits(max_n=p.max_n, max_state=p.max_state))
+    return {"profile": p.name, "lanes": p.lanes, "in_words": p.in_words,
+            "out_words": p.out_words, "max_n": p.max_n, "max_state": p.max_state,
+            "clock_hz": p.clock_hz, "clock_kind": p.clock_kind, "clock_source": p.clock_source,
+            "rtl_sha256": p.rtl_sha256, "row": rows[0]}
+
+
 def hardware(run_synth: bool, quick: bool) -> dict:
     if run_synth:
         _log("synthesis: python bench/synth.py (every target)")
@@ -133,7 +154,9 @@ def run(cfg: dict, out: Path, mode: str, run_synth: bool) -> dict:
                  "platform": platform.platform()},
         "blas": blas_info(),
         "load_average_at_start": os.getloadavg(),
-        "clock_hz_modeled": 125e6,  # issue 8's targets and the cycle tables' "modeled" times
+        # the cycle and wall-time tables' "modeled" times (the paper's clock); issue 8's
+        # targets use the clock of their profile (target_config)
+        "clock_hz_modeled": 125e6,
         "profiles": {"default": hw_profiles.load().default_name,
                      "rtl_sha256": hw_profiles.rtl_hash()},
         "inputs": "fpga_sim.scenarios.random_scenario(seed 1000 N + n, dense=True): "
@@ -149,6 +172,7 @@ def run(cfg: dict, out: Path, mode: str, run_synth: bool) -> dict:
     res["table3"] = report.table3(res)
     res["hardware"] = hardware(run_synth, mode == "quick")
     res["devices"] = report.device_rows(res)  # per hardware profile (fpga_sim/profiles.json)
+    res["target_config"] = target_config_run(_log)
     res["targets"] = report.targets(res)
     res["meta"]["run_seconds"] = time.perf_counter() - t0
     res["meta"]["load_average_at_end"] = os.getloadavg()
@@ -192,6 +216,9 @@ def main(argv: list[str] | None = None) -> int:
         # the profiles as they are now, with this result's cycles and CPU times
         res["devices"] = report.device_rows(res)
         res["table3"] = report.table3(res)
+        # the target checks as this version states them, on the result's measurements (a
+        # result without a run at the target profile's configuration: not measured)
+        res["targets"] = report.targets(res)
         write_outputs(res, out)
         print_targets(res)
         return 0

@@ -13,7 +13,9 @@ TABLE3_N, TABLE3_STATE = 64, 13
 CPU_BLOCK = "blas_block_augment"  # the fastest CPU form measured (numpy @, BLAS)
 CPU_BLOCK_EXACT = "block_augment"  # the bit-exact block form (elementwise numpy)
 
-# Targets of project issue 8 (n = 64, N = 13).
+# Targets of project issue 8 (n = 64, N = 13), stated for LANES 36: checked on the engine
+# configuration of the LANES 36 hardware profile at its clock (``target_config``)
+TARGET_LANES = 36
 TARGET_COMPUTE_CYCLES = 33_500
 TARGET_COMPUTE_S = 0.27e-3
 TARGET_SPEEDUP = 58
@@ -118,26 +120,52 @@ def _check(name: str, value, limit, ok: bool | None, unit: str = "", note: str =
             "note": note}
 
 
+def target_profile(table: hw.ProfileTable | None = None) -> hw.Profile | None:
+    """The hardware profile issue 8's targets are checked on: the one with LANES 36
+    (None when fpga_sim/profiles.json has none)."""
+    table = table or hw.load()
+    return next((p for p in table.profiles.values() if p.lanes == TARGET_LANES), None)
+
+
+def target_config_text(tc: dict) -> tuple[str, str]:
+    """('xczu7ev-l36: LANES 36, IN_WORDS 1, OUT_WORDS 4, MAX_N 64, MAX_STATE 613',
+    '106.15 MHz, assumed'): the configuration and the clock of a ``target_config``."""
+    config = (f"{tc['profile']}: LANES {tc['lanes']}, IN_WORDS {tc['in_words']}, "
+              f"OUT_WORDS {tc['out_words']}, MAX_N {tc['max_n']}, MAX_STATE {tc['max_state']}")
+    return config, f"{tc['clock_hz'] / 1e6:.5g} MHz, {tc['clock_kind']}"
+
+
 def targets(res: dict) -> list[dict]:
+    """Issue 8's targets: the cycles and times of its job on the LANES 36 profile's
+    engine configuration at that profile's clock (``target_config``), the MULS counter,
+    and the CPU comparisons of the same run."""
     out = []
-    r36 = _find(res["cycles"], lanes=36, N=13, n=64)
+    tc = res.get("target_config") or {}
+    r36 = tc.get("row")
     w64 = _find(res["walltime"]["rows"], N=13, n=64)
     if r36:
+        config, clock = target_config_text(tc)
+        clk = tc["clock_hz"]
+        exact = "bit-exact" if r36["bit_exact"] else "NOT bit-exact"
         c = r36["compute_cycles"]
-        out.append(_check("compute cycles, n=64 N=13 LANES=36", c, TARGET_COMPUTE_CYCLES,
-                          c <= TARGET_COMPUTE_CYCLES, "cycles", "<="))
-        t = c / CLOCK_HZ
-        out.append(_check("compute time at 125 MHz", t, TARGET_COMPUTE_S, t <= TARGET_COMPUTE_S,
-                          "s", "<="))
+        out.append(_check(f"compute cycles, n=64 N=13 ({config})", c, TARGET_COMPUTE_CYCLES,
+                          c <= TARGET_COMPUTE_CYCLES, "cycles", f"<=; {exact}"))
+        t = c / clk
+        out.append(_check(f"compute time at the profile's clock ({clock})", t,
+                          TARGET_COMPUTE_S, t <= TARGET_COMPUTE_S, "s", "<="))
         sp = PAPER_64_SECONDS / t
-        out.append(_check("speed-up over the paper's 15.6 ms (compute)", sp, TARGET_SPEEDUP,
-                          sp >= TARGET_SPEEDUP, "x", ">="))
-        sp_t = PAPER_64_SECONDS / (r36["total_cycles"] / CLOCK_HZ)
-        out.append(_check("speed-up over the paper incl. 64-bit I/O (CYCLES)", sp_t,
+        out.append(_check(f"speed-up over the paper's 15.6 ms (compute, {clock})", sp,
+                          TARGET_SPEEDUP, sp >= TARGET_SPEEDUP, "x", ">="))
+        sp_t = PAPER_64_SECONDS / (r36["total_cycles"] / clk)
+        out.append(_check(f"speed-up over the paper incl. 64-bit I/O (CYCLES, {clock})", sp_t,
                           TARGET_SPEEDUP, sp_t >= TARGET_SPEEDUP, "x",
                           "not a target: the same ratio on the whole job's cycles", info=True))
     else:
-        out.append(_check("compute cycles, n=64 N=13 LANES=36", None, TARGET_COMPUTE_CYCLES, None))
+        why = tc.get("error", "this result has no run at the LANES 36 profile's configuration")
+        for name, limit in (("compute cycles, n=64 N=13 LANES=36", TARGET_COMPUTE_CYCLES),
+                            ("compute time at the LANES 36 profile's clock", TARGET_COMPUTE_S),
+                            ("speed-up over the paper's 15.6 ms (compute)", TARGET_SPEEDUP)):
+            out.append(_check(name, None, limit, None, note=why))
     r = _find(res["cycles"], N=13, n=64)
     if r:
         m = r["engine_multiplications"]
@@ -147,15 +175,18 @@ def targets(res: dict) -> list[dict]:
                           f"{m - TARGET_ENGINE_MULS:+,}"))
     else:
         out.append(_check("engine MULS counter, n=64 N=13", None, TARGET_ENGINE_MULS, None))
-    if w64:
-        fpga = w64["modeled_fpga"]["total_s"]
+    if w64 and r36:
+        fpga = r36["total_cycles"] / tc["clock_hz"]
         blas = w64["methods"]["blas_block_augment"]["median_s"]
         best = min(v["median_s"] for k, v in w64["methods"].items() if k != "cosim_round_trip")
-        out.append(_check(f"modeled FPGA time (LANES={w64['modeled_fpga']['lanes']}, 125 MHz, "
+        out.append(_check(f"modeled FPGA time ({tc['profile']}, {target_config_text(tc)[1]}, "
                           "CYCLES incl. I/O) < BLAS block time here, n=64",
                           fpga, blas, fpga < blas, "s",
                           f"best CPU median of any method: {best * 1e3:.3f} ms "
                           f"({'below' if fpga < best else 'NOT below'})"))
+    else:
+        out.append(_check("modeled FPGA time < BLAS block time here, n=64", None, None, None))
+    if w64:
         cos = w64["methods"]["cosim_round_trip"]["median_s"]
         conv = w64["methods"]["conventional_augment"]["median_s"]
         conv1 = w64["methods"]["conventional_augment_1thread"]["median_s"]
@@ -164,7 +195,6 @@ def targets(res: dict) -> list[dict]:
                           f"with 1 BLAS thread: {conv1 * 1e3:.1f} ms "
                           f"({'slower' if cos < conv1 else 'faster'} than the round trip)"))
     else:
-        out.append(_check("modeled FPGA time < best CPU time, n=64", None, None, None))
         out.append(_check("co-simulated round trip < conventional_augment, n=64", None, None,
                           None))
     return out
@@ -370,6 +400,19 @@ def devices_paragraph(rows: list[dict]) -> str:
     return "\n".join(out)
 
 
+def md_targets_config(tc: dict | None) -> str:
+    """The sentence above the target table: where and at what clock they were measured."""
+    if not tc or "row" not in tc:
+        why = (tc or {}).get("error", "this result has no run at the LANES 36 profile's "
+                             "engine configuration (an older result)")
+        return f"Issue 8's cycle and time targets: not measured ({why})."
+    config, clock = target_config_text(tc)
+    return (f"Issue 8's cycle and time targets are measured on the engine configuration of "
+            f"hardware profile {config} (fpga_sim/profiles.json), at that profile's clock: "
+            f"{clock} ({tc['clock_source']}). The other tables model their times at the "
+            f"paper's {CLOCK_HZ / 1e6:g} MHz.")
+
+
 def md_targets(rows: list[dict]) -> str:
     lines = ["| target | value | limit | status | note |", "|---|---:|---:|:---:|---|"]
     for t in rows:
@@ -400,7 +443,7 @@ def markdown(res: dict) -> str:
         f"{meta['host']['nproc']} cores, numpy {meta['blas']['numpy']}, BLAS: {blas}; "
         f"OPENBLAS_CORETYPE={meta['blas']['OPENBLAS_CORETYPE']}. Load average (1/5/15 min) "
         f"{load} at the start, {load_end} at the end (the machine is shared).",
-        "### Targets", md_targets(res["targets"]),
+        "### Targets", md_targets_config(res.get("target_config")), md_targets(res["targets"]),
         "### Against the paper's Table 3 (64 features, N = 13)", md_table3(res["table3"]),
         "### Per device: the hardware profiles (fpga_sim/profiles.json), n = 64, N = 13",
         md_devices(res["devices"]), devices_paragraph(res["devices"]),

@@ -98,3 +98,27 @@ def test_device_table_from_the_profiles(quick_run):
     text = (out / "results.md").read_text()
     assert "### Per device" in text and "Against this machine's CPU" in text
     assert "devices.png" in res["plots"]
+
+
+def test_targets_on_the_36_lane_profile(quick_run):
+    """Issue 8's cycle targets ran on the LANES 36 profile's engine configuration (one
+    more engine than the sweep's), bit-exact, its COMPUTE the cycle model's, timed at the
+    profile's clock."""
+    from bench.report import target_profile
+
+    out, _ = quick_run
+    res = json.loads((out / "results.json").read_text())
+    tc, p = res["target_config"], target_profile()
+    assert (tc["profile"], tc["lanes"], tc["in_words"], tc["out_words"], tc["max_n"],
+            tc["max_state"], tc["clock_hz"]) == (p.name, p.lanes, p.in_words, p.out_words,
+                                                 p.max_n, p.max_state, p.clock_hz)
+    row = tc["row"]
+    assert row["bit_exact"] and (row["N"], row["n"], row["lanes"]) == (13, 64, 36)
+    assert (row["in_words"], row["out_words"]) == (p.in_words, p.out_words)
+    if row["model_exact"]:
+        assert row["compute_cycles"] == row["model_compute"]
+    (cycles,) = [t for t in res["targets"] if t["target"].startswith("compute cycles")]
+    assert cycles["value"] == row["compute_cycles"] and p.name in cycles["target"]
+    (time,) = [t for t in res["targets"] if t["target"].startswith("compute time")]
+    assert time["value"] == pytest.approx(row["compute_cycles"] / p.clock_hz)
+    assert f"{p.clock_hz / 1e6:.5g} MHz" in time["target"]
