@@ -17,10 +17,11 @@ import time
 
 import numpy as np
 import pytest
+from disk_fill_worker import timing
 from node_harness import bits_equal, connect
 from rel_helpers import LoggingNode, report
 
-from cov_accel_node.timing_log import read_timings, recover
+from cov_accel_node.timing_log import TimingLog, read_timings, recover
 from fpga_sim import block_augment
 from fpga_sim.scenarios import random_scenario
 
@@ -118,12 +119,25 @@ def test_disk_full_at_start_up(limited, ros_context, tmp_path):
            "said so")
 
 
+def _limit_for(tmp_path, records: int) -> int:
+    """A file-size limit that lets a timing log take about ``records`` records: the size
+    of a log after that many (measured: the first record also writes the channel and
+    schema, about 3 kB), plus half a record."""
+    path = tmp_path / "size_probe.mcap"
+    with TimingLog(path) as log:
+        for i in range(1, records + 2):
+            log.write(timing(i))
+            if i == records:
+                size = path.stat().st_size
+        return size + (path.stat().st_size - size) // 2
+
+
 def test_disk_full_while_serving(limited, ros_context, tmp_path):
     """The disk fills after a few records: every request is still answered, each
     record that cannot be written is named in the node's log, the records written
     before are all readable, and the stop is clean."""
     path = tmp_path / "filling.mcap"
-    node = limited(path, fsize=4000, namespace="full_run")
+    node = limited(path, fsize=_limit_for(tmp_path, 5), namespace="full_run")
     responses = _requests(node, ros_context, 15)
     time.sleep(0.2)
     status = node.stop()
@@ -135,6 +149,7 @@ def test_disk_full_while_serving(limited, ros_context, tmp_path):
     assert "Traceback" not in out, out
     kept = read_timings(path)
     ids = [r.timing.request_id for r in responses]
+    assert kept, "no record was written before the limit: the test would show nothing"
     assert [t.request_id for t in kept] == ids[: len(kept)]
     assert len(kept) + len(failed) == len(responses)
     assert recover(path, tmp_path / "recovered.mcap") == len(kept)
