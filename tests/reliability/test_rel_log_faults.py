@@ -13,68 +13,32 @@ from __future__ import annotations
 
 import os
 import resource
-import signal
-import subprocess
-import threading
 import time
 
 import numpy as np
 import pytest
-from node_harness import bits_equal, connect, node_command
-from rel_helpers import report
+from disk_fill_worker import timing
+from node_harness import bits_equal, connect
+from rel_helpers import LoggingNode, report
 
-from cov_accel_node.timing_log import read_timings, recover
+from cov_accel_node.timing_log import TimingLog, read_timings, recover
 from fpga_sim import block_augment
 from fpga_sim.scenarios import random_scenario
 
 DOMAIN_ID = 86
 
 
-class LimitedNode:
-    """A golden node with an optional file-size limit; output read through a pipe."""
+class LimitedNode(LoggingNode):
+    """A golden node with a timing log (rel_helpers.LoggingNode) and an optional
+    file-size limit."""
 
     def __init__(self, timing_log, fsize: int | None = None, domain_id: int = DOMAIN_ID,
                  namespace: str = "logfault"):
-        self.timing_log = timing_log
-        args = node_command() + ["--ros-args", "-p", "backend:=golden",
-                                 "-p", f"timing_log:={timing_log}",
-                                 "-r", f"__ns:=/{namespace}_{os.getpid()}"]
-        self.service = f"/{namespace}_{os.getpid()}/cov_accel/compute_covariance"
-
         def limit():
             if fsize is not None:
                 resource.setrlimit(resource.RLIMIT_FSIZE, (fsize, fsize))
 
-        env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), PYTHONUNBUFFERED="1",
-                   ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-        self.proc = subprocess.Popen(args, env=env, stdout=subprocess.PIPE,
-                                     stderr=subprocess.STDOUT, preexec_fn=limit,
-                                     start_new_session=True)
-        self._lines: list[str] = []
-        self._reader = threading.Thread(target=self._read, daemon=True)
-        self._reader.start()
-
-    def _read(self) -> None:
-        for line in self.proc.stdout:
-            self._lines.append(line.decode(errors="replace"))
-
-    @property
-    def pid(self) -> int:
-        return self.proc.pid
-
-    def output(self) -> str:
-        return "".join(self._lines)
-
-    def stop(self) -> int:
-        if self.proc.poll() is None:
-            self.proc.send_signal(signal.SIGINT)
-            try:
-                self.proc.wait(30)
-            except subprocess.TimeoutExpired:
-                os.killpg(self.proc.pid, signal.SIGKILL)
-                self.proc.wait(10)
-        self._reader.join(10)
-        return self.proc.returncode
+        super().__init__(timing_log, namespace, domain_id, preexec_fn=limit)
 
 
 @pytest.fixture
@@ -155,12 +119,25 @@ def test_disk_full_at_start_up(limited, ros_context, tmp_path):
            "said so")
 
 
+def _limit_for(tmp_path, records: int) -> int:
+    """A file-size limit that lets a timing log take about ``records`` records: the size
+    of a log after that many (measured: the first record also writes the channel and
+    schema, about 3 kB), plus half a record."""
+    path = tmp_path / "size_probe.mcap"
+    with TimingLog(path) as log:
+        for i in range(1, records + 2):
+            log.write(timing(i))
+            if i == records:
+                size = path.stat().st_size
+        return size + (path.stat().st_size - size) // 2
+
+
 def test_disk_full_while_serving(limited, ros_context, tmp_path):
     """The disk fills after a few records: every request is still answered, each
     record that cannot be written is named in the node's log, the records written
     before are all readable, and the stop is clean."""
     path = tmp_path / "filling.mcap"
-    node = limited(path, fsize=4000, namespace="full_run")
+    node = limited(path, fsize=_limit_for(tmp_path, 5), namespace="full_run")
     responses = _requests(node, ros_context, 15)
     time.sleep(0.2)
     status = node.stop()
@@ -172,6 +149,7 @@ def test_disk_full_while_serving(limited, ros_context, tmp_path):
     assert "Traceback" not in out, out
     kept = read_timings(path)
     ids = [r.timing.request_id for r in responses]
+    assert kept, "no record was written before the limit: the test would show nothing"
     assert [t.request_id for t in kept] == ids[: len(kept)]
     assert len(kept) + len(failed) == len(responses)
     assert recover(path, tmp_path / "recovered.mcap") == len(kept)
