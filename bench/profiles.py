@@ -303,6 +303,7 @@ def print_table(table: dict, out=None) -> None:
     current = fp.rtl_hash(REPO_ROOT / "rtl")
     print(f"{'profile':<13} {'LANES':>5} {'MHz':>7} {'clock':<15} {'RTL':<12} {'LUT':>16} "
           f"{'DSP':>11} {'BRAM':>11}  link", file=out)
+    stale = False
     for r in table["profiles"]:
         res = r["resources"]
 
@@ -310,12 +311,17 @@ def print_table(table: dict, out=None) -> None:
             u = res[key]["used"]
             return f"{u if u is not None else '?'}/{res[key]['available']}"
 
+        stale |= r["rtl_sha256"] != current
         rtl = fp.short(r["rtl_sha256"]) + ("" if r["rtl_sha256"] == current else "*")
         mark = " (default)" if r["name"] == table["default"] else ""
         print(f"{r['name']:<13} {r['lanes']:>5} {r['clock_hz'] / 1e6:>7.2f} "
               f"{r['clock_kind']:<15} {rtl:<12} {cell('lut'):>16} {cell('dsp'):>11} "
               f"{cell('bram'):>11}  {r['link']['name']}{mark}", file=out)
-    print(f"(* = not the RTL in this checkout, sha256 {fp.short(current)})", file=out)
+    if stale:  # the footnote only where a row carries the mark
+        print(f"(* = not the RTL in this checkout, sha256 {fp.short(current)})", file=out)
+    else:
+        print(f"(every profile is of the RTL in this checkout, sha256 {fp.short(current)})",
+              file=out)
 
 
 def main(argv=None) -> int:

@@ -6,6 +6,7 @@ started here)."""
 from __future__ import annotations
 
 import dataclasses
+import io
 import json
 import shutil
 import subprocess
@@ -174,3 +175,22 @@ def test_coprocessor_profile_warnings():
     warnings = Coprocessor(profile=matching, lanes=matching.lanes + 1).profile_warnings()
     assert len(warnings) == 1 and f"LANES {matching.lanes + 1} (profile {matching.lanes})" \
         in warnings[0]
+
+
+def test_printed_table_marks_only_profiles_of_other_rtl():
+    """The printed table's `*` and its footnote appear only for a profile whose RTL hash is
+    not this checkout's."""
+    table = json.loads(fp.PROFILES_JSON.read_text())
+    current = fp.rtl_hash(ROOT / "rtl")
+    for row in table["profiles"]:
+        row["rtl_sha256"] = current
+    out = io.StringIO()
+    gen.print_table(table, out)
+    assert "*" not in out.getvalue() and "every profile is of the RTL" in out.getvalue()
+
+    table["profiles"][0]["rtl_sha256"] = "0" * 64
+    out = io.StringIO()
+    gen.print_table(table, out)
+    marked = [line for line in out.getvalue().splitlines() if "0000000000" in line]
+    assert len(marked) == 1 and "0000000000*" in marked[0]
+    assert "(* = not the RTL in this checkout" in out.getvalue()
