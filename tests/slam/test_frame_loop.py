@@ -194,17 +194,23 @@ def _answer(slam: MonoSlam, n: int, rng) -> np.ndarray:
     return A
 
 
+def _predict_plain_and_buffered(slam, y, answer, n):
+    """The filter predicted from ``answer`` as it adopts it by itself and through a
+    prediction buffer bound to its prior: (plain, buffered)."""
+    plain, fast = copy.deepcopy(slam), copy.deepcopy(slam)
+    plain.adopt([], y, answer)
+    fast.adopt([], y, answer, prediction_buffer(fast.P, n))
+    plain.predict()
+    fast.predict()
+    return plain, fast
+
+
 def test_predict_into_the_prediction_buffer_is_predict(full_map_states):
     rng = np.random.default_rng(5)
     slam = full_map_states[-1][0]
     answer = _answer(slam, 4, rng)
     answer.flags.writeable = False  # predict never writes into an answer
-    plain, fast = copy.deepcopy(slam), copy.deepcopy(slam)
-    y = rng.standard_normal((4, 6))
-    plain.adopt([], y, answer)
-    fast.adopt([], y, answer, prediction_buffer(fast.P, 4))
-    plain.predict()
-    fast.predict()
+    plain, fast = _predict_plain_and_buffered(slam, rng.standard_normal((4, 6)), answer, 4)
     assert _same(fast.P, plain.P) and _same(fast.x, plain.x)
     assert fast.P is not answer and fast._prepared is None
 
@@ -215,12 +221,7 @@ def test_predict_falls_back_when_the_answer_is_not_of_the_prior(full_map_states)
     answer = _answer(slam, 2, rng)
     answer[20, 30] += 1e-9  # the top-left block differs from the prior in one value
     answer[30, 20] += 2e-9
-    plain, fast = copy.deepcopy(slam), copy.deepcopy(slam)
-    y = rng.standard_normal((2, 6))
-    plain.adopt([], y, answer)
-    fast.adopt([], y, answer, prediction_buffer(fast.P, 2))
-    plain.predict()
-    fast.predict()
+    plain, fast = _predict_plain_and_buffered(slam, rng.standard_normal((2, 6)), answer, 2)
     assert _same(fast.P, plain.P)  # the whole answer symmetrised, as without the buffer
     assert fast.P[20, 30] == fast.P[30, 20] == (answer[20, 30] + answer[30, 20]) * 0.5
 
