@@ -59,6 +59,20 @@ def _prior_of(answer: np.ndarray, prior: np.ndarray, buffer: np.ndarray) -> bool
             and np.array_equal(answer[:N, :N].view(np.uint64), prior.view(np.uint64)))
 
 
+def seen_features(points: np.ndarray, seen_ids: np.ndarray) -> tuple[list[int], dict[int, int]]:
+    """(indices of the map features seen, in map order; their point id -> index in
+    ``seen_ids``), for map features with world point ids ``points``. By a search in the
+    sorted ids: a dict of every id seen cost 0.5-0.8 ms a frame (about 5,000 points are
+    in view)."""
+    if not (seen_ids.size and points.size):
+        return [], {}
+    order = np.argsort(seen_ids, kind="stable")
+    at = order[np.searchsorted(seen_ids, points, sorter=order).clip(max=seen_ids.size - 1)]
+    found = seen_ids[at] == points
+    return (np.flatnonzero(found).tolist(),
+            dict(zip(points[found].tolist(), at[found].tolist(), strict=True)))
+
+
 @dataclass
 class SlamConfig:
     frames: int = 50
@@ -233,8 +247,8 @@ class MonoSlam:
         nothing of the filter that the frame loop changes meanwhile."""
         x = np.array(x, dtype=np.float64)
         x[:CAMERA_STATE] = self._fv(x[:CAMERA_STATE])
-        seen = set(np.asarray(seen_ids).tolist())
-        candidates = [i for i, point in enumerate(point_ids) if point in seen]
+        candidates, _ = seen_features(np.asarray(point_ids, dtype=np.int64),
+                                      np.asarray(seen_ids))
         generator = np.random.Generator(type(self.rng.bit_generator)())
         generator.bit_generator.state = rng_state
         generator.shuffle(candidates)
@@ -308,18 +322,9 @@ class MonoSlam:
         return used
 
     def _seen_features(self, seen_ids: np.ndarray) -> tuple[list[int], dict[int, int]]:
-        """(indices of the map features seen, in map order; their point id -> index in
-        ``seen_ids``). By a search in the sorted ids: a dict of every id seen cost
-        0.5-0.8 ms a frame (about 5,000 points are in view)."""
-        points = np.fromiter((f.point_id for f in self.features), dtype=np.int64,
-                             count=len(self.features))
-        if not (seen_ids.size and points.size):
-            return [], {}
-        order = np.argsort(seen_ids, kind="stable")
-        at = order[np.searchsorted(seen_ids, points, sorter=order).clip(max=seen_ids.size - 1)]
-        found = seen_ids[at] == points
-        return (np.flatnonzero(found).tolist(),
-                dict(zip(points[found].tolist(), at[found].tolist(), strict=True)))
+        """``seen_features`` of this map's features."""
+        return seen_features(np.fromiter((f.point_id for f in self.features), dtype=np.int64,
+                                         count=len(self.features)), seen_ids)
 
     def update(self, seen_ids: np.ndarray, seen_uv: np.ndarray,
                ahead: MeasurementsAhead | None = None) -> int:
